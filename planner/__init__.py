@@ -1,0 +1,1 @@
+"""Pure decision making for the guide robot: numpy/scipy only, never MuJoCo."""
