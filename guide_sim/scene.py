@@ -193,7 +193,7 @@ def _pair(path: str, key: str, v: Any, *, positive: bool = False) -> tuple[float
 
 
 def _array_of_tables(path: str, doc: dict, name: str, *, required: bool) -> list[_Reader]:
-    raw = doc.get(name, None)
+    raw = doc.get(name)
     if raw is None:
         if required:
             raise SceneError(path, name, "missing")
@@ -260,7 +260,9 @@ def load_scene(name_or_path: str | Path) -> Scene:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         builtin = ", ".join(sorted(p.stem for p in SCENES_DIR.glob("*.toml")))
-        raise SceneError(where, "(file)", f"no such scene file (built-in scenes: {builtin})")
+        raise SceneError(
+            where, "(file)", f"no such scene file (built-in scenes: {builtin})"
+        ) from None
     except OSError as e:
         raise SceneError(where, "(file)", f"cannot read: {e.strerror}") from None
     try:

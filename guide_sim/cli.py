@@ -1,0 +1,118 @@
+"""The `guide-sim` command: argument parsing and printing; the work lives in the library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+
+from guide_sim.errors import GuideSimError
+
+
+def _xy(parser: argparse.ArgumentParser, flag: str) -> None:
+    parser.add_argument(flag, nargs=2, type=float, metavar=("X", "Y"), default=None)
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    from guide_sim.predict import PredictQuery, run_predict
+    from guide_sim.scene import load_scene
+
+    scene = load_scene(args.scene)
+    q = PredictQuery(
+        human=tuple(args.human) if args.human else None,
+        previous=tuple(args.previous) if args.previous else None,
+        robot=tuple(args.robot) if args.robot else None,
+        behavior=args.behavior, steps=args.steps, samples=args.samples, seed=args.seed,
+    )
+    record, predictions = run_predict(scene, q)
+    if args.plot:
+        from guide_sim.plots import plot_prediction
+
+        _check_writable(args.plot, "--plot")
+        import numpy as np
+
+        plot_prediction(
+            args.plot, scene, human_xy=record["human"], robot_xy=record["robot"],
+            behavior=args.behavior,
+            steps=[(p.next_xy, p.next_probabilities) for p in predictions],
+            samples_xy=np.array([record["human"]] + record["path"]),
+            goal_probabilities=record["goal_probabilities"],
+        )
+    if args.json:
+        print(json.dumps(record))
+    else:
+        probs = " ".join(f"{k}={v:.3f}" for k, v in record["goal_probabilities"].items())
+        mx, my = record["next_position"]["mean"]
+        print(f"p(goal): {probs}  next position mean: ({mx:.2f}, {my:.2f})")
+    return 0
+
+
+def _check_writable(path: str, flag: str) -> None:
+    """Refuse an output path whose directory does not exist or is not writable."""
+    import os
+    from pathlib import Path
+
+    parent = Path(path).resolve().parent
+    if not parent.is_dir():
+        raise GuideSimError(f"{path}: {flag}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise GuideSimError(f"{path}: {flag}: directory {parent} is not writable")
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from guide_sim.bench import run
+
+    figures = run(args.only)
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        for group, values in figures.items():
+            print(f"[{group}]")
+            for k, v in values.items():
+                print(f"  {k}: {v}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="guide-sim", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("predict", help="the human motion prediction model alone")
+    p.add_argument("scene")
+    _xy(p, "--human")
+    _xy(p, "--previous")
+    _xy(p, "--robot")
+    p.add_argument("--behavior", default="leading", help="none, leading or pointing")
+    p.add_argument("--steps", type=int, default=1)
+    p.add_argument("--samples", type=int, default=None, help="K (default 64)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", default=None, metavar="F.png")
+    p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("bench", help="performance figures (DESIGN section 7)")
+    p.add_argument("--only", default=None,
+                   help="one group: prediction, planner, world, loop, study")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except GuideSimError as e:
+        print(f"guide-sim: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("guide-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,33 @@
+"""Guiding behaviors as records: adding one is a new record, not a new code path."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Behavior:
+    """A robot guiding behavior.
+
+    Attributes:
+        name: Identifier used in plans, logs and summaries.
+        legibility_gain: The paper's xi (> 1): how strongly the behavior conveys the destination.
+        sample_radius: Radius [m] of the behavior's sample arc around the visitor (Fig. 3).
+        speed: Robot base speed limit [m/s] while executing the behavior.
+        gestures: Whether the behavior points with an arm, looks at the visitor and speaks.
+    """
+
+    name: str
+    legibility_gain: float
+    sample_radius: float
+    speed: float
+    gestures: bool
+
+
+LEADING = Behavior("leading", legibility_gain=2.0, sample_radius=2.0, speed=1.5, gestures=False)
+"""Leading guide: navigation only, ahead of the visitor (xi = 2, paper section IV-A)."""
+
+POINTING = Behavior("pointing", legibility_gain=4.0, sample_radius=1.5, speed=0.6, gestures=True)
+"""Pointing guide: speech and an arm gesture, closer to the visitor (xi = 4)."""
+
+BEHAVIORS: dict[str, Behavior] = {b.name: b for b in (LEADING, POINTING)}

@@ -1,0 +1,293 @@
+"""Human motion prediction (section III-B): goal prediction, position prediction, the sampler.
+
+The robot's influence enters through one legibility factor per (visitor, robot, behavior)::
+
+    kappa = xi * (1 + share),   share = min(1, f_i / sum_k f_k)
+
+where f_i is the social-force magnitude (eq. 14) of the robot at its position and the sum runs
+over the positions of the behavior's sample arc around the visitor (symmetric about visitor ->
+destination view point). Without a robot (or behavior ``None``) kappa = 1.
+
+Goal prediction (eq. 5, read as the text says: guidance raises p(g_robot), more for pointing)::
+
+    p(g) ∝ exp(beta_g * [V_g(s_l) - V_g(s_0)]) * (kappa if g == g_robot else 1)
+
+Position prediction (eq. 6-7, exponent read as the Boltzmann advantage)::
+
+    pi_g(a | s) ∝ exp(beta_a * [Q~_g(s, a) - V_g(s)] / (kappa if s' in S_f else 1))
+
+with S_f the modality-impact fan: moves whose direction is within theta_m / 2 of visitor ->
+robot. Q~ - V <= 0, so dividing by kappa > 1 makes moves into the fan likelier.
+The next position is distributed as the mixture sum_g p(g) pi_g(a | s); the K-draw sampler's
+shared layer L estimates it, and its final draw is distributed exactly as the mixture.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.behaviors import Behavior
+from planner.layout import Layout
+from planner.mdp import MotionModel, solved
+from planner.sample_area import SampleAreaParams, arc_positions
+from planner.social_force import social_force_magnitude
+
+
+@dataclass(frozen=True)
+class PredictionParams:
+    """Human-motion-prediction parameters; defaults are the paper's (section IV-A) where given.
+
+    Attributes:
+        d_social: Social distance of eq. 14 [m].
+        k_n: Force fall-off length of eq. 14 [m] (ours; the paper does not give it).
+        lambda_: Anisotropy of eq. 14 (1 = isotropic).
+        theta_m: Total angle of the modality-impact fan [rad].
+        history: l, the number of past steps used for goal prediction.
+        beta_g, beta_a: Rationality of goal and action choice.
+        w: Sub-optimality factor of eq. 6.
+        samples: K, draws of the sampler.
+        area: The behaviors' sample arc (used to normalise the force share).
+        motion: The visitor's MDP.
+    """
+
+    d_social: float = 2.0
+    k_n: float = 1.0
+    lambda_: float = 1.0
+    theta_m: float = np.pi / 3
+    history: int = 2
+    beta_g: float = 0.5
+    beta_a: float = 0.5
+    w: float = 1.0
+    samples: int = 64
+    area: SampleAreaParams = field(default_factory=SampleAreaParams)
+    motion: MotionModel = field(default_factory=MotionModel)
+
+
+@dataclass(frozen=True)
+class Guidance:
+    """What the visitor perceives of the robot: its behavior and base position [m]."""
+
+    behavior: Behavior
+    robot_xy: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One step of prediction from a visitor history.
+
+    Attributes:
+        goal_probabilities: (n_goals,) p(g), in ``layout.goal_names`` order.
+        next_cells: (m,) cells reachable in one step with non-zero probability.
+        next_xy: (m, 2) their centres [m].
+        next_probabilities: (m,) the analytic mixture probability of each.
+        layer_probabilities: (m,) the sampler's normalised layer L over ``next_cells``.
+        samples_xy: (K, 2) the K sampled next positions.
+        final_xy: (2,) the final draw from the layer: the predicted next position.
+    """
+
+    goal_probabilities: np.ndarray
+    next_cells: np.ndarray
+    next_xy: np.ndarray
+    next_probabilities: np.ndarray
+    layer_probabilities: np.ndarray
+    samples_xy: np.ndarray
+    final_xy: np.ndarray
+
+    @property
+    def mean_xy(self) -> np.ndarray:
+        return self.next_probabilities @ self.next_xy
+
+
+def categorical(rng: np.random.Generator, probs: np.ndarray) -> np.ndarray:
+    """One draw per row of (B, n) probabilities (rows sum to 1)."""
+    cdf = np.cumsum(probs, axis=-1)
+    u = rng.random((*probs.shape[:-1], 1)) * cdf[..., -1:]
+    return np.minimum((cdf < u).sum(axis=-1), probs.shape[-1] - 1)
+
+
+class HumanMotionPredictor:
+    """The paper's prediction model on one layout, vectorised over batches of visitors."""
+
+    def __init__(self, layout: Layout, params: PredictionParams | None = None) -> None:
+        self.layout = layout
+        self.params = params or PredictionParams()
+        self.values, self.actions, self.transitions = solved(layout, self.params.motion,
+                                                             w=self.params.w)
+        V = self.values.V
+        floor = np.min(V[np.isfinite(V)]) - 100.0
+        self._V = np.where(np.isfinite(V), V, floor)  # (G, n_cells), finite for differences
+        self._adv = self.values.advantage  # (G, n_cells, n_a)
+        self._reachable = np.isfinite(V)  # (G, n_cells)
+        self._dir = self.actions.offset_m / np.maximum(
+            np.linalg.norm(self.actions.offset_m, axis=1, keepdims=True), 1e-12)
+        self._moving = ~self.actions.standing
+        self._centers = layout.flat_centers()
+        self._offsets = self.params.area.offsets
+        self._dest = layout.destination
+
+    # ---- batched building blocks (B visitors) --------------------------------------------
+
+    def legibility(
+        self,
+        visitor_xy: np.ndarray,
+        heading_xy: np.ndarray,
+        robot_xy: np.ndarray,
+        xi: np.ndarray,
+        radius: np.ndarray,
+    ) -> np.ndarray:
+        """kappa (B,) = xi (1 + share); 1 where xi == 0 (no robot)."""
+        p = self.params
+        kw = dict(d_social=p.d_social, k_n=p.k_n, lambda_=p.lambda_)
+        f_i = social_force_magnitude(visitor_xy, robot_xy, heading_xy, **kw)
+        dest = np.broadcast_to(self.layout.destination_xy, visitor_xy.shape)
+        arc = arc_positions(visitor_xy, dest, 1.0, self._offsets)  # unit arc, scaled below
+        arc = visitor_xy[:, None, :] + (arc - visitor_xy[:, None, :]) * radius[:, None, None]
+        f_k = social_force_magnitude(visitor_xy[:, None, :], arc, heading_xy[:, None, :], **kw)
+        share = np.minimum(f_i / np.maximum(f_k.sum(axis=1), 1e-300), 1.0)
+        return np.where(xi > 0, xi * (1.0 + share), 1.0)
+
+    def goal_probabilities_batch(
+        self, cur: np.ndarray, past: np.ndarray, kappa: np.ndarray
+    ) -> np.ndarray:
+        """p(g) (B, G) from current and l-steps-ago cells and the legibility factor."""
+        logits = self.params.beta_g * (self._V[:, cur] - self._V[:, past]).T  # (B, G)
+        logits[:, self._dest] += np.log(kappa)
+        logits = np.where(self._reachable[:, cur].T, logits, -np.inf)
+        logits -= logits.max(axis=1, keepdims=True)
+        p = np.exp(logits)
+        return p / p.sum(axis=1, keepdims=True)
+
+    def action_probabilities_batch(
+        self, cur: np.ndarray, visitor_xy: np.ndarray, robot_xy: np.ndarray, kappa: np.ndarray
+    ) -> np.ndarray:
+        """pi_g(a | s) (B, G, n_a) with the modality-impact fan."""
+        to_robot = robot_xy - visitor_xy
+        to_robot = to_robot / np.maximum(np.linalg.norm(to_robot, axis=1, keepdims=True), 1e-12)
+        cos = to_robot @ self._dir.T  # (B, n_a)
+        blocked = self.transitions.blocked[cur]  # (B, n_a)
+        in_fan = (cos >= np.cos(self.params.theta_m / 2.0)) & self._moving & ~blocked
+        divisor = np.where(in_fan, kappa[:, None], 1.0)  # (B, n_a)
+        logits = self.params.beta_a * self._adv[:, cur, :].transpose(1, 0, 2) / divisor[:, None]
+        logits -= logits.max(axis=2, keepdims=True)
+        p = np.exp(logits)
+        return p / p.sum(axis=2, keepdims=True)
+
+    def influence(
+        self, cur: np.ndarray, prev: np.ndarray, robot_xy: np.ndarray | None,
+        xi: np.ndarray | None, radius: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(robot_xy (B, 2), kappa (B,)); without a robot kappa = 1 and the fan is neutral."""
+        xy = self._centers[cur]
+        if robot_xy is None or xi is None or radius is None:
+            return xy + 1.0, np.ones(cur.shape[0])
+        return robot_xy, self.legibility(xy, xy - self._centers[prev], robot_xy, xi, radius)
+
+    def next_action_mixture(
+        self,
+        cur: np.ndarray,
+        past: np.ndarray,
+        prev: np.ndarray,
+        robot_xy: np.ndarray | None,
+        xi: np.ndarray | None,
+        radius: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """p(g) (B, G), pi_g(a|s) (B, G, n_a) and their mixture (B, n_a) for visitors at ``cur``.
+
+        ``past`` is the cell l steps ago, ``prev`` one step ago (velocity direction); robot
+        arguments None mean no robot.
+        """
+        robot_xy, kappa = self.influence(cur, prev, robot_xy, xi, radius)
+        pg = self.goal_probabilities_batch(cur, past, kappa)
+        pa = self.action_probabilities_batch(cur, self._centers[cur], robot_xy, kappa)
+        return pg, pa, np.einsum("bg,bga->ba", pg, pa)
+
+    def step(
+        self,
+        rng: np.random.Generator,
+        cur: np.ndarray,
+        past: np.ndarray,
+        prev: np.ndarray,
+        robot_xy: np.ndarray | None = None,
+        xi: np.ndarray | None = None,
+        radius: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Draw next cells (B,) from the exact mixture (equivalent to the K-draw final draw)."""
+        _, _, mix = self.next_action_mixture(cur, past, prev, robot_xy, xi, radius)
+        a = categorical(rng, mix)
+        return self.transitions.next_cell[cur, a]
+
+    # ---- one visitor, full Prediction record -----------------------------------------------
+
+    def history_cells(self, history_xy: np.ndarray) -> tuple[int, int, int]:
+        """(current, l steps ago, one step ago) cells from a history (n >= 1, 2), oldest first."""
+        h = np.asarray(history_xy, dtype=float).reshape(-1, 2)
+        cells = self.layout.to_cell(h)
+        l = self.params.history
+        return int(cells[-1]), int(cells[max(0, len(h) - 1 - l)]), int(cells[max(0, len(h) - 2)])
+
+    def predict(
+        self,
+        history_xy: np.ndarray,
+        guidance: Guidance | None,
+        rng: np.random.Generator,
+        *,
+        samples: int | None = None,
+    ) -> Prediction:
+        """Goal and next-position prediction with the K-draw sampler of section III-B."""
+        cur, past, prev = self.history_cells(history_xy)
+        if guidance is None:
+            args = (None, None, None)
+        else:
+            b = guidance.behavior
+            args = (np.array([guidance.robot_xy], float), np.array([b.legibility_gain]),
+                    np.array([b.sample_radius]))
+        pg, pa, mix = self.next_action_mixture(
+            np.array([cur]), np.array([past]), np.array([prev]), *args)
+        pa = pa[0]  # (G, n_a)
+        K = samples or self.params.samples
+        goals = categorical(rng, np.broadcast_to(pg[0], (K, pg.shape[1])))
+        acts = categorical(rng, pa[goals])
+        drawn = self.transitions.next_cell[cur, acts]
+        mix_cell = np.zeros(self.layout.n_cells)
+        np.add.at(mix_cell, self.transitions.next_cell[cur], mix[0])
+        layer = np.bincount(drawn, minlength=self.layout.n_cells) / K
+        cells = np.flatnonzero((mix_cell > 0) | (layer > 0))
+        final = rng.choice(cells, p=layer[cells] / layer[cells].sum())
+        return Prediction(
+            goal_probabilities=pg[0],
+            next_cells=cells,
+            next_xy=self._centers[cells],
+            next_probabilities=mix_cell[cells],
+            layer_probabilities=layer[cells],
+            samples_xy=self._centers[drawn],
+            final_xy=self._centers[final],
+        )
+
+    def sample_batch(
+        self,
+        rng: np.random.Generator,
+        cur: np.ndarray,
+        past: np.ndarray,
+        prev: np.ndarray,
+        robot_xy: np.ndarray | None = None,
+        xi: np.ndarray | None = None,
+        radius: np.ndarray | None = None,
+        *,
+        samples: int | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The K-draw sampler for B visitors at once: (drawn cells (B, K), final cells (B,)).
+
+        Each of the K draws picks a goal from p(g) and an action from pi_g; the layer L is the
+        histogram of the draws, so the final draw from the normalised layer is one of the K
+        draws picked uniformly.
+        """
+        K = samples or self.params.samples
+        pg, pa, _ = self.next_action_mixture(cur, past, prev, robot_xy, xi, radius)
+        B = cur.shape[0]
+        goals = categorical(rng, np.broadcast_to(pg[:, None, :], (B, K, pg.shape[1])))
+        acts = categorical(rng, pa[np.arange(B)[:, None], goals])  # (B, K)
+        drawn = self.transitions.next_cell[cur[:, None], acts]
+        pick = rng.integers(0, K, size=B)
+        return drawn, drawn[np.arange(B), pick]
