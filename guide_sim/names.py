@@ -1,0 +1,105 @@
+"""Every MJCF name used from Python, in one place.
+
+The world (guide_sim.world) attaches models/robot.xml with the prefix ``robot/`` and
+models/human.xml with the prefix ``visitor/``; the constants below are the final names in the
+compiled scene model. Names that exist only in the scene (floor, walls, boards, cameras) have no
+prefix. ``Side`` is "left" or "right".
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+Side = Literal["left", "right"]
+SIDES: tuple[Side, Side] = ("left", "right")
+
+ROBOT_PREFIX = "robot/"
+VISITOR_PREFIX = "visitor/"
+
+# --- names inside models/robot.xml (unprefixed) ---------------------------------------------
+ROBOT_ROOT_BODY = "base"
+ROBOT_KEYFRAME = "home"
+ARM_JOINT_SUFFIXES = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow",
+                      "wrist_yaw", "wrist_pitch")
+"""The 6 arm joints of each side, proximal to distal: joint ``{side}_{suffix}``."""
+
+# --- names inside models/human.xml (unprefixed) ---------------------------------------------
+VISITOR_ROOT_BODY = "visitor"
+
+
+def _r(name: str) -> str:
+    return ROBOT_PREFIX + name
+
+
+def _v(name: str) -> str:
+    return VISITOR_PREFIX + name
+
+
+# --- robot, final names in the scene model --------------------------------------------------
+BASE_BODY = _r("base")
+TORSO_BODY = _r("torso")
+HEAD_BODY = _r("head")
+BASE_X = _r("base_x")
+BASE_Y = _r("base_y")
+BASE_YAW = _r("base_yaw")
+BASE_JOINTS = (BASE_X, BASE_Y, BASE_YAW)
+BASE_VX = _r("base_vx")
+BASE_VY = _r("base_vy")
+BASE_WZ = _r("base_wz")
+BASE_ACTUATORS = (BASE_VX, BASE_VY, BASE_WZ)
+"""Velocity actuators of the base: world vx [m/s], world vy [m/s], yaw rate [rad/s]."""
+BASE_GEOM = _r("base_collision")
+
+HEAD_PAN = _r("head_pan")
+HEAD_TILT = _r("head_tilt")
+HEAD_JOINTS = (HEAD_PAN, HEAD_TILT)
+HEAD_ACTUATORS = (HEAD_PAN, HEAD_TILT)
+"""Position actuators carry the name of their joint."""
+HEAD_CAMERA = _r("head_camera")
+GAZE_SITE = _r("gaze")
+"""On the head's gaze line; its +x axis is the gaze direction (= the head camera's -z)."""
+SPEAKER_SITE = _r("speaker")
+
+ARM_JOINTS: dict[Side, tuple[str, ...]] = {
+    s: tuple(_r(f"{s}_{j}") for j in ARM_JOINT_SUFFIXES) for s in SIDES
+}
+ARM_ACTUATORS: dict[Side, tuple[str, ...]] = ARM_JOINTS
+"""Position actuators carry the name of their joint."""
+HAND_SITE: dict[Side, str] = {s: _r(f"{s}_hand") for s in SIDES}
+"""Fingertip sites; their local +x axis is the pointing axis."""
+ARM_BODIES: dict[Side, tuple[str, ...]] = {
+    s: tuple(_r(f"{s}_{b}") for b in ("shoulder", "upper_arm", "forearm", "wrist")) for s in SIDES
+}
+
+# --- visitor, final names in the scene model ------------------------------------------------
+VISITOR_BODY = _v("visitor")
+VISITOR_X = _v("visitor_x")
+VISITOR_Y = _v("visitor_y")
+VISITOR_YAW = _v("visitor_yaw")
+VISITOR_JOINTS = (VISITOR_X, VISITOR_Y, VISITOR_YAW)
+VISITOR_VX = _v("visitor_vx")
+VISITOR_VY = _v("visitor_vy")
+VISITOR_WZ = _v("visitor_wz")
+VISITOR_ACTUATORS = (VISITOR_VX, VISITOR_VY, VISITOR_WZ)
+
+# --- scene --------------------------------------------------------------------------------
+FLOOR = "floor"
+WALLS = ("wall_south", "wall_north", "wall_west", "wall_east")
+OVERVIEW_CAMERA = "overview"
+HOME_KEYFRAME = "home"
+"""Scene keyframe: robot and visitor at the task's start poses, arms at rest."""
+
+
+def board(name: str) -> str:
+    """Body and panel geom of the board called ``name`` in the scene file."""
+    return f"board_{name}"
+
+
+def obstacle(index: int) -> str:
+    """Geom of the scene's ``index``-th obstacle."""
+    return f"obstacle_{index}"
+
+
+def avoid_area(index: int) -> str:
+    """Geom (and mesh) of the scene's ``index``-th avoid area."""
+    return f"avoid_{index}"
