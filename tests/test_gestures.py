@@ -1,0 +1,199 @@
+"""Pointing (mink IK) and gaze: accuracy by forward kinematics and in physics."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from guide_sim import names, world
+from guide_sim.gestures import (
+    GestureSolver,
+    gaze_error_deg,
+    joint_limit_margin_deg,
+    pointing_error_deg,
+    robot_self_contacts,
+    run_gesture,
+)
+from guide_sim.robot import RobotHandle
+from guide_sim.scene import load_scene
+
+
+@pytest.fixture(scope="session")
+def scene():
+    return load_scene("scene1")
+
+
+@pytest.fixture(scope="session")
+def model(scene):
+    return world.build_model(scene)
+
+
+@pytest.fixture(scope="session")
+def solver(model):
+    return GestureSolver(model)
+
+
+@pytest.fixture(scope="session")
+def home(model):
+    return world.make_data(model).qpos.copy()
+
+
+def _targets(q_home: np.ndarray, robot: RobotHandle, n: int, seed: int) -> np.ndarray:
+    """Random points in the robot's front hemisphere, 2-15 m from the base, 0.3-3 m high."""
+    rng = np.random.default_rng(seed)
+    x, y, yaw = (float(v) for v in q_home[robot.base_qpos_adr])
+    az = yaw + rng.uniform(-0.49 * math.pi, 0.49 * math.pi, n)
+    r = rng.uniform(2.0, 15.0, n)
+    return np.c_[x + r * np.cos(az), y + r * np.sin(az), rng.uniform(0.3, 3.0, n)]
+
+
+def _side_of(q_home: np.ndarray, robot: RobotHandle, p: np.ndarray) -> float:
+    """y of a point in the base frame (independent of the solver's own helper)."""
+    x, y, yaw = (float(v) for v in q_home[robot.base_qpos_adr])
+    return -math.sin(yaw) * (p[0] - x) + math.cos(yaw) * (p[1] - y)
+
+
+def test_rest_pose_does_not_point_at_targets(model, solver, home) -> None:
+    """Sanity of the error measure: the hanging arm points down, far from any target."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = home
+    mujoco.mj_kinematics(model, d)
+    p = np.array([home[0] + 5.0, home[1], 1.2])
+    assert pointing_error_deg(model, d, "left", p) > 60.0
+    assert solver.rest_pose("left") == pytest.approx(
+        home[solver.robot.arm_qpos_adr("left")])
+
+
+def test_pointing_by_ik_alone_for_hundreds_of_targets(model, solver, home) -> None:
+    robot = solver.robot
+    d = mujoco.MjData(model)
+    q = home.copy()
+    targets = _targets(home, robot, 300, seed=1)
+    worst, sides = 0.0, {"left": 0, "right": 0}
+    for p in targets:
+        g = solver.solve_pointing(q, p)
+        # the target's side of the robot gets the arm
+        y_base = _side_of(home, robot, p)
+        assert g.arm == ("left" if y_base > 0 else "right")
+        sides[g.arm] += 1
+        # independent forward kinematics of the returned joint targets
+        d.qpos[:] = home
+        d.qpos[robot.arm_qpos_adr(g.arm)] = g.q_arm
+        mujoco.mj_kinematics(model, d)
+        err = pointing_error_deg(model, d, g.arm, p)
+        assert err == pytest.approx(g.ik_error_deg, abs=1e-6)
+        worst = max(worst, err)
+        # the fingertip is on the target's side of the body and in front of the shoulder plane
+        tip, axis = robot.hand_axis(d, g.arm)
+        assert _side_of(home, robot, tip) * y_base > 0
+        assert axis @ (p - tip) > 0.99 * np.linalg.norm(p - tip)
+        # joint limits with margin; a natural bent elbow
+        assert joint_limit_margin_deg(model, d.qpos, g.arm) >= 3.0
+        assert math.radians(10) < g.q_arm[3] < math.radians(100)
+        # no self-contact of robot geoms in the pointing pose
+        mujoco.mj_forward(model, d)
+        assert robot_self_contacts(model, d) == []
+    assert worst <= 3.0
+    assert min(sides.values()) > 100  # both arms exercised
+
+
+def test_pointing_left_uses_left_arm_and_mirrors_right(model, solver, home) -> None:
+    x, y = home[solver.robot.base_qpos_adr[:2]]  # scene1 robot heading is 0: left is +y
+    left = solver.solve_pointing(home, np.array([x + 4.0, y + 3.0, 1.5]))
+    right = solver.solve_pointing(home, np.array([x + 4.0, y - 3.0, 1.5]))
+    assert left.arm == "left" and right.arm == "right"
+    # mirror-image targets -> the same joint values (the arms are mirror images)
+    assert left.q_arm == pytest.approx(right.q_arm, abs=math.radians(0.5))
+    # forcing the wrong arm still points (it is a choice, not a limitation) ...
+    forced = solver.solve_pointing(home, np.array([x + 4.0, y + 3.0, 1.5]), side="right")
+    assert forced.arm == "right"
+
+
+def test_pointing_error_detects_wrong_direction(model, solver, home) -> None:
+    """Pointing at the mirror target with the same joints is a large error."""
+    x, y = home[solver.robot.base_qpos_adr[:2]]
+    p = np.array([x + 4.0, y + 3.0, 1.5])
+    g = solver.solve_pointing(home, p)
+    d = mujoco.MjData(model)
+    d.qpos[:] = home
+    d.qpos[solver.robot.arm_qpos_adr(g.arm)] = g.q_arm
+    mujoco.mj_kinematics(model, d)
+    assert pointing_error_deg(model, d, g.arm, p) < 1.0
+    assert pointing_error_deg(model, d, g.arm, np.array([x + 4.0, y - 3.0, 1.5])) > 40.0
+    assert pointing_error_deg(model, d, g.arm, np.array([x - 4.0, y + 3.0, 1.5])) > 40.0
+
+
+def test_pointing_settles_in_physics(model, solver, home) -> None:
+    robot = solver.robot
+    targets = _targets(home, robot, 30, seed=2)
+    d = mujoco.MjData(model)
+    for p in targets:
+        world.reset_home(model, d)
+        g = solver.solve_pointing(d.qpos, p)
+        robot.set_arm(d, g.arm, g.q_arm)
+        x0, y0, yaw0 = robot.base_pose(d)
+        for _ in range(round(1.5 / model.opt.timestep)):
+            robot.drive_to(d, (x0, y0), yaw0)
+            mujoco.mj_step(model, d)
+        assert np.max(np.abs(robot.arm_qvel(d, g.arm))) < 0.02
+        assert pointing_error_deg(model, d, g.arm, p) <= 3.0
+        assert joint_limit_margin_deg(model, d.qpos, g.arm) > 2.0
+        assert robot_self_contacts(model, d) == []
+        assert [w.number for w in d.warning] == [0] * len(d.warning)
+
+
+def test_gaze_closed_form_within_range(model, solver, home) -> None:
+    robot = solver.robot
+    rng = np.random.default_rng(3)
+    d = mujoco.MjData(model)
+    x, y, yaw = robot.base_pose(world.make_data(model))
+    checked = 0
+    while checked < 100:
+        az, r = rng.uniform(-1.5, 1.5), rng.uniform(1.0, 12.0)
+        p = np.array([x + r * math.cos(yaw + az), y + r * math.sin(yaw + az),
+                      rng.uniform(0.2, 3.5)])
+        pan, tilt = solver.solve_gaze(home, p)
+        lo_t, hi_t = model.joint(names.HEAD_TILT).range
+        if not (lo_t + 1e-6 < tilt < hi_t - 1e-6):
+            continue  # outside the head's range: clipped, not exact
+        d.qpos[:] = home
+        d.qpos[robot.head_qpos_adr] = (pan, tilt)
+        mujoco.mj_kinematics(model, d)
+        assert gaze_error_deg(model, d, p) <= 2.0
+        # the head camera looks along the same line (camera looks along its -z)
+        mujoco.mj_camlight(model, d)
+        cam = model.camera(names.HEAD_CAMERA).id
+        look = -d.cam_xmat[cam].reshape(3, 3)[:, 2]
+        v = p - d.cam_xpos[cam]
+        assert math.degrees(math.acos(min(1.0, look @ v / np.linalg.norm(v)))) <= 2.0
+        checked += 1
+
+
+def test_gaze_in_physics(model, solver) -> None:
+    d = world.make_data(model)
+    robot = solver.robot
+    x, y, _ = robot.base_pose(d)
+    p = np.array([x + 3.0, y + 2.0, 2.0])
+    robot.set_head(d, *solver.solve_gaze(d.qpos, p))
+    for _ in range(round(1.0 / model.opt.timestep)):
+        mujoco.mj_step(model, d)
+    assert gaze_error_deg(model, d, p) <= 2.0
+
+
+def test_run_gesture_points_at_each_board(scene) -> None:
+    for b in scene.boards:
+        out = run_gesture(scene, b.name)
+        assert set(out) >= {"pointing_error_deg", "arm", "settle_time",
+                            "joint_limit_margin_deg", "target", "ik_solve_ms"}
+        assert out["pointing_error_deg"] <= 3.0, b.name
+        assert out["settle_time"] is not None and out["settle_time"] < 3.0
+        assert out["joint_limit_margin_deg"] > 2.0
+        assert out["target"] == pytest.approx(list(world.board_center(b)))
+        # scene1's robot starts with heading 0: its left is +y
+        side = "left" if b.position[1] - scene.task.robot_start[1] > 0 else "right"
+        assert out["arm"] == side
+    point = run_gesture(scene, (3.0, 1.0, 0.8))
+    assert point["arm"] == "right" and point["pointing_error_deg"] <= 3.0
