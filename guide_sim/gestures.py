@@ -52,6 +52,8 @@ class GestureParams:
     only its null-space part matters: the look-at task fixes the arm's direction."""
     rest_pose: tuple[float, ...] = (0.0, 0.05, 0.0, 0.15, 0.0, 0.0)
     """Arm hanging at the side (the robot's home keyframe)."""
+    joint_speed: float = 2.0
+    """Speed [rad/s] at which run_gesture ramps the servo targets (a human-paced gesture)."""
     settle_speed: float = 0.01
     """Settled when every arm joint turns slower than this [rad/s] ..."""
     settle_tolerance: float = math.radians(0.3)
@@ -253,8 +255,10 @@ def run_gesture(scene: Scene, target: str | tuple[float, float, float] | np.ndar
                 params: GestureParams = DEFAULT_GESTURE) -> dict:
     """From the robot's start pose, point at ``target`` in physics until the arm settles.
 
-    The head looks at the target too; the base holds its start pose with ``drive_to`` (the arm's
-    swing pushes the base, and an unheld base would turn by a degree or two). Returns
+    The servo targets are ramped at ``params.joint_speed``; the head looks at the target too;
+    settle_time counts from the start of the motion. The base holds its start pose with
+    ``drive_to`` (the arm's swing pushes the base; unheld, it would turn by a degree or two).
+    Returns
     {"pointing_error_deg", "arm", "settle_time", "joint_limit_margin_deg", "target",
     "ik_solve_ms", "ik_error_deg", "gaze_error_deg"}; settle_time is None if the arm did not
     settle within params.max_settle_time (the errors are then those at that time).
@@ -271,8 +275,7 @@ def run_gesture(scene: Scene, target: str | tuple[float, float, float] | np.ndar
     t0 = time.perf_counter()
     gesture = solver.solve_pointing(data.qpos, p_target)
     ik_ms = (time.perf_counter() - t0) * 1e3
-    robot.set_arm(data, gesture.arm, gesture.q_arm)
-    robot.set_head(data, *solver.solve_gaze(data.qpos, p_target))
+    pan, tilt = solver.solve_gaze(data.qpos, p_target)
     hold_x, hold_y, hold_yaw = robot.base_pose(data)
     visitor.set_velocity(data, 0.0, 0.0)
 
@@ -288,6 +291,8 @@ def run_gesture(scene: Scene, target: str | tuple[float, float, float] | np.ndar
     for k in range(steps):
         if recorder is not None and k % log_every == 0:
             recorder.log_state(data.time, data)
+        robot.step_arm_toward(data, gesture.arm, gesture.q_arm, params.joint_speed)
+        robot.step_head_toward(data, pan, tilt, params.joint_speed)
         robot.drive_to(data, (hold_x, hold_y), hold_yaw)
         mujoco.mj_step(model, data)
         q = robot.arm_qpos(data, gesture.arm)

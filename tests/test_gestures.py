@@ -145,6 +145,21 @@ def test_pointing_settles_in_physics(model, solver, home) -> None:
         assert [w.number for w in d.warning] == [0] * len(d.warning)
 
 
+def test_ramped_arm_motion_is_human_paced(model, solver) -> None:
+    d = world.make_data(model)
+    robot = solver.robot
+    p = world.board_center(load_scene("scene1").board("A"))
+    g = solver.solve_pointing(d.qpos, p)
+    peak, done = 0.0, False
+    for _ in range(round(2.0 / model.opt.timestep)):
+        done = robot.step_arm_toward(d, g.arm, g.q_arm, max_speed=2.0)
+        mujoco.mj_step(model, d)
+        peak = max(peak, float(np.max(np.abs(robot.arm_qvel(d, g.arm)))))
+    assert done
+    assert peak < 2.5  # the ramp, not the servo's step response (>10 rad/s), sets the pace
+    assert pointing_error_deg(model, d, g.arm, p) <= 3.0
+
+
 def test_gaze_closed_form_within_range(model, solver, home) -> None:
     robot = solver.robot
     rng = np.random.default_rng(3)
