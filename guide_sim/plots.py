@@ -81,3 +81,35 @@ def plot_prediction(
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def draw_trajectory(ax: Axes, visitor_xy: np.ndarray, robot_xy: np.ndarray,
+                    behavior: Sequence[str], *, alpha: float = 1.0) -> None:
+    """Visitor path (orange) and robot path coloured by behavior (red pointing, green leading)."""
+    ax.plot(visitor_xy[:, 0], visitor_xy[:, 1], color="tab:orange", lw=1.5, alpha=alpha)
+    b = np.asarray(behavior)
+    starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
+    ends = np.r_[starts[1:], len(b)]
+    for s, e in zip(starts, ends, strict=True):
+        seg = robot_xy[s:min(e + 1, len(b))]
+        ax.plot(seg[:, 0], seg[:, 1], color=BEHAVIOR_COLORS.get(str(b[s]), "k"), lw=2.0,
+                alpha=alpha)
+    ax.plot(*visitor_xy[0], "o", color="tab:orange", ms=7, alpha=alpha)
+    ax.plot(*robot_xy[0], "s", color="k", ms=6, alpha=alpha)
+
+
+def plot_trajectories(path: str | Path, scene: Scene, trajectories: Sequence, title: str) -> None:
+    """The hall with several trials' visitor and robot paths (like the paper's Fig. 5)."""
+    fig, ax = plt.subplots(figsize=(9, 7))
+    draw_hall(ax, scene)
+    for tr in trajectories:
+        draw_trajectory(ax, tr.visitor_xy, tr.robot_xy, tr.behavior,
+                        alpha=max(0.35, 1.0 / max(1, len(trajectories)) ** 0.5))
+    ax.plot([], [], color="tab:orange", label="visitor")
+    ax.plot([], [], color="tab:green", label="robot, leading")
+    ax.plot([], [], color="tab:red", label="robot, pointing")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

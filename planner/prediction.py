@@ -141,11 +141,15 @@ class HumanMotionPredictor:
         p = self.params
         kw = dict(d_social=p.d_social, k_n=p.k_n, lambda_=p.lambda_)
         f_i = social_force_magnitude(visitor_xy, robot_xy, heading_xy, **kw)
-        dest = np.broadcast_to(self.layout.destination_xy, visitor_xy.shape)
-        arc = arc_positions(visitor_xy, dest, 1.0, self._offsets)  # unit arc, scaled below
-        arc = visitor_xy[:, None, :] + (arc - visitor_xy[:, None, :]) * radius[:, None, None]
-        f_k = social_force_magnitude(visitor_xy[:, None, :], arc, heading_xy[:, None, :], **kw)
-        share = np.minimum(f_i / np.maximum(f_k.sum(axis=1), 1e-300), 1.0)
+        if p.lambda_ == 1.0:  # isotropic: every arc position is at the same distance
+            f_sum = self._offsets.size * np.exp((p.d_social - radius) / p.k_n)
+        else:
+            dest = np.broadcast_to(self.layout.destination_xy, visitor_xy.shape)
+            arc = arc_positions(visitor_xy, dest, 1.0, self._offsets)  # unit arc, scaled below
+            arc = visitor_xy[:, None, :] + (arc - visitor_xy[:, None, :]) * radius[:, None, None]
+            f_sum = social_force_magnitude(visitor_xy[:, None, :], arc, heading_xy[:, None, :],
+                                           **kw).sum(axis=1)
+        share = np.minimum(f_i / np.maximum(f_sum, 1e-300), 1.0)
         return np.where(xi > 0, xi * (1.0 + share), 1.0)
 
     def goal_probabilities_batch(

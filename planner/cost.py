@@ -1,0 +1,145 @@
+"""The target human path and the paper's distance / time / affordance cost (eq. 1-10).
+
+Read as DESIGN section 3 says. With predicted visitor positions q_1 .. q_L (one per
+t_per_step after now, ending at arrival or the search depth) and the target path
+p_0 .. p_{n_g} (p_0 the visitor now, p_{n_g} the destination's view point)::
+
+    C_dist = sum_i || q_i - p_{min(i, n_g)} ||
+    C_time = t_per_step * #{ i : i > n_g }
+    C_aff  = C_0 * #{ i : q_i in an avoid area }
+    C_final = w_d * C_dist / k_d + w_t * C_time + w_aff * C_aff
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from planner.layout import Layout
+from planner.paths import DistanceField, distance_field, grid_graph, resample
+
+
+@dataclass(frozen=True)
+class CostParams:
+    """Weights of eq. 10 (paper values) and how the target path treats avoid areas.
+
+    Attributes:
+        w_d, k_d, w_t, w_aff: Weights and normaliser of C_final.
+        C_0: Affordance cost per predicted position in an avoid area.
+        avoid_weight: Path-length multiplier inside avoid areas for the target path (large:
+            the path leaves them by the shortest way if it starts inside).
+        avoid_margin: Within this of an avoid area [m] the path length counts triple, so the
+            target path keeps to the middle of a corridor instead of grazing the area.
+    """
+
+    w_d: float = 1.0
+    k_d: float = 100.0
+    w_t: float = 1.0
+    w_aff: float = 1.0
+    C_0: float = 10.0
+    avoid_weight: float = 50.0
+    avoid_margin: float = 0.6
+
+
+@dataclass(frozen=True)
+class TargetPath:
+    """Target human path resampled every t_per_step at the nominal speed.
+
+    Attributes:
+        points: (n_g + 1, 2) [m]; points[0] is the visitor now, points[-1] the view point.
+    """
+
+    points: np.ndarray
+
+    @property
+    def n_g(self) -> int:
+        """Steps the visitor needs along the target path."""
+        return len(self.points) - 1
+
+    def at(self, i: np.ndarray) -> np.ndarray:
+        """Target point for step index i (time-aligned, the last one past the end)."""
+        return self.points[np.minimum(np.asarray(i), self.n_g)]
+
+
+def distance_cost(real_xy: np.ndarray, target: TargetPath) -> np.ndarray:
+    """C_dist for predicted positions (..., L, 2), step i = 1..L."""
+    L = real_xy.shape[-2]
+    return np.linalg.norm(real_xy - target.at(np.arange(1, L + 1)), axis=-1).sum(axis=-1)
+
+
+def time_cost(n_steps: np.ndarray, n_g: int, t_per_step: float) -> np.ndarray:
+    """C_time: t_per_step for each of n_steps predicted steps beyond n_g."""
+    return t_per_step * np.maximum(np.asarray(n_steps) - n_g, 0)
+
+
+def affordance_cost(in_avoid: np.ndarray, C_0: float) -> np.ndarray:
+    """C_aff for per-step avoid flags (..., L)."""
+    return C_0 * np.asarray(in_avoid).sum(axis=-1)
+
+
+def final_cost(c_dist: np.ndarray, c_time: np.ndarray, c_aff: np.ndarray, p: CostParams
+               ) -> np.ndarray:
+    """C_final of eq. 10."""
+    return p.w_d * np.asarray(c_dist) / p.k_d + p.w_t * np.asarray(c_time) + p.w_aff * np.asarray(
+        c_aff)
+
+
+def step_cost(
+    i: np.ndarray, real_xy: np.ndarray, in_avoid: np.ndarray, target: TargetPath,
+    t_per_step: float, p: CostParams,
+) -> np.ndarray:
+    """The share of C_final contributed by step i alone; summing it over i gives C_final."""
+    d = np.linalg.norm(real_xy - target.at(i), axis=-1)
+    late = (np.asarray(i) > target.n_g) * t_per_step
+    return p.w_d * d / p.k_d + p.w_t * late + p.w_aff * p.C_0 * in_avoid
+
+
+class GuidingMap:
+    """Per-layout fields the guides share: shortest paths avoiding obstacles and avoid areas."""
+
+    def __init__(self, layout: Layout, params: CostParams | None = None) -> None:
+        self.layout = layout
+        self.params = params or CostParams()
+        near = (layout.avoid_distance > 0) & (layout.avoid_distance < self.params.avoid_margin)
+        weight = np.where(layout.avoid, self.params.avoid_weight, np.where(near, 3.0, 1.0))
+        self._human_graph = grid_graph(layout, layout.free_human, weight)
+        self._robot_graph = grid_graph(layout, layout.free_robot, weight)
+        self._clear_human = layout.free_human & ~layout.avoid
+
+    @cached_property
+    def human_field(self) -> DistanceField:
+        """Visitor's avoid-aware shortest paths to the destination's view point."""
+        return distance_field(self.layout, self._human_graph, self.layout.destination_xy)
+
+    @cached_property
+    def robot_field(self) -> DistanceField:
+        """Robot's avoid-aware shortest paths to the destination's view point."""
+        return distance_field(self.layout, self._robot_graph, self.layout.destination_xy)
+
+    def target_path(self, visitor_xy: np.ndarray, spacing: float) -> TargetPath:
+        """Target human path from the visitor, resampled every ``spacing`` m."""
+        pts = self.human_field.path_from(visitor_xy, self.layout.destination_xy,
+                                         self._clear_human)
+        return TargetPath(resample(pts, spacing))
+
+    def robot_path(self, robot_xy: np.ndarray, goal_xy: np.ndarray | None = None) -> np.ndarray:
+        """Smoothed robot waypoints (n, 2) to ``goal_xy`` (default: the destination)."""
+        if goal_xy is None:
+            return self.robot_field.path_from(robot_xy, self.layout.destination_xy,
+                                              self.layout.free_robot & ~self.layout.avoid)
+        field = distance_field(self.layout, self._robot_graph, goal_xy)
+        return field.path_from(robot_xy, goal_xy, self.layout.free_robot)
+
+    @cached_property
+    def lookahead_cells(self) -> np.ndarray:
+        """(n_cells,) the cell about 2.4 m further along the visitor's target path."""
+        return self.human_field.lookahead(round(2.4 / self.layout.cell / 1.2))
+
+    @cached_property
+    def steps_to_go(self) -> np.ndarray:
+        """(n_cells,) target-path length to the destination [m] (avoid cells count as walked)."""
+        weight = np.ones(self.layout.shape)
+        g = grid_graph(self.layout, self.layout.free_human, weight)
+        return distance_field(self.layout, g, self.layout.destination_xy).dist

@@ -1,0 +1,62 @@
+"""The Guide protocol: what the closed loop hands a guide each step and what it gets back."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from planner.behaviors import Behavior
+
+if TYPE_CHECKING:
+    from planner.mcts_guide import Plan
+
+
+@dataclass(frozen=True)
+class Observation:
+    """The measured state at a decision step.
+
+    Attributes:
+        time: Simulated time [s].
+        visitor_history_xy: (l + 1, 2) visitor positions at the last l + 1 decision steps
+            [m], oldest first, the last one now.
+        robot_xy: (2,) robot base position [m].
+        seed: Seed for this decision's randomness (derived from the trial seed and step).
+    """
+
+    time: float
+    visitor_history_xy: np.ndarray
+    robot_xy: np.ndarray
+    seed: int
+
+    @property
+    def visitor_xy(self) -> np.ndarray:
+        return self.visitor_history_xy[-1]
+
+
+@dataclass(frozen=True)
+class Command:
+    """A guide's decision for the next step.
+
+    Attributes:
+        behavior: The behavior to execute.
+        target_xy: (2,) where the base should be at the end of the step [m].
+        point_at_xy: (2,) what a gesture points at [m] (None without gestures).
+        utterance: What the robot says (None: silence).
+        plan: The search result behind the decision, for display (None for reactive guides).
+    """
+
+    behavior: Behavior
+    target_xy: np.ndarray
+    point_at_xy: np.ndarray | None = None
+    utterance: str | None = None
+    plan: Plan | None = None
+
+
+class Guide(Protocol):
+    """A guiding policy: observe the state, command a behavior and a base target."""
+
+    name: str
+
+    def command(self, obs: Observation) -> Command: ...

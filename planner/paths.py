@@ -1,0 +1,123 @@
+"""Grid shortest paths (8-connected Dijkstra), string-pulling and resampling."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from planner.layout import Layout
+
+_NEIGHBOURS = ((1, 0), (0, 1), (1, 1), (1, -1))  # the other four follow by symmetry
+
+
+@dataclass(frozen=True)
+class DistanceField:
+    """Shortest-path distances to one goal and the next hop towards it, per flat cell.
+
+    Attributes:
+        dist: (n_cells,) weighted path length [m] to the goal; inf where unreachable.
+        next_hop: (n_cells,) the neighbouring cell one step closer to the goal (itself at the
+            goal and where unreachable).
+    """
+
+    layout: Layout
+    dist: np.ndarray
+    next_hop: np.ndarray
+
+    def cells_from(self, start_xy: np.ndarray, *, max_cells: int = 10_000) -> np.ndarray:
+        """Flat cells of the path from ``start_xy`` to the goal (start included)."""
+        c = int(self.layout.to_cell(np.asarray(start_xy, dtype=float)))
+        cells = [c]
+        for _ in range(max_cells):
+            n = int(self.next_hop[c])
+            if n == c:
+                break
+            cells.append(n)
+            c = n
+        return np.array(cells)
+
+    def path_from(self, start_xy: np.ndarray, goal_xy: np.ndarray, clear: np.ndarray
+                  ) -> np.ndarray:
+        """Smoothed waypoints (n, 2) [m] from start to goal; ``clear`` is the shortcut mask."""
+        centers = self.layout.flat_centers()[self.cells_from(start_xy)]
+        pts = np.vstack([np.asarray(start_xy, float)[None], centers[1:-1],
+                         np.asarray(goal_xy, float)[None]])
+        return string_pull(self.layout, pts, clear)
+
+    def lookahead(self, hops: int) -> np.ndarray:
+        """(n_cells,) the cell reached by following the next hop ``hops`` times."""
+        idx = np.arange(self.next_hop.size)
+        for _ in range(hops):
+            idx = self.next_hop[idx]
+        return idx
+
+
+def grid_graph(layout: Layout, passable: np.ndarray, weight: np.ndarray) -> sparse.csr_matrix:
+    """8-connected graph over passable cells; edge cost = length * mean cell weight."""
+    ny, nx = layout.shape
+    rows, cols, vals = [], [], []
+    w = weight.reshape(ny, nx)
+    for dx, dy in _NEIGHBOURS:
+        ys = slice(max(0, -dy), ny - max(0, dy))
+        xs = slice(max(0, -dx), nx - max(0, dx))
+        ys2 = slice(ys.start + dy, ys.stop + dy)
+        xs2 = slice(xs.start + dx, xs.stop + dx)
+        ok = passable[ys, xs] & passable[ys2, xs2]
+        if dx and dy:  # no corner cutting
+            ok &= passable[ys, xs2] & passable[ys2, xs]
+        iy, ix = np.nonzero(ok)
+        a = (iy + ys.start) * nx + (ix + xs.start)
+        b = (iy + ys2.start) * nx + (ix + xs2.start)
+        length = layout.cell * np.hypot(dx, dy)
+        cost = length * 0.5 * (w[ys, xs][ok] + w[ys2, xs2][ok])
+        rows += [a, b]
+        cols += [b, a]
+        vals += [cost, cost]
+    n = ny * nx
+    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(n, n))
+
+
+def distance_field(layout: Layout, graph: sparse.csr_matrix, goal_xy: np.ndarray
+                   ) -> DistanceField:
+    """Dijkstra from the goal cell over ``graph``."""
+    goal = int(layout.to_cell(np.asarray(goal_xy, dtype=float)))
+    dist, pred = csgraph.dijkstra(graph, directed=False, indices=goal, return_predecessors=True)
+    idx = np.arange(dist.size)
+    next_hop = np.where(pred >= 0, pred, idx)
+    return DistanceField(layout, dist, next_hop)
+
+
+def string_pull(layout: Layout, points: np.ndarray, clear: np.ndarray) -> np.ndarray:
+    """Drop waypoints while the straight segment between kept ones stays in ``clear`` cells."""
+    if len(points) <= 2:
+        return points
+    kept = [0]
+    i = 0
+    while i < len(points) - 1:
+        # farthest j visible from i (vectorised over candidates)
+        js = np.arange(i + 1, len(points))
+        ok = layout.segment_clear(np.broadcast_to(points[i], (js.size, 2)), points[js], clear,
+                                  samples=32)
+        ok[0] = True
+        j = int(js[np.flatnonzero(ok)[-1]])
+        kept.append(j)
+        i = j
+    return points[kept]
+
+
+def resample(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points every ``spacing`` metres along a polyline, ending exactly at its last point."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(s[-1])
+    if total < 1e-9:
+        return points[:1].copy()
+    n = int(np.ceil(total / spacing - 1e-9))
+    q = np.minimum(np.arange(n + 1) * spacing, total)
+    x = np.interp(q, s, points[:, 0])
+    y = np.interp(q, s, points[:, 1])
+    return np.stack([x, y], axis=1)
