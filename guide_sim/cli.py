@@ -74,6 +74,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _csv(text: str) -> list[str]:
+    return [t for t in (x.strip() for x in text.split(",")) if t]
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from guide_sim.experiment import ExperimentConfig, run_experiment
+
+    config = ExperimentConfig(
+        scenes=tuple(_csv(args.scenes)), planners=tuple(_csv(args.planners)),
+        trials=args.trials, workers=args.workers, visitor=args.visitor, out=args.out,
+        kinematic=args.kinematic, progress=not args.no_progress,
+    )
+    run_experiment(config)
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from guide_sim.report import write_report
+
+    for path in write_report(args.dir):
+        print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="guide-sim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -90,6 +114,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", default=None, metavar="F.png")
     p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("experiment", help="the paper's study: scenes x trials x planners")
+    p.add_argument("--scenes", default="scene1,scene2,scene3")
+    p.add_argument("--planners", default="mcts,apf")
+    p.add_argument("--trials", type=int, default=50)
+    p.add_argument("--workers", type=int, default=None, help="default: number of cores")
+    p.add_argument("--visitor", default="model", help="model or mismatched")
+    p.add_argument("--out", default="runs/study")
+    p.add_argument("--kinematic", action="store_true", help="planner-level trials, no physics")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=cmd_experiment)
+
+    p = sub.add_parser("report", help="regenerate tables and figures from DIR/trials.jsonl")
+    p.add_argument("dir")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="performance figures (DESIGN section 7)")
     p.add_argument("--only", default=None,

@@ -154,11 +154,12 @@ class GestureSolver:
         self._lo = np.full(model.nq, -np.inf)
         self._hi = np.full(model.nq, np.inf)
         for j in range(model.njnt):
-            if model.jnt_limited[j] and model.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE,
-                                                               mujoco.mjtJoint.mjJNT_SLIDE):
+            # int(): numpy ints never compare equal to MuJoCo 4's enum members
+            if model.jnt_limited[j] and int(model.jnt_type[j]) in (
+                    int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
                 a = model.jnt_qposadr[j]
-                self._lo[a] = model.jnt_range[j, 0] + p.limit_margin
-                self._hi[a] = model.jnt_range[j, 1] - p.limit_margin
+                self._lo[a] = model.jnt_range[j, 0] + p.limit_margin + 1e-6
+                self._hi[a] = model.jnt_range[j, 1] - p.limit_margin - 1e-6
         self._base_body = self.robot.base_body
         self._head_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.HEAD_BODY)
         self._head_range = np.array([model.joint(n).range for n in names.HEAD_JOINTS])

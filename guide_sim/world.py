@@ -268,7 +268,7 @@ def _robot_home_qpos() -> dict[str, float]:
     out: dict[str, float] = {}
     for j in range(m.njnt):
         name = m.joint(j).name
-        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE and not name.startswith("base"):
+        if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) and not name.startswith("base"):
             out[names.ROBOT_PREFIX + name] = float(key.qpos[m.jnt_qposadr[j]])
     return out
 
