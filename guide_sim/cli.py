@@ -74,6 +74,59 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from guide_sim.scene import load_scene
+    from guide_sim.trial import run_trial_command
+
+    scene = load_scene(args.scene)
+    result = run_trial_command(scene, args.planner, args.seed, visitor=args.visitor,
+                               kinematic=args.kinematic, record=args.record,
+                               summary_path=args.summary)
+    print(result.summary.one_line())
+    return 0
+
+
+def cmd_gesture(args: argparse.Namespace) -> int:
+    from guide_sim.gestures import run_gesture
+    from guide_sim.scene import load_scene
+
+    scene = load_scene(args.scene)
+    target: str | tuple[float, ...]
+    if len(args.target) == 1:
+        target = args.target[0]
+        names = [b.name for b in scene.boards]
+        if target not in names:
+            raise GuideSimError(f"{scene.path}: --target: unknown board {target!r} "
+                                f"(boards: {', '.join(names)}; or give X Y Z)")
+    elif len(args.target) == 3:
+        try:
+            target = tuple(float(v) for v in args.target)
+        except ValueError:
+            raise GuideSimError(f"--target: expected BOARD or X Y Z, got {args.target}") from None
+    else:
+        raise GuideSimError(f"--target: expected BOARD or X Y Z, got {args.target}")
+    if args.record:
+        _check_writable(args.record, "--record")
+    out = run_gesture(scene, target, record_path=args.record)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        settle = "not settled" if out["settle_time"] is None else f"{out['settle_time']:.2f} s"
+        print(f"{out['arm']} arm: pointing error {out['pointing_error_deg']:.2f} deg, "
+              f"settled {settle}, joint-limit margin {out['joint_limit_margin_deg']:.1f} deg")
+    return 0
+
+
+def cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from guide_sim.scene import load_scene
+    from guide_sim.world import export_mjcf
+
+    scene = load_scene(args.scene)
+    _check_writable(args.output, "-o")
+    print(export_mjcf(scene, args.output))
+    return 0
+
+
 def _csv(text: str) -> list[str]:
     return [t for t in (x.strip() for x in text.split(",")) if t]
 
@@ -101,6 +154,28 @@ def cmd_report(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="guide-sim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="one closed-loop guided trial")
+    p.add_argument("scene")
+    p.add_argument("--planner", default="mcts", help="mcts, mcts-leading or apf")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--visitor", default="model", help="model or mismatched")
+    p.add_argument("--kinematic", action="store_true", help="no physics (planner level)")
+    p.add_argument("--record", default=None, metavar="F.rrd")
+    p.add_argument("--summary", default=None, metavar="F.json")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("gesture", help="point at a board or a point in physics")
+    p.add_argument("scene")
+    p.add_argument("--target", nargs="+", required=True, metavar="BOARD|X Y Z")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--record", default=None, metavar="F.rrd")
+    p.set_defaults(func=cmd_gesture)
+
+    p = sub.add_parser("export-mjcf", help="a self-contained MJCF of the scene")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.xml")
+    p.set_defaults(func=cmd_export_mjcf)
 
     p = sub.add_parser("predict", help="the human motion prediction model alone")
     p.add_argument("scene")

@@ -58,8 +58,8 @@ class TrialHooks:
     """Optional observers of a running trial (recording)."""
 
     on_tick: Callable[[Plant], None] | None = None
-    on_decision: Callable[[Plant, Command, np.ndarray], None] | None = None
-    on_close: Callable[[bool], None] | None = None
+    on_decision: Callable[[Plant, Command, np.ndarray, float], None] | None = None
+    on_utterance: Callable[[float, str], None] | None = None
 
 
 def run_trial(
@@ -97,6 +97,7 @@ def run_trial(
 
     t_log, v_log, r_log, b_log = [], [], [], []
     latencies, iterations, capped = [], [], 0
+    utterances: list[tuple[float, str]] = []
     behavior = None
     wall0 = time.perf_counter()
     tick = 0
@@ -115,6 +116,11 @@ def run_trial(
             if cmd.plan is not None:
                 iterations.append(cmd.plan.stats.iterations)
                 capped += int(cmd.plan.stats.time_capped)
+            if cmd.utterance and (behavior is None or not behavior.gestures
+                                  or not utterances or utterances[-1][1] != cmd.utterance):
+                utterances.append((plant.sim_time, cmd.utterance))
+                if hooks.on_utterance:
+                    hooks.on_utterance(plant.sim_time, cmd.utterance)
             behavior = cmd.behavior
             waypoints = _base_waypoints(guiding, plant.robot_xy(), cmd.target_xy)
             gesture = None
@@ -124,7 +130,7 @@ def run_trial(
                 gesture = GestureCommand(target, np.array([*plant.visitor_xy(), HEAD_HEIGHT]))
             plant.command_robot(waypoints, cmd.behavior.speed, gesture)
             if hooks.on_decision:
-                hooks.on_decision(plant, cmd, np.array(history))
+                hooks.on_decision(plant, cmd, np.array(history), latencies[-1])
         if phase == half:
             target = person.decide(plant.visitor_xy(), plant.robot_xy(), behavior)
             plant.command_visitor(target, float(np.linalg.norm(target - plant.visitor_xy())) / T)
@@ -155,9 +161,9 @@ def run_trial(
         collisions=plant.collisions(), sim_time=float(plant.sim_time), wall_time=wall,
         min_distance=m.min_distance, path_length=m.path_length,
         time_not_moving=m.time_not_moving,
-        extra={"time_capped_decisions": capped},
+        extra={"time_capped_decisions": capped, "utterances": len(utterances)},
     )
-    return TrialResult(summary, traj)
+    return TrialResult(summary, traj, tuple(utterances))
 
 
 def _base_waypoints(guiding: GuidingMap, robot_xy: np.ndarray, target_xy: np.ndarray

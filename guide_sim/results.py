@@ -91,5 +91,8 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class TrialResult:
+    """A trial's summary, its trajectory, and what the robot said: ((time [s], text), ...)."""
+
     summary: TrialSummary
     trajectory: Trajectory
+    utterances: tuple[tuple[float, str], ...] = ()
