@@ -61,7 +61,7 @@ class StochasticVisitor:
         self.model = HumanMotionPredictor(layout, profile.prediction)
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x715170]))
         l = self.model.params.history
-        self.history = [int(layout.to_cell(np.asarray(start_xy, float)))] * (l + 1)
+        self.history = [int(self.model.snap(layout.to_cell(np.asarray(start_xy, float))))] * (l + 1)
 
     @property
     def step_duration(self) -> float:
@@ -70,9 +70,7 @@ class StochasticVisitor:
     def decide(self, visitor_xy: np.ndarray, robot_xy: np.ndarray | None,
                behavior: Behavior | None) -> np.ndarray:
         """Next target position [m] (a cell centre) from the measured position."""
-        cur = int(self.layout.to_cell(np.asarray(visitor_xy, float)))
-        if not self.layout.free_human.reshape(-1)[cur]:
-            cur = self.history[-1]  # pushed into an inflated margin: decide from the last cell
+        cur = int(self.model.snap(self.layout.to_cell(np.asarray(visitor_xy, float))))
         self.history = self.history[1:] + [cur]
         h = self.history
         if behavior is None or robot_xy is None:

@@ -24,10 +24,10 @@ class Behavior:
     gestures: bool
 
 
-LEADING = Behavior("leading", legibility_gain=2.0, sample_radius=2.0, speed=1.5, gestures=False)
+LEADING = Behavior("leading", legibility_gain=2.0, sample_radius=3.0, speed=1.5, gestures=False)
 """Leading guide: navigation only, ahead of the visitor (xi = 2, paper section IV-A)."""
 
-POINTING = Behavior("pointing", legibility_gain=4.0, sample_radius=1.5, speed=0.6, gestures=True)
+POINTING = Behavior("pointing", legibility_gain=4.0, sample_radius=2.2, speed=0.6, gestures=True)
 """Pointing guide: speech and an arm gesture, closer to the visitor (xi = 4)."""
 
 BEHAVIORS: dict[str, Behavior] = {b.name: b for b in (LEADING, POINTING)}

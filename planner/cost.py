@@ -40,7 +40,7 @@ class CostParams:
     w_aff: float = 1.0
     C_0: float = 10.0
     avoid_weight: float = 50.0
-    avoid_margin: float = 0.6
+    avoid_margin: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,16 @@
-"""Monte Carlo Tree Search over an abstract model (section III-A, mctx-style: model passed in).
+"""Open-loop Monte Carlo Tree Search over action sequences (section III-A; mctx-style API).
 
-Selection scores children by ``-mean(C) + c * sqrt(ln N / n_i)`` and visits unvisited children
-first (the first one, as the paper says). Expansion asks the model for all children of a
-node at once. Simulation asks the model for batched random rollouts from many leaves in one
-call; the leaves of a batch are picked one after another with *virtual visits* (a pending
-visit counts in n_i and N), so one batch spreads over distinct unvisited children. Backup adds
-each simulation's cumulative cost (tree part + rollout part) to every node on its path.
+The visitor is stochastic, so a tree node is an *action sequence* from the root and every
+simulation re-samples the visitor along it: a node's mean cost estimates the expected C_final
+of its sequence, not the luck of one sampled visitor state.
+
+Selection scores children by ``-mean(C) + c * sqrt(ln N / n_i)`` and takes the first unvisited
+child outright (as the paper says). A leaf is expanded with all its actions at once. The
+leaves of a batch are picked one after another with *virtual visits* (a pending visit counts
+in n_i and N), so one batch spreads over distinct unvisited children; the model then
+simulates all of them in one vectorised call: their tree actions first, a random rollout after,
+until arrival or the depth limit. Backup adds each simulation's cumulative cost to every node
+on its path.
 
 The search is anytime: it stops at the iteration budget or the time budget, whichever comes
 first. With the iteration budget binding, a seed fixes the result.
@@ -15,55 +20,35 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Hashable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Child:
-    """One child proposed by the model's expansion.
-
-    Attributes:
-        action: What leads to it (returned in plans).
-        state: Model state of the child.
-        step_cost: Cost incurred by the step parent -> child.
-        terminal: No further steps (arrived).
-    """
-
-    action: Hashable
-    state: Any
-    step_cost: float
-    terminal: bool
-
-
 class SearchModel(Protocol):
-    """What MCTS needs to know about the problem."""
+    """What the search needs to know about the problem."""
 
-    def expand(self, state: Any, depth: int, rng: np.random.Generator) -> Sequence[Child]:
-        """All children of ``state`` at tree depth ``depth``."""
+    n_actions: int
+    """Actions 0 .. n_actions - 1 exist below the root."""
 
-    def rollout(
-        self, states: Sequence[Any], depths: np.ndarray, max_depth: int, rng: np.random.Generator
-    ) -> np.ndarray:
-        """Cost-to-go (len(states),) of one random rollout from each state, to ``max_depth``."""
+    def root_actions(self) -> Sequence[int]:
+        """The actions usable at the root."""
 
-    def leaf_cost(self, state: Any, depth: int) -> float:
-        """Cost-to-go of a non-terminal node at ``max_depth`` (0 if none is modelled)."""
+    def simulate(self, paths: Sequence[tuple[int, ...]], max_depth: int,
+                 rng: np.random.Generator) -> np.ndarray:
+        """Cumulative cost (len(paths),) of one simulation per path: the path's actions, then a
+        random rollout, until the task ends or ``max_depth`` steps."""
 
 
 class Node:
-    """A search-tree node; ``total`` sums the cumulative costs of simulations through it."""
+    """A node = the action sequence from the root; ``total`` sums simulation costs through it."""
 
-    __slots__ = ("action", "children", "cost_so_far", "depth", "n", "parent", "state",
-                 "terminal", "total", "virtual")
+    __slots__ = ("action", "children", "depth", "n", "parent", "total", "virtual")
 
-    def __init__(self, state: Any, *, parent: Node | None = None, action: Hashable = None,
-                 depth: int = 0, cost_so_far: float = 0.0, terminal: bool = False) -> None:
-        self.state, self.parent, self.action = state, parent, action
-        self.depth, self.cost_so_far, self.terminal = depth, cost_so_far, terminal
+    def __init__(self, action: int = -1, parent: Node | None = None, depth: int = 0) -> None:
+        self.action, self.parent, self.depth = action, parent, depth
         self.children: list[Node] | None = None
         self.n = 0
         self.virtual = 0
@@ -72,6 +57,15 @@ class Node:
     @property
     def mean_cost(self) -> float:
         return self.total / self.n if self.n else math.nan
+
+    def path(self) -> tuple[int, ...]:
+        """Actions from the root down to this node."""
+        acts = []
+        node: Node | None = self
+        while node is not None and node.parent is not None:
+            acts.append(node.action)
+            node = node.parent
+        return tuple(reversed(acts))
 
 
 @dataclass(frozen=True)
@@ -92,18 +86,25 @@ class SearchStats:
 
 
 def select_child(node: Node, c: float) -> Node:
-    """UCB choice; the first unvisited child (counting pending visits) wins outright."""
+    """UCB choice; the first unvisited child (counting pending visits) wins outright.
+
+    Mean costs enter the score min-max normalised over the siblings (as mctx's
+    ``qtransform_by_min_max``), so that c = 1 balances exploration against costs of any scale
+    (C_final runs into the tens here: C_0 = 10 per step in an avoid area).
+    """
     assert node.children
-    N = node.n + node.virtual
+    log_n = math.log(max(node.n + node.virtual, 1))
     fallback = node.mean_cost if node.n else 0.0
-    best, best_score = node.children[0], -math.inf
-    log_n = math.log(max(N, 1))
+    means = []
     for ch in node.children:
-        n_i = ch.n + ch.virtual
-        if n_i == 0:
+        if ch.n + ch.virtual == 0:
             return ch
-        mean = ch.total / ch.n if ch.n else fallback
-        score = -mean + c * math.sqrt(log_n / n_i)
+        means.append(ch.total / ch.n if ch.n else fallback)
+    lo, hi = min(means), max(means)
+    span = hi - lo if hi > lo else 1.0
+    best, best_score = node.children[0], -math.inf
+    for ch, mean in zip(node.children, means, strict=True):
+        score = -(mean - lo) / span + c * math.sqrt(log_n / (ch.n + ch.virtual))
         if score > best_score:
             best, best_score = ch, score
     return best
@@ -111,7 +112,6 @@ def select_child(node: Node, c: float) -> Node:
 
 def search(
     model: SearchModel,
-    root_state: Any,
     *,
     rng: np.random.Generator,
     iterations: int,
@@ -120,62 +120,45 @@ def search(
     c: float = 1.0,
     batch: int = 16,
 ) -> tuple[Node, SearchStats]:
-    """Run MCTS from ``root_state``; return the root (with its tree) and stats."""
+    """Run MCTS; return the root (with its tree) and stats."""
     start = time.perf_counter()
-    root = Node(root_state)
+    root = Node()
+    root.children = [Node(a, root, 1) for a in model.root_actions()]
     done, deepest, capped = 0, 0, False
+    if not root.children:
+        return root, SearchStats(0, 0, 0.0, False)
     while done < iterations:
         if time_budget is not None and time.perf_counter() - start >= time_budget:
             capped = True
             break
-        leaves: list[Node] = []
-        finished: list[tuple[Node, float]] = []
+        leaves = []
         for _ in range(min(batch, iterations - done)):
-            leaf = _descend(model, root, c, max_depth, rng)
+            leaf = _descend(model, root, c, max_depth)
             deepest = max(deepest, leaf.depth)
-            _add_virtual(leaf, +1)
-            if leaf.terminal:
-                finished.append((leaf, leaf.cost_so_far))
-            elif leaf.depth >= max_depth:
-                finished.append((leaf, leaf.cost_so_far + model.leaf_cost(leaf.state,
-                                                                          leaf.depth)))
-            else:
-                leaves.append(leaf)
-        if leaves:
-            depths = np.array([lf.depth for lf in leaves])
-            togo = model.rollout([lf.state for lf in leaves], depths, max_depth, rng)
-            finished += [(lf, lf.cost_so_far + float(t)) for lf, t in zip(leaves, togo,
-                                                                           strict=True)]
-        for leaf, total in finished:
-            _add_virtual(leaf, -1)
-            _backup(leaf, total)
-        done += len(finished)
+            _add(leaf, virtual=+1)
+            leaves.append(leaf)
+        costs = model.simulate([lf.path() for lf in leaves], max_depth, rng)
+        for leaf, cost in zip(leaves, costs, strict=True):
+            _add(leaf, virtual=-1)
+            _backup(leaf, float(cost))
+        done += len(leaves)
     return root, SearchStats(done, deepest, time.perf_counter() - start, capped)
 
 
-def _descend(model: SearchModel, root: Node, c: float, max_depth: int,
-             rng: np.random.Generator) -> Node:
-    node = root
-    while True:
-        if node.terminal or node.depth >= max_depth:
-            return node
+def _descend(model: SearchModel, root: Node, c: float, max_depth: int) -> Node:
+    node = select_child(root, c)
+    while node.depth < max_depth:
         if node.children is None:
-            if node is not root and node.n + node.virtual == 0:
+            if node.n + node.virtual == 0:
                 return node  # a fresh leaf: simulate from it
-            node.children = [
-                Node(ch.state, parent=node, action=ch.action, depth=node.depth + 1,
-                     cost_so_far=node.cost_so_far + ch.step_cost, terminal=ch.terminal)
-                for ch in model.expand(node.state, node.depth, rng)
-            ]
-            if not node.children:
-                node.terminal = True
-                return node
+            node.children = [Node(a, node, node.depth + 1) for a in range(model.n_actions)]
         node = select_child(node, c)
+    return node
 
 
-def _add_virtual(node: Node | None, k: int) -> None:
+def _add(node: Node | None, *, virtual: int) -> None:
     while node is not None:
-        node.virtual += k
+        node.virtual += virtual
         node = node.parent
 
 
@@ -188,9 +171,7 @@ def _backup(node: Node | None, total: float) -> None:
 
 def best_child(node: Node) -> Node | None:
     """Most visited child; ties go to the lower mean cost."""
-    if not node.children:
-        return None
-    visited = [ch for ch in node.children if ch.n > 0]
+    visited = [ch for ch in node.children or () if ch.n > 0]
     if not visited:
         return None
     return min(visited, key=lambda ch: (-ch.n, ch.mean_cost))

@@ -1,12 +1,15 @@
 """The multi-behavior guide: MCTS over (behavior, robot position) with the prediction model.
 
-Node state = visitor history cells + robot position; an action = (behavior, candidate position
-on the behavior's sample arc). Children come from the sample area (Fig. 3) around the node's
-visitor, symmetric about visitor -> guiding destination, which we take as the point about
-2.4 m further along the target human path (the straight line to the board would put the
-robot inside the very area the visitor must avoid). The robot moves towards the candidate at
-the behavior's speed for one step; the visitor's next cell is drawn from the prediction model
-under that behavior and robot position. Costs are the paper's C_final (planner/cost.py).
+An action is (behavior, offset on the behavior's sample arc): the arc (Fig. 3) lies around the
+visitor's current position, symmetric about visitor -> guiding destination, which we take as
+the point about 2.4 m further along the target human path (the straight line to the board
+would put the robot inside the very area the visitor must avoid). In a simulation the robot
+moves towards the action's arc position at the behavior's speed for one step (it holds its
+position if that point is unusable: in an obstacle, outside the hall, or out of the visitor's
+sight) and the visitor's next cell is drawn from the prediction model under that behavior and
+robot position. Costs are the paper's C_final (planner/cost.py); simulations run until the
+visitor arrives or the depth limit, where the target-path steps still to go are charged as
+time cost (without it, dawdling would look cheap because the penalties fall past the horizon).
 """
 
 from __future__ import annotations
@@ -20,9 +23,8 @@ from planner.behaviors import LEADING, POINTING, Behavior
 from planner.cost import CostParams, GuidingMap, TargetPath, step_cost
 from planner.guide import Command, Observation
 from planner.layout import Layout
-from planner.mcts import Child, SearchStats, best_child, principal_variation, search
+from planner.mcts import SearchStats, best_child, principal_variation, search
 from planner.prediction import HumanMotionPredictor, PredictionParams
-from planner.sample_area import arc_positions
 
 
 @dataclass(frozen=True)
@@ -33,28 +35,22 @@ class MCTSParams:
         c: Exploration constant of the UCB score (paper: 1).
         iterations: Default iteration budget per decision (a seed fixes the result).
         time_budget: Cap [s] per decision; hitting it is reported in the stats.
-        max_depth: Steps of t_per_step searched (tree + rollout).
-        batch: Leaves simulated per batched rollout call.
+        max_depth: Steps of t_per_step simulated (tree + rollout).
+        batch: Leaves simulated per vectorised call.
         arrival_radius: Visitor within this of the view point has arrived [m].
         behaviors: The behaviors the search chooses among.
+        display_samples: Simulations averaged for the displayed best sequence.
     """
 
     c: float = 1.0
     iterations: int = 300
-    time_budget: float = 0.25
-    max_depth: int = 14
+    time_budget: float = 1.0
+    max_depth: int = 20
     batch: int = 32
     arrival_radius: float = 0.8
     behaviors: tuple[Behavior, ...] = (LEADING, POINTING)
     cost: CostParams = field(default_factory=CostParams)
-
-
-@dataclass(frozen=True, slots=True)
-class NodeState:
-    """Visitor history cells (oldest first, l + 1) and robot position [m]."""
-
-    cells: tuple[int, ...]
-    robot_xy: tuple[float, float]
+    display_samples: int = 16
 
 
 @dataclass(frozen=True)
@@ -63,10 +59,10 @@ class Plan:
 
     Attributes:
         behavior: First behavior.
-        robot_xy: (2,) first robot target (the chosen candidate position) [m].
+        robot_xy: (2,) first robot target (the chosen arc position) [m].
         behaviors: Names along the best sequence.
-        robot_path: (d, 2) robot positions along the best sequence [m].
-        visitor_path: (d, 2) predicted visitor positions along it [m].
+        robot_path: (d, 2) mean simulated robot positions along the best sequence [m].
+        visitor_path: (d, 2) mean predicted visitor positions along it [m].
         expected_cost: Mean C_final of simulations through the first action.
         target: The target human path the costs were measured against.
         stats: Iterations, depth, wall time, whether the time cap was hit.
@@ -83,11 +79,38 @@ class Plan:
 
 
 class GuideSearchModel:
-    """The SearchModel of one decision: fixed target path, shared predictor and fields."""
+    """The SearchModel of one decision: root state, target path, shared predictor and fields."""
 
-    def __init__(self, planner: MCTSPlanner, target: TargetPath) -> None:
+    def __init__(self, planner: MCTSPlanner, cells: tuple[int, ...], robot_xy: np.ndarray,
+                 target: TargetPath) -> None:
         self.p = planner
+        self.cells = np.array(cells)
+        self.robot_xy = np.asarray(robot_xy, float)
         self.target = target
+        self.n_offsets = planner.offsets.size
+        self.n_actions = len(planner.params.behaviors) * self.n_offsets
+
+    def action_targets(self, cells: np.ndarray, actions: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Arc positions (B, 2) of actions (B,) for visitors in cells (B,), and usability."""
+        p = self.p
+        b, j = np.divmod(actions, self.n_offsets)
+        v = p.centers[cells]
+        toward = self._toward(cells)
+        axis = np.arctan2(toward[:, 1] - v[:, 1], toward[:, 0] - v[:, 0]) + p.offsets[j]
+        pos = v + p.radius[b, None] * np.stack([np.cos(axis), np.sin(axis)], axis=1)
+        ok = p.layout.inside_hall(pos) & p.layout.lookup(p.layout.free_robot, pos)
+        ok &= p.layout.line_of_sight(v, pos)
+        return pos, ok
+
+    def root_actions(self) -> list[int]:
+        acts = np.arange(self.n_actions)
+        _, ok = self.action_targets(np.full(self.n_actions, self.cells[-1]), acts)
+        usable = acts[ok]
+        if usable.size:
+            return [int(a) for a in usable]
+        # Nothing usable around the visitor: each behavior's first action, holding position.
+        return [int(b * self.n_offsets) for b in range(len(self.p.params.behaviors))]
 
     def _toward(self, cells: np.ndarray) -> np.ndarray:
         c = self.p.centers
@@ -97,97 +120,60 @@ class GuideSearchModel:
         same = np.linalg.norm(t - v, axis=-1) < 1e-6
         return np.where(same[..., None], v + [1.0, 0.0], t)
 
-    def _arrived(self, cells: np.ndarray) -> np.ndarray:
-        d = np.linalg.norm(self.p.centers[cells] - self.p.layout.destination_xy, axis=-1)
-        return d <= self.p.params.arrival_radius
-
-    def _step_cost(self, i: np.ndarray, cells: np.ndarray) -> np.ndarray:
-        return step_cost(i, self.p.centers[cells], self.p.avoid[cells], self.target,
-                         self.p.t_step, self.p.params.cost)
-
-    def leaf_cost(self, state: NodeState, depth: int) -> float:
-        return float(self._terminal_time(np.array([state.cells[-1]]), depth)[0])
-
-    def _terminal_time(self, cells: np.ndarray, depth: int | np.ndarray) -> np.ndarray:
-        """Time cost of the steps still needed past ``depth`` (rollouts stop at max depth)."""
+    def _terminal_time(self, cells: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """Time cost of the target-path steps still needed past ``depth``."""
         steps = np.ceil(self.p.guiding.steps_to_go[cells] / self.p.spacing)
         n_g = self.target.n_g
-        extra = np.maximum(depth + steps - n_g, 0) - np.maximum(np.asarray(depth) - n_g, 0)
+        extra = np.maximum(depth + steps - n_g, 0) - np.maximum(depth - n_g, 0)
         return self.p.params.cost.w_t * self.p.t_step * extra
 
-    def expand(self, state: NodeState, depth: int, rng: np.random.Generator) -> list[Child]:
-        p = self.p
-        cur = state.cells[-1]
-        v = p.centers[cur]
-        toward = self._toward(np.array([cur]))[0]
-        robot = np.asarray(state.robot_xy)
-        # All behaviors' arcs at once: (n_behaviors * n_offsets, 2).
-        pos = (arc_positions(v, toward, 1.0, p.offsets)[None] - v) * p.radius[:, None, None] + v
-        pos = pos.reshape(-1, 2)
-        ok = p.layout.inside_hall(pos) & p.layout.lookup(p.layout.free_robot, pos)
-        ok &= p.layout.line_of_sight(np.broadcast_to(v, pos.shape), pos)
-        ok = ok.reshape(len(p.params.behaviors), -1)
-        b_idx, o_idx = np.nonzero(ok)
-        cands = pos.reshape(ok.shape + (2,))[b_idx, o_idx]
-        missing = np.flatnonzero(~ok.any(axis=1))  # no usable position: hold the current one
-        if missing.size:
-            b_idx = np.concatenate([b_idx, missing])
-            cands = np.vstack([cands, np.repeat(robot[None], missing.size, axis=0)])
-        reached = move_toward(robot, cands, p.speed[b_idx])
-        n = b_idx.size
-        l = p.predictor.params.history
-        nxt = p.predictor.step(rng, np.full(n, cur), np.full(n, state.cells[-1 - l]),
-                               np.full(n, state.cells[-2]), reached, p.xi[b_idx],
-                               p.radius[b_idx])
-        costs = self._step_cost(np.full(n, depth + 1), nxt)
-        arrived = self._arrived(nxt)
-        names = [b.name for b in p.params.behaviors]
-        head = state.cells[1:]
-        return [
-            Child((names[b_idx[k]], (float(cands[k, 0]), float(cands[k, 1]))),
-                  NodeState(head + (int(nxt[k]),),
-                            (float(reached[k, 0]), float(reached[k, 1]))),
-                  float(costs[k]), bool(arrived[k]))
-            for k in range(n)
-        ]
+    def simulate(self, paths: list[tuple[int, ...]], max_depth: int, rng: np.random.Generator,
+                 *, trace: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised simulations: each path's actions, then random ones, to arrival or depth.
 
-    def rollout(self, states: list[NodeState], depths: np.ndarray, max_depth: int,
-                rng: np.random.Generator) -> np.ndarray:
-        """Random rollouts: random behavior and arc position each step, visitor sampled."""
+        With ``trace``, also returns the robot and visitor positions (B, max_depth, 2) per
+        step (NaN after arrival).
+        """
         p = self.p
-        B = len(states)
-        hist = np.array([s.cells for s in states])  # (B, l + 1)
-        robot = np.array([s.robot_xy for s in states], dtype=float)
-        depth = depths.astype(int).copy()
+        B = len(paths)
+        # Rollout policy: a random behavior at the centre of its arc (along the target path).
+        centre = self.n_offsets // 2
+        acts = rng.integers(len(p.params.behaviors), size=(B, max_depth)) * self.n_offsets + centre
+        for k, path in enumerate(paths):
+            acts[k, :len(path)] = path
+        hist = np.repeat(self.cells[None], B, axis=0)  # (B, l + 1), oldest first
+        robot = np.repeat(self.robot_xy[None], B, axis=0)
         cost = np.zeros(B)
-        active = depth < max_depth
-        nb = len(p.params.behaviors)
-        radius, xi, speed = p.radius, p.xi, p.speed
-        while active.any():
+        active = np.ones(B, dtype=bool)
+        if trace:
+            robot_tr = np.full((B, max_depth, 2), np.nan)
+            visitor_tr = np.full((B, max_depth, 2), np.nan)
+        for i in range(max_depth):
             idx = np.flatnonzero(active)
+            if not idx.size:
+                break
             h = hist[idx]
-            cur = h[:, -1]
-            v = p.centers[cur]
-            toward = self._toward(cur)
-            b = rng.integers(nb, size=idx.size)
-            j = rng.integers(p.offsets.size, size=idx.size)
-            axis = np.arctan2(toward[:, 1] - v[:, 1], toward[:, 0] - v[:, 0]) + p.offsets[j]
-            cand = v + radius[b, None] * np.stack([np.cos(axis), np.sin(axis)], axis=1)
-            ok = p.layout.inside_hall(cand) & p.layout.lookup(p.layout.free_robot, cand)
+            a = acts[idx, i]
+            b = a // self.n_offsets
+            cand, ok = self.action_targets(h[:, -1], a)
             cand = np.where(ok[:, None], cand, robot[idx])
-            r_new = move_toward(robot[idx], cand, speed[b])
-            nxt = p.predictor.step(rng, cur, h[:, 0], h[:, -2], r_new, xi[b], radius[b])
-            d = depth[idx] + 1
-            cost[idx] += self._step_cost(d, nxt)
+            r_new = move_toward(robot[idx], cand, p.speed[b])
+            nxt = p.predictor.step(rng, h[:, -1], h[:, 0], h[:, -2], r_new, p.xi[b], p.radius[b])
+            cost[idx] += step_cost(i + 1, p.centers[nxt], p.avoid[nxt], self.target, p.t_step,
+                                   p.params.cost)
             hist[idx] = np.concatenate([h[:, 1:], nxt[:, None]], axis=1)
             robot[idx] = r_new
-            depth[idx] = d
-            arrived = self._arrived(nxt)
-            still = ~arrived & (d < max_depth)
-            stop = idx[~arrived & ~still]
-            if stop.size:
-                cost[stop] += self._terminal_time(hist[stop, -1], depth[stop])
-            active[idx] = still
+            if trace:
+                robot_tr[idx, i] = r_new
+                visitor_tr[idx, i] = p.centers[nxt]
+            arrived = np.linalg.norm(p.centers[nxt] - p.layout.destination_xy, axis=1) <= \
+                p.params.arrival_radius
+            active[idx[arrived]] = False
+        late = np.flatnonzero(active)
+        if late.size:
+            cost[late] += self._terminal_time(hist[late, -1], np.full(late.size, max_depth))
+        if trace:
+            return cost, robot_tr, visitor_tr
         return cost
 
 
@@ -217,7 +203,7 @@ class MCTSPlanner:
         self.guiding = GuidingMap(layout, self.params.cost)
         self.centers = layout.flat_centers()
         self.avoid = layout.avoid.reshape(-1)
-        self.offsets = self.predictor.params.area.offsets
+        self.offsets = self.predictor.params.area.offsets  # arc offsets [rad]
         self.t_step = self.predictor.params.motion.t_per_step
         self.spacing = self.predictor.params.motion.nominal_speed * self.t_step
         behaviors = self.params.behaviors
@@ -239,27 +225,35 @@ class MCTSPlanner:
         l = self.predictor.params.history
         if len(history) < l + 1:
             history = np.vstack([np.repeat(history[:1], l + 1 - len(history), axis=0), history])
-        cells = tuple(int(c) for c in self.layout.to_cell(history[-(l + 1):]))
+        cells = tuple(int(c) for c in self.predictor.snap(self.layout.to_cell(history[-(l + 1):])))
         target = self.guiding.target_path(history[-1], self.spacing)
-        model = GuideSearchModel(self, target)
-        root_state = NodeState(cells, (float(robot_xy[0]), float(robot_xy[1])))
+        model = GuideSearchModel(self, cells, robot_xy, target)
+        rng = np.random.default_rng(seed)
         root, stats = search(
-            model, root_state, rng=np.random.default_rng(seed),
+            model, rng=rng,
             iterations=iterations if iterations is not None else self.params.iterations,
             time_budget=time_budget if time_budget is not None else self.params.time_budget,
             max_depth=self.params.max_depth, c=self.params.c, batch=self.params.batch)
         first = best_child(root)
-        seq = principal_variation(root)
         if first is None:  # no simulation finished: hold position, lead
             return Plan(self.params.behaviors[0], np.asarray(robot_xy, float), (),
                         np.zeros((0, 2)), np.zeros((0, 2)), math.nan, target, stats)
-        by_name = {b.name: b for b in self.params.behaviors}
+        seq = tuple(n.action for n in principal_variation(root))
+        pos, ok = model.action_targets(np.array([cells[-1]]), np.array([first.action]))
+        behaviors = self.params.behaviors
+        n_off = model.n_offsets
+        _, robot_tr, visitor_tr = model.simulate([seq] * self.params.display_samples, len(seq),
+                                                 rng, trace=True)
+        with np.errstate(invalid="ignore"):
+            keep = ~np.isnan(visitor_tr[:, :, 0]).all(axis=0)
+            robot_path = np.nanmean(robot_tr[:, keep], axis=0)
+            visitor_path = np.nanmean(visitor_tr[:, keep], axis=0)
         return Plan(
-            behavior=by_name[first.action[0]],
-            robot_xy=np.array(first.action[1]),
-            behaviors=tuple(n.action[0] for n in seq),
-            robot_path=np.array([n.state.robot_xy for n in seq]),
-            visitor_path=self.centers[[n.state.cells[-1] for n in seq]],
+            behavior=behaviors[first.action // n_off],
+            robot_xy=pos[0] if ok[0] else np.asarray(robot_xy, float),
+            behaviors=tuple(behaviors[a // n_off].name for a in seq[:len(robot_path)]),
+            robot_path=robot_path,
+            visitor_path=visitor_path,
             expected_cost=first.mean_cost,
             target=target,
             stats=stats,

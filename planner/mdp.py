@@ -41,11 +41,11 @@ class MotionModel:
     t_per_step: float = 1.0
     speeds: tuple[float, ...] = (0.0, 0.6, 1.2)
     n_headings: int = 16
-    gamma: float = 0.9
+    gamma: float = 1.0
     alpha: float = 0.5
     occupation_cost: float = 10.0
-    time_cost: float = 24.0
-    effort_per_metre: float = 20.0
+    time_cost: float = 12.0
+    effort_per_metre: float = 10.0
     goal_radius: float = 0.5
 
     @property

@@ -17,7 +17,8 @@ Position prediction (eq. 6-7, exponent read as the Boltzmann advantage)::
     pi_g(a | s) ∝ exp(beta_a * [Q~_g(s, a) - V_g(s)] / (kappa if s' in S_f else 1))
 
 with S_f the modality-impact fan: moves whose direction is within theta_m / 2 of visitor ->
-robot. Q~ - V <= 0, so dividing by kappa > 1 makes moves into the fan likelier.
+robot. Q~ - V <= 0, so dividing by kappa > 1 makes moves into the fan likelier. Moves that
+would end within ``body_gap`` of the robot get probability 0 (its body is in the way).
 The next position is distributed as the mixture sum_g p(g) pi_g(a | s); the K-draw sampler's
 shared layer L estimates it, and its final draw is distributed exactly as the mixture.
 """
@@ -27,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
 
 from planner.behaviors import Behavior
 from planner.layout import Layout
@@ -49,6 +51,8 @@ class PredictionParams:
         w: Sub-optimality factor of eq. 6.
         samples: K, draws of the sampler.
         area: The behaviors' sample arc (used to normalise the force share).
+        body_gap: The visitor does not step to within this of the robot's centre [m] (its
+            body is in the way; ours, not the paper's).
         motion: The visitor's MDP.
     """
 
@@ -61,6 +65,7 @@ class PredictionParams:
     beta_a: float = 0.5
     w: float = 1.0
     samples: int = 64
+    body_gap: float = 0.6
     area: SampleAreaParams = field(default_factory=SampleAreaParams)
     motion: MotionModel = field(default_factory=MotionModel)
 
@@ -124,6 +129,8 @@ class HumanMotionPredictor:
             np.linalg.norm(self.actions.offset_m, axis=1, keepdims=True), 1e-12)
         self._moving = ~self.actions.standing
         self._centers = layout.flat_centers()
+        _, (iy, ix) = ndimage.distance_transform_edt(~layout.free_human, return_indices=True)
+        self._snap = (iy * layout.shape[1] + ix).reshape(-1)  # nearest free cell of each cell
         self._offsets = self.params.area.offsets
         self._dest = layout.destination
 
@@ -174,6 +181,11 @@ class HumanMotionPredictor:
         in_fan = (cos >= np.cos(self.params.theta_m / 2.0)) & self._moving & ~blocked
         divisor = np.where(in_fan, kappa[:, None], 1.0)  # (B, n_a)
         logits = self.params.beta_a * self._adv[:, cur, :].transpose(1, 0, 2) / divisor[:, None]
+        # The robot's body is in the way: no step ends within body_gap of it (standing stays).
+        nxt = self._centers[self.transitions.next_cell[cur]]  # (B, n_a, 2)
+        gap = np.sqrt(((nxt - robot_xy[:, None, :]) ** 2).sum(axis=-1))
+        logits = np.where(((gap < self.params.body_gap) & self._moving)[:, None, :], -np.inf,
+                          logits)
         logits -= logits.max(axis=2, keepdims=True)
         p = np.exp(logits)
         return p / p.sum(axis=2, keepdims=True)
@@ -185,7 +197,7 @@ class HumanMotionPredictor:
         """(robot_xy (B, 2), kappa (B,)); without a robot kappa = 1 and the fan is neutral."""
         xy = self._centers[cur]
         if robot_xy is None or xi is None or radius is None:
-            return xy + 1.0, np.ones(cur.shape[0])
+            return xy + [1e3, 0.0], np.ones(cur.shape[0])  # far away: no fan, no body
         return robot_xy, self.legibility(xy, xy - self._centers[prev], robot_xy, xi, radius)
 
     def next_action_mixture(
@@ -224,10 +236,14 @@ class HumanMotionPredictor:
 
     # ---- one visitor, full Prediction record -----------------------------------------------
 
+    def snap(self, cells: np.ndarray) -> np.ndarray:
+        """The nearest free cell of each cell (a body pushed into an obstacle's margin)."""
+        return self._snap[cells]
+
     def history_cells(self, history_xy: np.ndarray) -> tuple[int, int, int]:
         """(current, l steps ago, one step ago) cells from a history (n >= 1, 2), oldest first."""
         h = np.asarray(history_xy, dtype=float).reshape(-1, 2)
-        cells = self.layout.to_cell(h)
+        cells = self.snap(self.layout.to_cell(h))
         l = self.params.history
         return int(cells[-1]), int(cells[max(0, len(h) - 1 - l)]), int(cells[max(0, len(h) - 2)])
 

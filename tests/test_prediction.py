@@ -61,7 +61,7 @@ def _fan_mass(predictor, pr, visitor, robot, theta_m):
 def test_pointing_puts_more_mass_in_the_modality_fan_than_leading(predictor1):
     visitor = (2.1, 6.1)
     history = np.array([visitor] * 3)
-    robot = (2.1 + 1.5 * np.cos(1.2), 6.1 + 1.5 * np.sin(1.2))  # up and to the right
+    robot = (2.1 + 2.5 * np.cos(1.0), 6.1 + 2.5 * np.sin(1.0))  # up and to the right
     theta_m = predictor1.params.theta_m
     lead = _fan_mass(predictor1, _goal_p(predictor1, Guidance(LEADING, robot), history),
                      visitor, robot, theta_m)

@@ -50,7 +50,7 @@ REFUSALS = [
     ("unknown destination", GOOD.replace('destination = "C"', 'destination = "Z"'),
      "task.destination", "unknown board"),
     ("polygon too small", GOOD.replace(
-        'shape = "box"\ncenter = [8.5, 6.0]\nsize = [2.6, 5.0]',
+        'shape = "box"\ncenter = [8.5, 7.2]\nsize = [2.6, 4.4]',
         'shape = "polygon"\npoints = [[1.0, 1.0], [2.0, 2.0]]'),
      "avoid[0].points", "at least 3 points"),
     ("non-positive size", GOOD.replace("size = [2.4, 0.8]", "size = [2.4, 0.0]"),
