@@ -2,7 +2,7 @@
 
 Physics runs at the model's timestep; ``advance`` is one control period (~50 Hz). The base
 follows its waypoints with the velocity servos (yielding to the visitor), faces its direction
-of travel while leading and the visitor while pointing; a gesture is solved by mink IK and
+of travel while leading and, while pointing, between the visitor and the gesture's target; a gesture is solved by mink IK and
 re-solved whenever the base has moved since, then executed by the arm's position servos
 (targets ramped at a human pace); the other arm, and both while leading, go to rest. The
 visitor's body is driven to its target cell by its own velocity servos.
@@ -29,6 +29,8 @@ RESOLVE_TURN = math.radians(1.0)
 """... or turned this much since the last solve [rad]."""
 JOINT_SPEED = 2.0
 """Arm and head servo-target ramp [rad/s]."""
+SIDE_HYSTERESIS = 0.4
+"""The pointing arm changes sides only once the target is this far [m] across the midline."""
 YAW_GAIN, YAW_RATE = 3.0, 1.5
 """Base heading P gain [1/s] and yaw-rate limit [rad/s]."""
 
@@ -92,7 +94,7 @@ class MujocoPlant:
                       gesture: GestureCommand | None) -> None:
         self._follower.set(waypoints, speed)
         self._gesture = gesture
-        self._solved_at = None
+        self._solved_at = None  # re-solve for the new target
         if gesture is None:
             self._pointing_arm = None
             self._arm_goal = {s: self.solver.rest_pose(s) for s in ("left", "right")}
@@ -100,6 +102,14 @@ class MujocoPlant:
     def command_visitor(self, target_xy: np.ndarray, speed: float) -> None:
         self._visitor_target = np.asarray(target_xy, float).copy()
         self._visitor_speed = float(speed)
+
+    def _arm_for(self, target: np.ndarray) -> str:
+        """The arm on the target's side; the current arm keeps pointing near the midline."""
+        x, y, yaw = self.robot.base_pose(self.data)
+        lateral = -math.sin(yaw) * (target[0] - x) + math.cos(yaw) * (target[1] - y)
+        if self._pointing_arm is not None and abs(lateral) < SIDE_HYSTERESIS:
+            return self._pointing_arm
+        return "left" if lateral >= 0.0 else "right"
 
     def _update_gesture(self) -> None:
         if self._gesture is None:
@@ -110,11 +120,29 @@ class MujocoPlant:
             if math.hypot(x - x0, y - y0) < RESOLVE_MOVE and abs(wrap_angle(yaw - yaw0)) < \
                     RESOLVE_TURN:
                 return
-        g = self.solver.solve_pointing(self.data.qpos, self._gesture.target_xyz)
-        other = "right" if g.arm == "left" else "left"
-        self._pointing_arm = g.arm
-        self._arm_goal = {g.arm: g.q_arm, other: self.solver.rest_pose(other)}
+        target = self._gesture.target_xyz
+        side = self._arm_for(target)
+        q = self.data.qpos.copy()
+        if side == self._pointing_arm:  # warm start from the pose being executed
+            q[self.robot.arm_qpos_adr(side)] = self._arm_goal[side]
+        g = self.solver.solve_pointing(q, target, side=side)
+        other = "right" if side == "left" else "left"
+        self._pointing_arm = side
+        self._arm_goal = {side: g.q_arm, other: self.solver.rest_pose(other)}
         self._solved_at = (x, y, yaw)
+
+    def _pointing_yaw(self, robot_xy: np.ndarray, visitor_xy: np.ndarray) -> float:
+        """Face between the visitor and the gesture's target: the head can look at one while an
+        arm points at the other (facing the visitor would put the target behind the robot)."""
+        assert self._gesture is not None
+        to_v = visitor_xy - robot_xy
+        to_t = self._gesture.target_xyz[:2] - robot_xy
+        u = to_v / max(float(np.linalg.norm(to_v)), 1e-9)
+        w = to_t / max(float(np.linalg.norm(to_t)), 1e-9)
+        mid = u + w
+        if float(np.linalg.norm(mid)) < 1e-3:
+            mid = np.array([-w[1], w[0]])
+        return math.atan2(mid[1], mid[0])
 
     def advance(self) -> None:
         d, r = self.data, self.robot
@@ -122,8 +150,7 @@ class MujocoPlant:
         v = self._follower.velocity(robot_xy, visitor_xy, self.control_dt)
         yaw = r.base_pose(d)[2]
         if self._gesture is not None:
-            to = visitor_xy - robot_xy
-            self._yaw_goal = math.atan2(to[1], to[0])
+            self._yaw_goal = self._pointing_yaw(robot_xy, visitor_xy)
         elif float(np.hypot(*v)) > 0.2:
             self._yaw_goal = math.atan2(v[1], v[0])
         wz = float(np.clip(YAW_GAIN * wrap_angle(self._yaw_goal - yaw), -YAW_RATE, YAW_RATE))

@@ -49,9 +49,11 @@ class TargetPath:
 
     Attributes:
         points: (n_g + 1, 2) [m]; points[0] is the visitor now, points[-1] the view point.
+        corners: (m, 2) [m] the smoothed path the points are resampled from (its turns).
     """
 
     points: np.ndarray
+    corners: np.ndarray | None = None
 
     @property
     def n_g(self) -> int:
@@ -122,7 +124,7 @@ class GuidingMap:
         """Target human path from the visitor, resampled every ``spacing`` m."""
         pts = self.human_field.path_from(visitor_xy, self.layout.destination_xy,
                                          self._clear_human)
-        return TargetPath(resample(pts, spacing))
+        return TargetPath(resample(pts, spacing), pts)
 
     def robot_path(self, robot_xy: np.ndarray, goal_xy: np.ndarray | None = None) -> np.ndarray:
         """Smoothed robot waypoints (n, 2) to ``goal_xy`` (default: the destination)."""

@@ -127,10 +127,13 @@ def search(
     done, deepest, capped = 0, 0, False
     if not root.children:
         return root, SearchStats(0, 0, 0.0, False)
+    last_batch = 0.0
     while done < iterations:
-        if time_budget is not None and time.perf_counter() - start >= time_budget:
+        # Stop before a batch that would overrun the time budget (estimated by the last one).
+        if time_budget is not None and time.perf_counter() - start + last_batch >= time_budget:
             capped = True
             break
+        batch_start = time.perf_counter()
         leaves = []
         for _ in range(min(batch, iterations - done)):
             leaf = _descend(model, root, c, max_depth)
@@ -142,6 +145,7 @@ def search(
             _add(leaf, virtual=-1)
             _backup(leaf, float(cost))
         done += len(leaves)
+        last_batch = time.perf_counter() - batch_start
     return root, SearchStats(done, deepest, time.perf_counter() - start, capped)
 
 

@@ -268,17 +268,13 @@ class MCTSPlanner:
 
 
 def pointing_cue(layout: Layout, target: TargetPath, visitor_xy: np.ndarray,
-                 min_distance: float = 2.0) -> tuple[np.ndarray, str]:
-    """What to point at and say: the first target-path point beyond ``min_distance`` that
-    the straight line from the visitor does not reach without crossing an avoid area
-    (a detour corner), else the destination."""
+                 min_distance: float = 1.5) -> tuple[np.ndarray, str]:
+    """What to point at and say: the target path's next turn at least ``min_distance`` from the
+    visitor (a detour corner: stable from step to step), else the destination board."""
     name = layout.goal_names[layout.destination]
-    dest = layout.destination_xy
-    pts = target.points
-    far = pts[np.linalg.norm(pts - visitor_xy, axis=1) >= min_distance]
-    if len(far) and not layout.segment_clear(visitor_xy, dest, ~layout.avoid):
-        # Point at the furthest point still reachable in a straight avoid-free line.
-        clear = layout.segment_clear(np.broadcast_to(visitor_xy, far.shape), far, ~layout.avoid)
-        k = int(np.flatnonzero(clear)[-1]) if clear.any() else 0
-        return far[k], f"This way please, around the marked area, to board {name}."
-    return dest, f"Board {name} is right over there."
+    corners = target.corners if target.corners is not None else target.points
+    turns = corners[1:-1]
+    far = turns[np.linalg.norm(turns - visitor_xy, axis=1) >= min_distance]
+    if len(far):
+        return far[0], f"This way please, around the marked area, to board {name}."
+    return layout.destination_xy.copy(), f"Board {name} is right over there."

@@ -10,6 +10,13 @@ with ``C_o = C_0`` when the move would enter an occupied cell (the visitor bumps
 (``v = 0``) costs like the fastest step: read literally, a free ``v = 0`` makes ``V* = 0``
 everywhere, and with ``gamma < 1`` any cheaper standing lets far cells prefer to wait forever.
 Goal cells (within ``goal_radius`` of the view point) are absorbing with ``R = 0``.
+
+Discount: the paper gives gamma = 0.9; we default to gamma = 1 (the solver takes any gamma in
+(0, 1]). With 1 s steps, gamma = 0.9 shrinks V differences by 0.9^n with the distance to a
+goal, and goal prediction (eq. 5) compares exactly those differences across goals: from
+scene1's start, two steps straight at board C gave p(C) = 0.015 and p(B) = 0.58 (nearer boards
+gain more V per metre). Undiscounted values measure progress along each goal's optimal path
+uniformly, and keep the visitor's action choice equally sharp near and far.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ class MotionModel:
         t_per_step: Duration of one decision step [s].
         speeds: Walking speeds v [m/s]; 0 is standing.
         n_headings: Number of headings theta, evenly spaced.
-        gamma: Discount (paper: 0.9).
+        gamma: Discount (paper: 0.9; ours 1, see the module docstring).
         alpha: Balance of occupation and effort cost (eq. 11).
         occupation_cost: The paper's C_0 = 10 for entering an occupied cell.
         time_cost: Per-step part of the effort cost C_e.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -43,8 +45,10 @@ def brute_force_values(layout, model, goal):
     return np.array(V)
 
 
-def test_value_iteration_matches_brute_force(small):
+@pytest.mark.parametrize("gamma", [0.9, 1.0])
+def test_value_iteration_matches_brute_force(small, gamma):
     layout, model = small
+    model = replace(model, gamma=gamma)
     gv = solve_goals(layout, model)
     ref = brute_force_values(layout, model, gv.goal_mask[0])
     free = layout.free_human.reshape(-1)

@@ -1,0 +1,69 @@
+"""The APF baseline's field, and kinematic trials comparing the guides (issue 3)."""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from guide_sim.loop import run_trial
+from guide_sim.scene import load_scene
+from planner.apf import APFGuide
+
+TRIALS = 30
+
+
+def test_apf_heads_along_its_path_and_waits_for_a_lagging_visitor(scene1):
+    apf = APFGuide(scene1.layout)
+    robot = np.array([3.0, 5.0])
+    v_near = apf.velocity(robot, np.array([2.0, 5.0]))
+    assert np.linalg.norm(v_near) > 0.5
+    wp = apf.guiding.robot_path(robot)[1]
+    assert v_near @ (wp - robot) > 0  # towards its next waypoint
+    v_far = apf.velocity(robot, np.array([1.0, 9.0]))  # visitor 4.5 m away: wait
+    assert np.linalg.norm(v_far) == pytest.approx(0.0)
+    v_mid = apf.velocity(robot, np.array([1.0, 7.5]))  # between follow and stop distance
+    assert 0.0 < np.linalg.norm(v_mid) < np.linalg.norm(v_near)
+
+
+def test_apf_is_pushed_away_from_an_avoid_area(scene1):
+    apf = APFGuide(scene1.layout)
+    # Just below the wet floor (y 5.0 .. 9.4 at x 7.2 .. 9.8), heading along its edge.
+    robot = np.array([8.5, 4.6])
+    v = apf.velocity(robot, robot + [-1.0, 0.0])
+    rep = apf._repulsion(float(scene1.layout.lookup(scene1.layout.avoid_distance, robot)),
+                         apf._avoid_grad[scene1.layout.to_cell(robot)], apf.params.k_avoid,
+                         apf.params.avoid_range)
+    assert rep[1] < 0 and np.linalg.norm(v) > 0  # pushed down, away from the area
+
+
+def _summary(args):
+    scene, planner, seed = args
+    return run_trial(load_scene(scene), planner, seed, kinematic=True).summary
+
+
+@pytest.fixture(scope="module")
+def kinematic_study():
+    jobs = [(s, p, k) for s in ("scene1", "scene3") for p in ("mcts", "mcts-leading", "apf")
+            for k in range(TRIALS)]
+    with ProcessPoolExecutor(2) as pool:
+        out = list(pool.map(_summary, jobs))
+    table = {}
+    for s in ("scene1", "scene3"):
+        for p in ("mcts", "mcts-leading", "apf"):
+            rows = [r for r in out if r.scene == s and r.planner == p]
+            table[s, p] = (np.mean([r.success for r in rows]),
+                           np.mean([r.ambiguity_ratio for r in rows]))
+    return table
+
+
+@pytest.mark.parametrize("scene", ["scene1", "scene3"])
+def test_mcts_beats_leading_only_and_apf_in_kinematic_trials(kinematic_study, scene):
+    """Measured (30 seeds, kinematic): success 1.0 for all three; ambiguity
+    scene1: mcts 0.068, mcts-leading 0.078, apf 0.096; scene3: 0.176, 0.186, 0.197."""
+    s_mcts, a_mcts = kinematic_study[scene, "mcts"]
+    for other in ("mcts-leading", "apf"):
+        s_o, a_o = kinematic_study[scene, other]
+        assert s_mcts >= s_o
+        assert a_mcts < a_o, (scene, other, a_mcts, a_o)

@@ -1,0 +1,161 @@
+"""Closed-loop physics trials, their summaries, recordings and bad input (issue 5)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from guide_sim.gestures import pointing_error_deg
+from guide_sim.loop import TrialHooks, run_trial
+from guide_sim.physics import MujocoPlant
+from guide_sim.recording import read_recording
+from guide_sim.results import WALL_CLOCK_FIELDS
+from guide_sim.scene import SCENES_DIR, load_scene
+
+SHORT = 12.0  # s of simulated time per test trial
+
+FIELDS = ("scene", "planner", "seed", "success", "arrival_time", "duration", "time_limit",
+          "ambiguity_ratio", "discomfort_intimate_ratio", "discomfort_personal_ratio",
+          "behavior_time", "decisions", "plan_latency_ms", "mcts_iterations", "collisions",
+          "sim_time", "wall_time", "min_distance", "path_length", "time_not_moving")
+
+
+@pytest.fixture(scope="module")
+def short_scene(tmp_path_factory):
+    text = (SCENES_DIR / "scene1.toml").read_text().replace("time_limit = 90.0",
+                                                            f"time_limit = {SHORT}")
+    path = tmp_path_factory.mktemp("scenes") / "scene1.toml"
+    path.write_text(text)
+    return load_scene(path)
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "guide_sim", *args], capture_output=True,
+                          text=True, check=False, cwd=cwd)
+
+
+@pytest.mark.parametrize("planner", ["mcts", "mcts-leading", "apf"])
+def test_short_physics_trial_has_every_field_in_range(short_scene, planner):
+    s = run_trial(short_scene, planner, 3).summary.to_dict()
+    for f in FIELDS:
+        assert f in s, f
+    assert s["planner"] == planner and s["kinematic"] is False
+    assert 0 < s["duration"] <= SHORT + 1e-9 and s["sim_time"] == pytest.approx(s["duration"])
+    for f in ("ambiguity_ratio", "discomfort_intimate_ratio", "discomfort_personal_ratio"):
+        assert 0.0 <= s[f] <= 1.0
+    assert s["discomfort_intimate_ratio"] <= s["discomfort_personal_ratio"]
+    assert sum(s["behavior_time"].values()) == pytest.approx(s["duration"])
+    assert s["decisions"] == pytest.approx(s["duration"], abs=1.0)
+    assert set(s["collisions"]) == {"robot_obstacle", "robot_human"}
+    assert s["collisions"]["robot_obstacle"] == 0
+    assert s["min_distance"] > 0.45, "the base never drives into the visitor"
+    if planner == "apf":
+        assert s["mcts_iterations"] is None and set(s["behavior_time"]) == {"leading"}
+    else:
+        assert s["mcts_iterations"] == 300
+
+
+def test_same_seed_same_summary_different_seed_differs(short_scene):
+    def strip(d):
+        return {k: v for k, v in d.items() if k not in WALL_CLOCK_FIELDS}
+
+    a = strip(run_trial(short_scene, "mcts", 5).summary.to_dict())
+    b = strip(run_trial(short_scene, "mcts", 5).summary.to_dict())
+    c = strip(run_trial(short_scene, "mcts", 6).summary.to_dict())
+    assert a == b
+    assert a != c
+
+
+def test_pointing_axis_hits_its_target_and_arms_rest_while_leading(short_scene):
+    """While a gesture is executed (servo targets at the IK solution, arm joints still), the
+    hand's pointing axis is within 5 degrees of its target in the simulated state; while
+    leading, both arms settle at rest."""
+    plant = MujocoPlant(short_scene)
+    errors, rest_dev = [], []
+    rest = plant.solver.rest_pose("left")
+    state = {"leading_since": None}
+
+    def on_tick(p):
+        g = p.gesture_target
+        if g is not None and p.pointing_arm is not None:
+            state["leading_since"] = None
+            arm = p.pointing_arm
+            u = p.robot.arm_actuator_ids(arm)
+            executed = np.abs(p.data.ctrl[u] - p._arm_goal[arm]).max() < 1e-9
+            if executed and np.abs(p.robot.arm_qvel(p.data, arm)).max() < 0.1:
+                errors.append(pointing_error_deg(p.model, p.data, arm, g))
+        elif g is None:
+            if state["leading_since"] is None:
+                state["leading_since"] = p.sim_time
+            if p.sim_time - state["leading_since"] > 1.5:  # time to lower the arm
+                for side in ("left", "right"):
+                    rest_dev.append(np.abs(p.robot.arm_qpos(p.data, side) - rest).max())
+
+    result = run_trial(short_scene, "mcts", 1, plant=plant, hooks=TrialHooks(on_tick=on_tick))
+    assert result.summary.behavior_time.get("pointing", 0) > 0
+    assert len(errors) >= 5, "executed pointing gestures were observed"
+    assert max(errors) <= 5.0, max(errors)
+    assert rest_dev and max(rest_dev) < 0.05
+
+
+def test_run_records_an_rrd_that_reads_back(tmp_path, short_scene):
+    rrd, js = tmp_path / "t.rrd", tmp_path / "t.json"
+    out = _cli("run", short_scene.path, "--seed", "1", "--record", str(rrd), "--summary", str(js))
+    assert out.returncode == 0, out.stderr
+    assert "SUCCESS" in out.stdout or "FAILURE" in out.stdout
+    summary = json.loads(js.read_text())
+    rec = read_recording(rrd)
+    ticks = round(summary["duration"] / 0.02)
+    # MuJoCo body names carry the attach prefix "robot/"; rerun escapes that slash.
+    base = "world/bodies/robot\\/base"
+    assert base in rec.entities and "world/bodies/visitor\\/visitor" in rec.entities
+    assert rec.rows[base]["sim_time"] == ticks
+    assert {"world/boards/A", "world/avoid/0", "planner/plan/robot", "log/speech"} <= set(
+        rec.entities)
+    speech = rec.values("log/speech", "TextLog:text")
+    assert len(speech) == summary["utterances"] > 0 and "board C" in speech[0][0]
+    # The same seed without recording gives the same summary.
+    out2 = _cli("run", short_scene.path, "--seed", "1", "--summary", str(tmp_path / "u.json"))
+    assert out2.returncode == 0
+    again = json.loads((tmp_path / "u.json").read_text())
+    for k in WALL_CLOCK_FIELDS:
+        summary.pop(k), again.pop(k)
+    assert summary == again
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["run", "nosuchscene"], "no such scene file"),
+    (["run", "scene1", "--planner", "greedy"], "--planner"),
+    (["run", "scene1", "--record", "/nonexistent/dir/x.rrd"], "--record"),
+    (["run", "scene1", "--summary", "/nonexistent/dir/x.json"], "--summary"),
+])
+def test_bad_input_exits_2_with_one_line(args, needle):
+    out = _cli(*args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in out.stderr
+
+
+def test_broken_scene_leaves_no_partial_files(tmp_path):
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[hall\nsize = [1, 2]\n")
+    rrd = tmp_path / "x.rrd"
+    out = _cli("run", str(bad), "--record", str(rrd), "--summary", str(tmp_path / "x.json"))
+    assert out.returncode == 2 and "TOML syntax error" in out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.toml"]
+
+
+def test_export_mjcf_and_gesture_commands(tmp_path):
+    out = _cli("export-mjcf", "scene1", "-o", str(tmp_path / "s.xml"))
+    assert out.returncode == 0 and Path(tmp_path / "s.xml").exists()
+    out = _cli("gesture", "scene1", "--target", "C", "--json")
+    assert out.returncode == 0, out.stderr
+    g = json.loads(out.stdout)
+    assert g["pointing_error_deg"] <= 3.0 and g["arm"] in ("left", "right")
+    bad = _cli("gesture", "scene1", "--target", "Z")
+    assert bad.returncode == 2 and "unknown board" in bad.stderr
