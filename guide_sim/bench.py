@@ -100,7 +100,74 @@ def _pymdptoolbox_comparison() -> dict[str, Any]:
             "pymdptoolbox_grid": [40, 30], "pymdptoolbox_s": t_theirs, "ours_s": t_ours}
 
 
-GROUPS: dict[str, Callable[[], dict[str, Any]]] = {"prediction": bench_prediction}
+def bench_planner() -> dict[str, Any]:
+    """MCTS iterations per second and decision latency at the default budget, one core.
+
+    States are those of a kinematic APF trial in scene1 (a realistic spread of visitor and
+    robot positions along a guided walk).
+    """
+    from guide_sim.loop import run_trial
+    from planner.mcts_guide import MCTSPlanner
+
+    scene = load_scene("scene1")
+    traj = run_trial(scene, "apf", 0, kinematic=True).trajectory
+    planner = MCTSPlanner(scene.layout)
+    idx = np.arange(100, len(traj.t), 50)  # one state per second after the first two
+    latencies, rates = [], []
+    for k, i in enumerate(idx):
+        history = traj.visitor_xy[[i - 100, i - 50, i]]
+        t = time.perf_counter()
+        plan = planner.plan(history, traj.robot_xy[i], seed=k)
+        latencies.append((time.perf_counter() - t) * 1e3)
+        rates.append(plan.stats.iterations / plan.stats.wall_time)
+    lat = np.array(latencies)
+    return {
+        "mcts_iterations_per_s": float(np.median(rates)),
+        "decision_latency_ms": {"mean": float(lat.mean()), "p95": float(np.percentile(lat, 95))},
+        "default_iterations": planner.params.iterations,
+        "max_depth": planner.params.max_depth,
+        "decisions": len(idx),
+    }
+
+
+def bench_world() -> dict[str, Any]:
+    from guide_sim import bench_world as world
+
+    return world.run()
+
+
+def bench_loop() -> dict[str, Any]:
+    """Closed-loop real-time factor per planner (recording off) and the cost of recording."""
+    import tempfile
+    from pathlib import Path
+
+    from guide_sim.trial import run_trial_command
+
+    scene = load_scene("scene1")
+    rtf = {}
+    walls = {}
+    for planner in ("mcts", "apf"):
+        s = run_trial_command(scene, planner, 0).summary
+        rtf[planner] = s.sim_time / s.wall_time
+        walls[planner] = s.wall_time
+    with tempfile.TemporaryDirectory() as tmp:
+        s = run_trial_command(scene, "mcts", 0, record=str(Path(tmp) / "b.rrd")).summary
+    return {"closed_loop_rtf": rtf, "recording_overhead": s.wall_time / walls["mcts"] - 1.0}
+
+
+def bench_study() -> dict[str, Any]:
+    from guide_sim.experiment import bench_study as study
+
+    return study()
+
+
+GROUPS: dict[str, Callable[[], dict[str, Any]]] = {
+    "prediction": bench_prediction,
+    "planner": bench_planner,
+    "world": bench_world,
+    "loop": bench_loop,
+    "study": bench_study,
+}
 
 
 def run(only: str | None = None) -> dict[str, Any]:

@@ -1,9 +1,11 @@
 """Closed-loop guided trials: guide replanned every t_per_step from the measured state.
 
 Schedule (both plants): at t = k T the guide observes the measured visitor history and robot
-position and commands a behavior and a base target; at t = k T + T/2 the visitor, reacting to
-the robot's measured position and current behavior, picks its next cell and walks there over
-T; controllers run every control period, where metrics are sampled.
+position and commands a behavior and a base target; the visitor then picks its next cell,
+reacting to the behavior and to where the robot is visibly heading (its measured position
+moved towards the target at the behavior's speed for one step: the robot model the planner
+predicts with), and walks there over T; controllers run every control period, where metrics
+are sampled.
 """
 
 from __future__ import annotations
@@ -21,10 +23,10 @@ from guide_sim.plants import GestureCommand, KinematicPlant, Plant
 from guide_sim.results import Trajectory, TrialResult, TrialSummary
 from guide_sim.scene import Scene
 from planner.apf import APFGuide
-from planner.behaviors import LEADING
+from planner.behaviors import LEADING, Behavior
 from planner.cost import GuidingMap
 from planner.guide import Command, Guide, Observation
-from planner.mcts_guide import MCTSParams, MCTSPlanner
+from planner.mcts_guide import MCTSParams, MCTSPlanner, move_toward
 
 PLANNERS = ("mcts", "mcts-leading", "apf")
 POINT_HEIGHT = 0.9
@@ -47,6 +49,15 @@ def make_guide(name: str, scene: Scene) -> Guide:
     if name == "apf":
         return APFGuide(layout)
     raise GuideSimError(f"--planner: unknown {name!r} (choose {', '.join(PLANNERS)})")
+
+
+def perceived_robot_position(robot_xy: np.ndarray, goal_xy: np.ndarray,
+                             behavior: Behavior | None, t_per_step: float = 1.0) -> np.ndarray:
+    """Where the visitor sees the robot for this step: heading to its goal at the behavior's
+    speed, the point it reaches by the end of the step (the planner's robot model)."""
+    if behavior is None:
+        return robot_xy
+    return move_toward(robot_xy, goal_xy, behavior.speed * t_per_step)
 
 
 def decision_seed(seed: int, step: int) -> int:
@@ -89,7 +100,6 @@ def run_trial(
     person = StochasticVisitor(layout, profile, seed, np.array(task.human_start))
     T = person.step_duration
     steps_per_decision = round(T / plant.control_dt)
-    half = steps_per_decision // 2
     l = person.model.params.history
     history = [plant.visitor_xy()] * (l + 1)
     dest = np.asarray(scene.destination.view_point)
@@ -129,10 +139,12 @@ def run_trial(
                 target = board if at_board else np.array([*cmd.point_at_xy, POINT_HEIGHT])
                 gesture = GestureCommand(target, np.array([*plant.visitor_xy(), HEAD_HEIGHT]))
             plant.command_robot(waypoints, cmd.behavior.speed, gesture)
+            robot_goal = cmd.target_xy
             if hooks.on_decision:
                 hooks.on_decision(plant, cmd, np.array(history), latencies[-1])
-        if phase == half:
-            target = person.decide(plant.visitor_xy(), plant.robot_xy(), behavior)
+        if phase == 0:
+            seen = perceived_robot_position(plant.robot_xy(), robot_goal, behavior, T)
+            target = person.decide(plant.visitor_xy(), seen, behavior)
             plant.command_visitor(target, float(np.linalg.norm(target - plant.visitor_xy())) / T)
         plant.advance()
         tick += 1

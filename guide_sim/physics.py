@@ -2,7 +2,8 @@
 
 Physics runs at the model's timestep; ``advance`` is one control period (~50 Hz). The base
 follows its waypoints with the velocity servos (yielding to the visitor), faces its direction
-of travel while leading and, while pointing, between the visitor and the gesture's target; a gesture is solved by mink IK and
+of travel while leading and, while pointing, between the visitor and the gesture's target;
+a gesture is solved by mink IK and
 re-solved whenever the base has moved since, then executed by the arm's position servos
 (targets ramped at a human pace); the other arm, and both while leading, go to rest. The
 visitor's body is driven to its target cell by its own velocity servos.

@@ -90,9 +90,13 @@ class GuideSearchModel:
         self.n_offsets = planner.offsets.size
         self.n_actions = len(planner.params.behaviors) * self.n_offsets
 
-    def action_targets(self, cells: np.ndarray, actions: np.ndarray
+    def action_targets(self, cells: np.ndarray, actions: np.ndarray, *, sight: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
-        """Arc positions (B, 2) of actions (B,) for visitors in cells (B,), and usability."""
+        """Arc positions (B, 2) of actions (B,) for visitors in cells (B,), and usability.
+
+        ``sight=False`` skips the line-of-sight test (simulations: the root's actions were
+        checked with it; deeper steps use free space only, which is cheaper by half).
+        """
         p = self.p
         b, j = np.divmod(actions, self.n_offsets)
         v = p.centers[cells]
@@ -100,7 +104,8 @@ class GuideSearchModel:
         axis = np.arctan2(toward[:, 1] - v[:, 1], toward[:, 0] - v[:, 0]) + p.offsets[j]
         pos = v + p.radius[b, None] * np.stack([np.cos(axis), np.sin(axis)], axis=1)
         ok = p.layout.inside_hall(pos) & p.layout.lookup(p.layout.free_robot, pos)
-        ok &= p.layout.line_of_sight(v, pos)
+        if sight:
+            ok &= p.layout.line_of_sight(v, pos)
         return pos, ok
 
     def root_actions(self) -> list[int]:
@@ -155,7 +160,7 @@ class GuideSearchModel:
             h = hist[idx]
             a = acts[idx, i]
             b = a // self.n_offsets
-            cand, ok = self.action_targets(h[:, -1], a)
+            cand, ok = self.action_targets(h[:, -1], a, sight=False)
             cand = np.where(ok[:, None], cand, robot[idx])
             r_new = move_toward(robot[idx], cand, p.speed[b])
             nxt = p.predictor.step(rng, h[:, -1], h[:, 0], h[:, -2], r_new, p.xi[b], p.radius[b])

@@ -124,6 +124,9 @@ class HumanMotionPredictor:
         floor = np.min(V[np.isfinite(V)]) - 100.0
         self._V = np.where(np.isfinite(V), V, floor)  # (G, n_cells), finite for differences
         self._adv = self.values.advantage  # (G, n_cells, n_a)
+        self._adv_by_cell = np.ascontiguousarray(self._adv.transpose(1, 0, 2))  # (n_cells, G, n_a)
+        self._off = self.actions.offset_m  # (n_a, 2)
+        self._off2 = (self._off**2).sum(axis=1)
         self._reachable = np.isfinite(V)  # (G, n_cells)
         self._dir = self.actions.offset_m / np.maximum(
             np.linalg.norm(self.actions.offset_m, axis=1, keepdims=True), 1e-12)
@@ -180,12 +183,13 @@ class HumanMotionPredictor:
         blocked = self.transitions.blocked[cur]  # (B, n_a)
         in_fan = (cos >= np.cos(self.params.theta_m / 2.0)) & self._moving & ~blocked
         divisor = np.where(in_fan, kappa[:, None], 1.0)  # (B, n_a)
-        logits = self.params.beta_a * self._adv[:, cur, :].transpose(1, 0, 2) / divisor[:, None]
+        logits = self.params.beta_a * self._adv_by_cell[cur] / divisor[:, None]
         # The robot's body is in the way: no step ends within body_gap of it (standing stays).
-        nxt = self._centers[self.transitions.next_cell[cur]]  # (B, n_a, 2)
-        gap = np.sqrt(((nxt - robot_xy[:, None, :]) ** 2).sum(axis=-1))
-        logits = np.where(((gap < self.params.body_gap) & self._moving)[:, None, :], -np.inf,
-                          logits)
+        # |s' - r|^2 = |s - r|^2 + 2 (s - r).offset + |offset|^2 for the moves not blocked.
+        d = visitor_xy - robot_xy
+        gap2 = (d * d).sum(axis=1)[:, None] + 2.0 * (d @ self._off.T) + self._off2
+        into_robot = (gap2 < self.params.body_gap**2) & self._moving & ~blocked
+        logits = np.where(into_robot[:, None, :], -np.inf, logits)
         logits -= logits.max(axis=2, keepdims=True)
         p = np.exp(logits)
         return p / p.sum(axis=2, keepdims=True)

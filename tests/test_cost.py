@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -68,7 +70,7 @@ def test_target_path_avoids_areas_and_obstacles_at_walking_pace(scenes, name):
     # avoid areas.
     corners = guiding.human_field.path_from(pts[0], pts[-1], layout.free_human & ~layout.avoid)
     dense = np.concatenate([a + np.linspace(0, 1, 20)[:, None] * (b - a)
-                            for a, b in zip(corners[:-1], corners[1:], strict=True)] + [pts])
+                            for a, b in itertools.pairwise(corners)] + [pts])
     assert layout.lookup(layout.free_human, dense).all()
     assert not layout.lookup(layout.avoid, dense).any()
     # ... while the straight line from the start does cross an avoid area (the point of it).

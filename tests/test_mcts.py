@@ -38,7 +38,7 @@ class ToyModel:
 
 def test_unvisited_children_first():
     model = ToyModel([3.0, 1.0, 2.0])
-    root, stats = search(model, rng=np.random.default_rng(0), iterations=3, max_depth=3,
+    root, _stats = search(model, rng=np.random.default_rng(0), iterations=3, max_depth=3,
                          batch=1)
     assert [ch.n for ch in root.children] == [1, 1, 1]
     # Same with a batch: virtual visits spread one batch over distinct children.
@@ -91,7 +91,7 @@ def test_candidate_set_symmetric_count_and_usable(scenes):
         assert layout.lookup(layout.free_robot, p) and layout.line_of_sight(visitor, p)
     # Behind a tall partition: no line of sight, so no candidate.
     scene3 = scenes["scene3"].layout
-    hidden, ok3 = candidate_positions(scene3, np.array([3.5, 11.0]), np.array([6.0, 11.0]),
+    _hidden, ok3 = candidate_positions(scene3, np.array([3.5, 11.0]), np.array([6.0, 11.0]),
                                       2.0, offsets)
     assert not ok3.any()
 
