@@ -69,7 +69,7 @@ def _pymdptoolbox_comparison() -> dict[str, Any]:
                                                                  1.0),),
                           avoid=(), goal_names=("G",), goal_xy=np.array([[7.0, 3.0]]),
                           destination=0, cell=cell)
-    model = MotionModel()
+    model = MotionModel(gamma=0.9)  # the paper's discount: pymdptoolbox's VI assumes gamma < 1
     actions = make_actions(model, cell)
     tr = make_transitions(layout, model, actions)
     goal = np.linalg.norm(layout.flat_centers() - [7.0, 3.0], axis=1) <= model.goal_radius
@@ -97,7 +97,8 @@ def _pymdptoolbox_comparison() -> dict[str, Any]:
     t_theirs = _best_of(theirs, 1)
     diff = float(np.max(np.abs(ours()[states] - theirs())))
     return {"pymdptoolbox_speedup": t_theirs / t_ours, "pymdptoolbox_max_abs_diff": diff,
-            "pymdptoolbox_grid": [40, 30], "pymdptoolbox_s": t_theirs, "ours_s": t_ours}
+            "pymdptoolbox_grid": [40, 30], "pymdptoolbox_gamma": model.gamma,
+            "pymdptoolbox_s": t_theirs, "ours_s": t_ours}
 
 
 def bench_planner() -> dict[str, Any]:
