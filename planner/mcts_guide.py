@@ -15,6 +15,7 @@ time cost (without it, dawdling would look cheap because the penalties fall past
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -225,7 +226,13 @@ class MCTSPlanner:
         time_budget: float | None = None,
         seed: int = 0,
     ) -> Plan:
-        """Search from the measured state; anytime within the iteration and time budgets."""
+        """Search from the measured state; anytime within the iteration and time budgets.
+
+        The time budget covers the whole call: the search gets what is left after setting up,
+        less a tenth kept for summarising the best sequence.
+        """
+        start = time.perf_counter()
+        budget = time_budget if time_budget is not None else self.params.time_budget
         history = np.asarray(visitor_history_xy, dtype=float).reshape(-1, 2)
         l = self.predictor.params.history
         if len(history) < l + 1:
@@ -237,7 +244,7 @@ class MCTSPlanner:
         root, stats = search(
             model, rng=rng,
             iterations=iterations if iterations is not None else self.params.iterations,
-            time_budget=time_budget if time_budget is not None else self.params.time_budget,
+            time_budget=max(0.0, 0.9 * budget - (time.perf_counter() - start)),
             max_depth=self.params.max_depth, c=self.params.c, batch=self.params.batch)
         first = best_child(root)
         if first is None:  # no simulation finished: hold position, lead
