@@ -27,6 +27,7 @@ from planner.behaviors import LEADING, Behavior
 from planner.cost import GuidingMap
 from planner.guide import Command, Guide, Observation
 from planner.mcts_guide import MCTSParams, MCTSPlanner, move_toward
+from planner.paths import truncate
 
 PLANNERS = ("mcts", "mcts-leading", "apf")
 POINT_HEIGHT = 0.9
@@ -35,6 +36,9 @@ BOARD_HEIGHT = 1.5
 """Height [m] of a board's centre, aimed at when the gesture points at the destination."""
 HEAD_HEIGHT = 1.6
 """Height [m] of the visitor's eyes, where the robot looks."""
+GESTURE_DRIVE_SPEED = LEADING.speed
+"""A gesture step drives to its spot at this speed [m/s], then the base stops for the gesture
+(it covers no more ground than the behavior's own speed allows in a step)."""
 
 
 def make_guide(name: str, scene: Scene) -> Guide:
@@ -133,12 +137,19 @@ def run_trial(
                     hooks.on_utterance(plant.sim_time, cmd.utterance)
             behavior = cmd.behavior
             waypoints = _base_waypoints(guiding, plant.robot_xy(), cmd.target_xy)
+            drive_speed = cmd.behavior.speed
+            if cmd.behavior.gestures:
+                # Reach this step's spot (as far as the behavior's speed allows in a step) at
+                # the base's full speed, then stop and point.
+                here = plant.robot_xy()[None]
+                reach = truncate(np.vstack([here, waypoints]), cmd.behavior.speed * T)[1:]
+                waypoints, drive_speed = reach, GESTURE_DRIVE_SPEED
             gesture = None
             if cmd.behavior.gestures and cmd.point_at_xy is not None:
                 at_board = np.linalg.norm(cmd.point_at_xy - dest) < 1e-6
                 target = board if at_board else np.array([*cmd.point_at_xy, POINT_HEIGHT])
                 gesture = GestureCommand(target, np.array([*plant.visitor_xy(), HEAD_HEIGHT]))
-            plant.command_robot(waypoints, cmd.behavior.speed, gesture)
+            plant.command_robot(waypoints, drive_speed, gesture)
             robot_goal = cmd.target_xy
             if hooks.on_decision:
                 hooks.on_decision(plant, cmd, np.array(history), latencies[-1])

@@ -121,3 +121,14 @@ def resample(points: np.ndarray, spacing: float) -> np.ndarray:
     x = np.interp(q, s, points[:, 0])
     y = np.interp(q, s, points[:, 1])
     return np.stack([x, y], axis=1)
+
+
+def truncate(points: np.ndarray, length: float) -> np.ndarray:
+    """The first ``length`` metres of a polyline (its points up to there, and the cut point)."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= length:
+        return points
+    k = int(np.searchsorted(s, length, side="right"))  # points[:k] lie within length
+    t = (length - s[k - 1]) / max(seg[k - 1], 1e-12)
+    return np.vstack([points[:k], points[k - 1] + t * (points[k] - points[k - 1])])
