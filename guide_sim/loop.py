@@ -145,16 +145,17 @@ def run_trial(
                 reach = truncate(np.vstack([here, waypoints]), cmd.behavior.speed * T)[1:]
                 waypoints, drive_speed = reach, GESTURE_DRIVE_SPEED
             gesture = None
-            if cmd.behavior.gestures and cmd.point_at_xy is not None:
+            spot = waypoints[-1] if len(waypoints) else plant.robot_xy()
+            room = float(layout.lookup(layout.clearance, spot)) >= cmd.behavior.clearance
+            if cmd.behavior.gestures and cmd.point_at_xy is not None and room:
+                # (No room for an arm out at the spot: speak and look, keep the arms down.)
                 at_board = np.linalg.norm(cmd.point_at_xy - dest) < 1e-6
                 target = board if at_board else np.array([*cmd.point_at_xy, POINT_HEIGHT])
                 gesture = GestureCommand(target, np.array([*plant.visitor_xy(), HEAD_HEIGHT]))
             plant.command_robot(waypoints, drive_speed, gesture)
-            robot_goal = cmd.target_xy
             if hooks.on_decision:
                 hooks.on_decision(plant, cmd, np.array(history), latencies[-1])
-        if phase == 0:
-            seen = perceived_robot_position(plant.robot_xy(), robot_goal, behavior, T)
+            seen = perceived_robot_position(plant.robot_xy(), cmd.target_xy, behavior, T)
             target = person.decide(plant.visitor_xy(), seen, behavior)
             plant.command_visitor(target, float(np.linalg.norm(target - plant.visitor_xy())) / T)
         plant.advance()

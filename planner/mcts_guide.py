@@ -5,8 +5,9 @@ visitor's current position, symmetric about visitor -> guiding destination, whic
 the point about 2.4 m further along the target human path (the straight line to the board
 would put the robot inside the very area the visitor must avoid). In a simulation the robot
 moves towards the action's arc position at the behavior's speed for one step (it holds its
-position if that point is unusable: in an obstacle, outside the hall, or out of the visitor's
-sight) and the visitor's next cell is drawn from the prediction model under that behavior and
+position if that point is unusable: too close to an obstacle for the behavior, whose
+clearance covers a pointing arm's reach; outside the hall; or out of the visitor's sight),
+and the visitor's next cell is drawn from the prediction model under that behavior and the
 robot position. Costs are the paper's C_final (planner/cost.py); simulations run until the
 visitor arrives or the depth limit, where the target-path steps still to go are charged as
 time cost (without it, dawdling would look cheap because the penalties fall past the horizon).
@@ -104,7 +105,7 @@ class GuideSearchModel:
         toward = self._toward(cells)
         axis = np.arctan2(toward[:, 1] - v[:, 1], toward[:, 0] - v[:, 0]) + p.offsets[j]
         pos = v + p.radius[b, None] * np.stack([np.cos(axis), np.sin(axis)], axis=1)
-        ok = p.layout.inside_hall(pos) & p.layout.lookup(p.layout.free_robot, pos)
+        ok = p.layout.inside_hall(pos) & (p.layout.lookup(p.layout.clearance, pos) > p.clear[b])
         if sight:
             ok &= p.layout.line_of_sight(v, pos)
         return pos, ok
@@ -216,6 +217,7 @@ class MCTSPlanner:
         self.radius = np.array([b.sample_radius for b in behaviors])
         self.xi = np.array([b.legibility_gain for b in behaviors])
         self.speed = np.array([b.speed for b in behaviors]) * self.t_step  # max move per step
+        self.clear = np.array([max(b.clearance, layout.robot_radius) for b in behaviors])
 
     def plan(
         self,

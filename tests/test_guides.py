@@ -61,9 +61,9 @@ def kinematic_study():
 @pytest.mark.parametrize("scene", ["scene1", "scene3"])
 def test_mcts_beats_leading_only_and_apf_in_kinematic_trials(kinematic_study, scene):
     """Measured (30 seeds 0-29, kinematic): success mcts 1.00, mcts-leading 1.00, apf 0.97
-    in both scenes; ambiguity scene1: mcts 0.060, mcts-leading 0.130, apf 0.127;
-    scene3: mcts 0.138, mcts-leading 0.221, apf 0.217 (paired mcts - apf: -0.067 +- 0.018
-    and -0.079 +- 0.033 standard error)."""
+    in both scenes; ambiguity scene1: mcts 0.073, mcts-leading 0.130, apf 0.127;
+    scene3: mcts 0.120, mcts-leading 0.221, apf 0.217 (paired mcts - apf: -0.053 +- 0.020
+    and -0.098 +- 0.031 standard error)."""
     s_mcts, a_mcts = kinematic_study[scene, "mcts"]
     for other in ("mcts-leading", "apf"):
         s_o, a_o = kinematic_study[scene, other]
