@@ -124,4 +124,5 @@ def test_first_action_is_on_the_sample_arc(planner, scene1):
     h = np.array([scene1.task.human_start] * 3)
     plan = planner.plan(h, np.array(scene1.task.robot_start), iterations=64, seed=0)
     gap = np.linalg.norm(plan.robot_xy - h[-1])
-    assert gap == pytest.approx(plan.behavior.sample_radius, abs=0.05)
+    # The arc is centred on the visitor's grid cell: within half a cell diagonal of h[-1].
+    assert gap == pytest.approx(plan.behavior.sample_radius, abs=0.15)
