@@ -126,3 +126,26 @@ def test_first_action_is_on_the_sample_arc(planner, scene1):
     gap = np.linalg.norm(plan.robot_xy - h[-1])
     # The arc is centred on the visitor's grid cell: within half a cell diagonal of h[-1].
     assert gap == pytest.approx(plan.behavior.sample_radius, abs=0.15)
+
+
+def test_search_actions_respect_clearance_and_sight(planner, scenes):
+    """The positions the search uses: a pointing spot needs an arm's reach of clearance, and
+    no root action stands in an obstacle or out of the visitor's sight."""
+    from planner.mcts_guide import GuideSearchModel
+
+    layout = planner.layout
+    visitor = np.array([3.0, 9.5])  # beside the round display case at (4.5, 9.5)
+    cells = tuple(int(c) for c in layout.to_cell(np.array([visitor] * 3)))
+    model = GuideSearchModel(planner, cells, visitor + [0.0, -1.0],
+                             planner.guiding.target_path(visitor, planner.spacing))
+    acts = np.arange(model.n_actions)
+    pos, ok = model.action_targets(np.full(acts.size, cells[-1]), acts)
+    b = acts // model.n_offsets
+    clearance = layout.lookup(layout.clearance, pos)
+    assert np.all(clearance[ok] > planner.clear[b[ok]])
+    # The arm's-reach rule bites here: spots a base would fit on are refused for pointing.
+    assert (~ok & (clearance > layout.robot_radius)).any()
+    assert np.all(planner.clear[b] >= layout.robot_radius)
+    assert layout.line_of_sight(np.broadcast_to(planner.centers[cells[-1]], pos.shape),
+                                pos)[ok].all()
+    assert set(model.root_actions()) == set(acts[ok].tolist())
