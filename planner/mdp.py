@@ -14,9 +14,10 @@ Goal cells (within ``goal_radius`` of the view point) are absorbing with ``R = 0
 Discount: the paper gives gamma = 0.9; we default to gamma = 1 (the solver takes any gamma in
 (0, 1]). With 1 s steps, gamma = 0.9 shrinks V differences by 0.9^n with the distance to a
 goal, and goal prediction (eq. 5) compares exactly those differences across goals: from
-scene1's start, two steps straight at board C gave p(C) = 0.015 and p(B) = 0.58 (nearer boards
-gain more V per metre). Undiscounted values measure progress along each goal's optimal path
-uniformly, and keep the visitor's action choice equally sharp near and far.
+scene1's start, two steps straight at board C give p(C) = 0.08 and p(B) = 0.50 (nearer
+boards gain more V per metre; undiscounted, p(C) = 0.71). Undiscounted values measure
+progress along each goal's optimal path uniformly, and keep the visitor's action choice
+equally sharp near and far.
 """
 
 from __future__ import annotations
