@@ -1,12 +1,15 @@
-"""The per-tick planar helpers give numpy's results bit for bit (the same-seed guarantee of
-every physics trial rests on it)."""
+"""The per-tick planar helpers give the fused forms bit for bit on every machine (the
+same-seed guarantee of every physics trial rests on it), and numpy's results where numpy's
+BLAS fuses too."""
 
 import math
 import warnings
 
 import numpy as np
+import pytest
 
 from guide_sim.common import planar
+from tests import fused
 
 SPECIAL = [0.0, -0.0, 1e-300, -1e-300, 1e-8, 1.0, -1.0, 3.0, 1e150, -1e150, 1e300,
            math.inf, -math.inf, math.nan]
@@ -27,16 +30,28 @@ def _pairs(n: int = 60_000) -> np.ndarray:
     return np.vstack([random, grid])
 
 
-def test_norm_dot_hypot_are_numpys_bit_for_bit():
+def test_norm_dot_hypot_are_the_fused_forms_bit_for_bit():
     bad = []
     with np.errstate(all="ignore"):
         for ax, ay, bx, by in _pairs():
             u, w = np.array([ax, ay]), np.array([bx, by])
-            checks = (("norm", planar.norm(ax, ay), float(np.linalg.norm(u))),
-                      ("dot", planar.dot(ax, ay, bx, by), float(u @ w)),
+            checks = (("norm", planar.norm(ax, ay), fused.norm(u)),
+                      ("dot", planar.dot(ax, ay, bx, by), fused.dot(u, w)),
                       ("hypot", planar.hypot(ax, ay), float(np.hypot(ax, ay))))
             bad += [(name, ax, ay, bx, by) for name, ours, theirs in checks
                     if not _same(ours, theirs)]
+    assert not bad, bad[:5]
+
+
+@pytest.mark.skipif(not fused.blas_fuses(), reason="this machine's BLAS ddot does not fuse")
+def test_norm_and_dot_are_numpys_bit_for_bit_where_blas_fuses():
+    bad = []
+    with np.errstate(all="ignore"):
+        for ax, ay, bx, by in _pairs(20_000):
+            u, w = np.array([ax, ay]), np.array([bx, by])
+            bad += [(ax, ay, bx, by) for ours, theirs in
+                    ((planar.norm(ax, ay), float(np.linalg.norm(u))),
+                     (planar.dot(ax, ay, bx, by), float(u @ w))) if not _same(ours, theirs)]
     assert not bad, bad[:5]
 
 

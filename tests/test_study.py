@@ -20,7 +20,7 @@ from guide_sim import cli
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.provenance import bytes_sha256
 from guide_sim.scene import SCENES_DIR, Scene, load_scene
-from guide_sim.study.paper_results import PAPER_SIMULATION
+from guide_sim.study.paper_results import PAPER_REAL_WORLD, PAPER_SIMULATION
 from guide_sim.study.report import write_report
 from guide_sim.study.runner import ExperimentConfig, run_experiment
 from guide_sim.study.statistics import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci, wilson_interval
@@ -134,23 +134,27 @@ def test_report_numbers_equal_an_independent_recount(study: Path) -> None:
 
     t1 = _table_rows(md, "### Table I")
     assert len(t1) == 4
-    for scene, planner, n, ratio, rate, ci, paper in t1:
+    for scene, planner, n, ratio, rate, ci, paper, real in t1:
         trials = cell[(scene, planner)]
         k = sum(r["success"] for r in trials)
         assert int(n) == len(trials) and ratio == f"{k}/{len(trials)}"
         assert float(rate) == pytest.approx(k / len(trials), abs=5e-4)
         assert _interval(ci) == pytest.approx(_wilson_by_roots(k, len(trials)), abs=5e-4)
         assert float(paper) == PAPER_SIMULATION["success"][planner][scene]
+        assert float(real) == PAPER_REAL_WORLD["success"][planner][scene]
 
-    for scene, planner, n, mean, ci, paper in _table_rows(md, "### Table II"):
+    for scene, planner, n, mean, ci, paper, real in _table_rows(md, "### Table II"):
         x = [r["ambiguity_ratio"] for r in cell[(scene, planner)]]
         assert int(n) == len(x)
         assert float(mean) == pytest.approx(np.mean(x), abs=5e-5)
         lo, hi = _interval(ci)
         assert min(x) - 5e-5 <= lo <= float(mean) <= hi <= max(x) + 5e-5
         assert float(paper) == PAPER_SIMULATION["ambiguity_ratio"][planner][scene]
+        assert float(real) == PAPER_REAL_WORLD["ambiguity_ratio"][planner][scene]
 
-    for scene, planner, _n, di, di_ci, _, dp, dp_ci, _ in _table_rows(md, "### Table III"):
+    for scene, planner, _n, di, di_ci, _, _, dp, dp_ci, _, real_dp in _table_rows(
+            md, "### Table III"):
+        assert float(real_dp) == PAPER_REAL_WORLD["discomfort_personal_ratio"][planner][scene]
         trials = cell[(scene, planner)]
         for text, ci, key in ((di, di_ci, RATIOS[1]), (dp, dp_ci, RATIOS[2])):
             x = [r[key] for r in trials]

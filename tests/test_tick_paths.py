@@ -1,6 +1,7 @@
 """The per-tick control code on plain floats gives the numpy formulas' results bit for bit:
 path follower, base guard and servo profiles against their numpy references (what they were
-before they ran on floats), over many random states."""
+before they ran on floats), over many random states. The references take 2-vector norms and
+dot products in the fused form (tests.fused), which numpy's BLAS computes only on some CPUs."""
 
 from __future__ import annotations
 
@@ -12,24 +13,25 @@ from guide_sim.sim.base_guard import _STENCIL, BaseGuard
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.params import DEFAULT_BASE
 from guide_sim.sim.plant import PathFollower
+from tests.fused import dot, norm
 
 
 def _follower_reference(p, waypoints, speed, robot_xy, visitor_xy, dt):
     """PathFollower.velocity in numpy (returns the velocity and the waypoints left)."""
-    while len(waypoints) and np.linalg.norm(waypoints[0] - robot_xy) < p.waypoint_tolerance:
+    while len(waypoints) and norm(waypoints[0] - robot_xy) < p.waypoint_tolerance:
         waypoints = waypoints[1:]
     if not len(waypoints) or speed <= 0.0:
         return np.zeros(2), waypoints
     d = waypoints[0] - robot_xy
-    dist = float(np.linalg.norm(d))
+    dist = norm(d)
     s = speed if len(waypoints) > 1 else min(speed, p.approach_gain * dist + p.approach_speed)
     v = d / dist * min(s, dist / dt)
     nxt = robot_xy + v * dt
-    gap_now = float(np.linalg.norm(visitor_xy - robot_xy))
-    gap_next = float(np.linalg.norm(visitor_xy - nxt))
+    gap_now = norm(visitor_xy - robot_xy)
+    gap_next = norm(visitor_xy - nxt)
     if gap_next < p.safe_gap and gap_next < gap_now:
         n = (robot_xy - visitor_xy) / max(gap_now, 1e-9)
-        v = v - min(0.0, float(v @ n)) * n
+        v = v - min(0.0, dot(v, n)) * n
     return v, waypoints
 
 
@@ -45,9 +47,9 @@ def _guard_reference(g: BaseGuard, xy, v, v_now):
     if norm < 1e-6:
         return v
     n = n / norm
-    gap = float(d0) - max(-float(v_now @ n), 0.0) * g.lag - g.radius
+    gap = float(d0) - max(-dot(v_now, n), 0.0) * g.lag - g.radius
     allowed = math.sqrt(2.0 * g.braking * gap) if gap >= 0.0 else g.retreat_gain * gap
-    approach = -float(v @ n)
+    approach = -dot(v, n)
     if approach <= allowed:
         return v
     return v + (approach - allowed) * n

@@ -1,14 +1,16 @@
 """Planar maths on plain floats for the per-tick control code, equal bit for bit to the numpy
-forms they replace (a numpy call on a 2-vector costs ~1 us, these ~0.15 us).
+forms they replace where numpy's BLAS fuses (a numpy call on a 2-vector costs ~1 us, these
+~0.15 us), and the same on every CPU.
 
-numpy computes the norm and the dot product of 2-vectors through BLAS ``ddot``, whose kernel
-fuses each product into the running sum from 0.0: ``[ax, ay] @ [bx, by] == fma(ay, by,
-fma(ax, bx, 0.0))`` and ``np.linalg.norm([x, y]) == sqrt(fma(y, y, x * x))``, not
-``sqrt(x * x + y * y)`` (which differs in the last bit in 8 % of cases), and ``np.hypot`` is
-the C library's ``hypot``, not ``math.hypot`` (0.5 % differ). Python 3.11 has no
-``math.fma``, so :func:`norm`, :func:`dot` and :func:`hypot` are numba-compiled: LLVM's
-``fma`` intrinsic (rounded once, on any CPU) and libm's ``hypot``, compiled (or loaded from
-numba's cache) at import. tests/test_planar.py holds them to numpy's results.
+numpy computes the norm and the dot product of 2-vectors through BLAS ``ddot``; OpenBLAS's
+AVX-512 kernel fuses each product into the running sum from 0.0: ``[ax, ay] @ [bx, by] ==
+fma(ay, by, fma(ax, bx, 0.0))`` and ``np.linalg.norm([x, y]) == sqrt(fma(y, y, x * x))``, not
+``sqrt(x * x + y * y)`` (which differs in the last bit in 8 % of cases); kernels for other CPUs
+need not fuse. ``np.hypot`` is the C library's ``hypot``, not ``math.hypot`` (0.5 % differ).
+Python 3.11 has no ``math.fma``, so :func:`norm`, :func:`dot` and :func:`hypot` are
+numba-compiled: LLVM's ``fma`` intrinsic (rounded once, on any CPU) and libm's ``hypot``,
+compiled (or loaded from numba's cache) at import. tests/test_planar.py holds them to an exactly
+rounded fused multiply-add, and to numpy where numpy's BLAS fuses.
 """
 
 from __future__ import annotations

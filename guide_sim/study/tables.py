@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from guide_sim.study.grouping import SweepCell, by_scene_planner
 from guide_sim.study.paper_results import (
     PAPER_LABELS,
+    PAPER_REAL_WORLD,
     PAPER_SCENES,
     PAPER_SIMULATION,
     PAPER_TABLES,
@@ -70,8 +71,10 @@ def _est(e: Estimate | None, n: int | None = None, of: int | None = None) -> str
 
 
 def _paper(metric: str, planner: str, scene: str) -> str:
-    v = PAPER_SIMULATION[metric].get(planner, {}).get(scene)
-    return "-" if v is None else f"{v:g}"
+    """The paper's simulation and real-world values of a cell, as two table cells."""
+    return " | ".join("-" if v is None else f"{v:g}"
+                      for v in (t[metric].get(planner, {}).get(scene)
+                                for t in (PAPER_SIMULATION, PAPER_REAL_WORLD)))
 
 
 def header(name: str, study: StudyTrials, warnings: Sequence[str]) -> list[str]:
@@ -98,23 +101,25 @@ def group_tables(heading: str, cells: Sequence[CellStats],
     m = DEFAULT_CONFIG.metrics
     md = [f"## Setting: {heading}", ""]
     md += ["### Table I: overall guide success rate (95% Wilson interval)", "",
-           "| scene | planner | n | successes | rate | 95% CI | paper |",
-           "|---|---|---|---|---|---|---|"]
+           "| scene | planner | n | successes | rate | 95% CI | paper sim | paper real |",
+           "|---|---|---|---|---|---|---|---|"]
     for c in cells:
         e = c.estimates["success"]
         md.append(f"| {c.scene} | {c.planner} | {c.n} | {c.successes}/{c.n} | {_f(e.value)} | "
                   f"{_ci(e)} | {_paper('success', c.planner, c.scene)} |")
     md += ["", "### Table II: context-ambiguity disturbed time ratio "
            "(mean, 95% bootstrap interval)", "",
-           "| scene | planner | n | mean | 95% CI | paper |", "|---|---|---|---|---|---|"]
+           "| scene | planner | n | mean | 95% CI | paper sim | paper real |",
+           "|---|---|---|---|---|---|---|"]
     for c in cells:
         e = c.estimates["ambiguity_ratio"]
         md.append(f"| {c.scene} | {c.planner} | {c.n} | {_f(e.value, r)} | {_ci(e, r)} | "
                   f"{_paper('ambiguity_ratio', c.planner, c.scene)} |")
     md += ["", f"### Table III: socially discomfort time ratio, t_di (d < {m.d_intimate:g} m) "
            f"and t_dp (d < {m.d_personal:g} m) (mean, 95% bootstrap interval)", "",
-           "| scene | planner | n | t_di | t_di 95% CI | paper t_di | t_dp | t_dp 95% CI | "
-           "paper t_dp |", "|---|---|---|---|---|---|---|---|---|"]
+           "| scene | planner | n | t_di | t_di 95% CI | paper sim t_di | paper real t_di | t_dp | "
+           "t_dp 95% CI | paper sim t_dp | paper real t_dp |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in cells:
         di, dp = c.estimates["discomfort_intimate_ratio"], c.estimates["discomfort_personal_ratio"]
         md.append(
@@ -264,17 +269,22 @@ def skipped_section(skipped: Sequence[Problem]) -> list[str]:
 
 
 def paper_section() -> list[str]:
-    """The paper's published simulation results, quoted."""
-    md = ["## Cited: the paper's simulation results (Tables I-III, 50 trials per cell)", "",
+    """The paper's published simulation and real-world results, quoted."""
+    md = ["## Cited: the paper's results (simulation: Tables I-III, 50 trials per cell; "
+          "real world: Tables IV-VI, 14 subjects)", "",
           "These are the published numbers, quoted for comparison; they are not ours. "
-          "\"Our approach\" is our `mcts` planner.", "",
-          "| table | metric | method | " + " | ".join(PAPER_SCENES) + " |",
-          "|---|---|---|---|---|---|"]
-    for m, by_planner in PAPER_SIMULATION.items():
-        for planner, by_scene in by_planner.items():
-            vals = " | ".join(f"{by_scene[s]:g}" for s in PAPER_SCENES)
-            md.append(f"| {PAPER_TABLES[m]} | {PAPER_METRICS[m]} | {PAPER_LABELS[planner]} | "
-                      f"{vals} |")
+          "\"Our approach\" is our `mcts` planner. The independent visitor is calibrated on "
+          "the real-world APF rows only; the real-world MCTS rows are what it then predicts.",
+          "", "| study | table | metric | method | " + " | ".join(PAPER_SCENES) + " |",
+          "|---|---|---|---|---|---|---|"]
+    real_tables = {"I": "IV", "II": "V", "III": "VI"}
+    for study, results in (("simulation", PAPER_SIMULATION), ("real world", PAPER_REAL_WORLD)):
+        for m, by_planner in results.items():
+            table = PAPER_TABLES[m] if study == "simulation" else real_tables[PAPER_TABLES[m]]
+            for planner, by_scene in by_planner.items():
+                vals = " | ".join(f"{by_scene[s]:g}" for s in PAPER_SCENES)
+                md.append(f"| {study} | {table} | {PAPER_METRICS[m]} | {PAPER_LABELS[planner]} "
+                          f"| {vals} |")
     di = PAPER_SIMULATION["discomfort_intimate_ratio"]["apf"]["scene3"]
     dp = PAPER_SIMULATION["discomfort_personal_ratio"]["apf"]["scene3"]
     md += ["", f"Note: the paper's Table III gives APF in scene 3 t_di = {di:g} > t_dp = {dp:g}, "
