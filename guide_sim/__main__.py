@@ -25,7 +25,8 @@ def entry() -> int:
     """Load the command line with the startup signals caught, then run it."""
     previous = {s: signal.signal(s, _raise_startup_signal) for s in STARTUP_SIGNALS}
     try:
-        from guide_sim.cli import main
+        from guide_sim.cli import build_parser, main
+        parser = build_parser(sys.argv[1:])
     except _StartupSignal as e:
         what = ("interrupted" if e.signum == signal.SIGINT
                 else f"terminated by {signal.Signals(e.signum).name}")
@@ -33,7 +34,7 @@ def entry() -> int:
         return 128 + e.signum
     for s, handler in previous.items():
         signal.signal(s, handler)
-    return main()
+    return main(sys.argv[1:], parser)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,8 @@
 One module per subcommand, each with ``add_parser(subparsers)`` and ``main(args) -> int``; a
 new command is a new module listed in COMMANDS. A module is named after its subcommand but for
 ``gesture`` (single_gesture: one gesture) and ``gestures`` (gesture_sweep: a sweep of them).
+A command line that names its subcommand loads that module alone (``guide-sim run`` does not
+load the study, the calibration or matplotlib), ``--version`` none; ``--help`` loads them all.
 
 Exit status (docs/cli.md): 0 when the command did its work, 2 for bad input (one line on
 stderr, argparse's own errors included: the usage is behind ``--help``), 1 for a bug,
@@ -13,29 +15,21 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import os
 import signal
 import sys
 from collections.abc import Iterator, Sequence
 from typing import NoReturn
 
-from guide_sim.cli import (
-    bench,
-    calibrate,
-    experiment,
-    export_mjcf,
-    gesture_sweep,
-    predict,
-    report,
-    run,
-    show,
-    single_gesture,
-)
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.provenance import package_version
 
-COMMANDS = (run, experiment, report, calibrate, predict, single_gesture, gesture_sweep, show,
-            export_mjcf, bench)
+COMMANDS = {"run": "run", "experiment": "experiment", "report": "report",
+            "calibrate": "calibrate", "predict": "predict", "gesture": "single_gesture",
+            "gestures": "gesture_sweep", "show": "show", "export-mjcf": "export_mjcf",
+            "bench": "bench"}
+"""Each subcommand and its module in guide_sim.cli, in the order ``--help`` lists them."""
 
 PROG = "guide-sim"
 
@@ -79,20 +73,34 @@ def _terminating_signals_unwind() -> Iterator[None]:
             signal.signal(s, handler)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _commands_to_load(argv: Sequence[str] | None) -> list[str]:
+    """The subcommands whose modules ``argv`` needs: the one it starts with, none for a bare
+    ``--version``, else all (``--help``, a mistyped command: the usage lists them all)."""
+    if argv is not None and list(argv) == ["--version"]:
+        return []
+    if argv and argv[0] in COMMANDS:
+        return [argv[0]]
+    return list(COMMANDS)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or of the one ``argv`` starts with (loading it alone)."""
     parser = ArgumentParser(
         prog=PROG,
         description="A physics-simulated humanoid tour-guide robot and its guiding planners.")
     parser.add_argument("--version", action="version", version=f"{PROG} {package_version()}",
                         help="print the installed package's version and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
-    for command in COMMANDS:
-        command.add_parser(sub)
+    for name in _commands_to_load(argv):
+        importlib.import_module(f"guide_sim.cli.{COMMANDS[name]}").add_parser(sub)
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def main(argv: Sequence[str] | None = None, parser: argparse.ArgumentParser | None = None
+         ) -> int:
+    """Run the command line ``argv`` (default: the process's), with ``parser`` if built."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv) if parser is None else parser
     args = parser.parse_args(argv)
     try:
         with _terminating_signals_unwind():

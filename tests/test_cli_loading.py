@@ -1,0 +1,49 @@
+"""The command line loads only what the named subcommand needs, and its help still lists all."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from guide_sim.cli import COMMANDS, build_parser
+
+HEAVY = ("matplotlib", "mujoco", "dask", "navground", "guide_sim.study.calibration",
+         "guide_sim.gesture_bench.report")
+
+
+def _loaded_by(argv: list[str]) -> set[str]:
+    """The HEAVY modules a fresh interpreter holds after building the parser for ``argv``."""
+    code = ("import sys; from guide_sim.cli import build_parser; "
+            f"build_parser({argv!r}); "
+            f"print(' '.join(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    return set(out.split())
+
+
+@pytest.mark.parametrize(("argv", "must_not"), [
+    (["run", "scene1"], {"matplotlib", "dask", "guide_sim.study.calibration",
+                         "guide_sim.gesture_bench.report"}),
+    (["experiment", "--help"], {"matplotlib", "mujoco", "guide_sim.gesture_bench.report"}),
+    (["--version"], set(HEAVY)),
+])
+def test_a_named_command_loads_its_module_alone(argv, must_not):
+    assert not _loaded_by(argv) & must_not
+
+
+def test_help_and_a_mistyped_command_list_every_subcommand():
+    for argv in ([], ["--help"], ["bogus"]):
+        sub = next(a for a in build_parser(argv)._actions if a.dest == "command")
+        assert list(sub.choices) == list(COMMANDS)
+    sub = next(a for a in build_parser(["show"])._actions if a.dest == "command")
+    assert list(sub.choices) == ["show"]
+
+
+def test_the_console_script_runs_a_command_parsed_alone(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "guide_sim", "run", "scene1", "--kinematic",
+                          "--seed", "1", "--summary", str(tmp_path / "s.json")],
+                         capture_output=True, text=True, check=False)
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "s.json").is_file() and "scene1" in res.stdout
