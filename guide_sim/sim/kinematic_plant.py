@@ -29,6 +29,7 @@ class KinematicPlant:
         self._visitor_target = self._visitor.copy()
         self._visitor_speed = 0.0
         self._pointing_arm: Side | None = None
+        self._beckoning_arm: Side | None = None
         self._aim: np.ndarray | None = None
         self._look_at: np.ndarray | None = None
 
@@ -49,10 +50,22 @@ class KinematicPlant:
 
     def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
         self._pointing_arm = side
+        self._beckoning_arm = None
         self._aim = np.asarray(target_xyz, float).copy()
+
+    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
+        """The ideal robot's arm raised at once towards ``toward_xyz`` (no wave is drawn)."""
+        self._pointing_arm = None
+        self._beckoning_arm = side
+        self._aim = np.asarray(toward_xyz, float).copy()
+
+    @property
+    def beckoning_arm(self) -> Side | None:
+        return self._beckoning_arm
 
     def rest_arms(self) -> None:
         self._pointing_arm = None
+        self._beckoning_arm = None
         self._aim = None
 
     @property
@@ -64,9 +77,10 @@ class KinematicPlant:
         self._look_at = None if target_xyz is None else np.asarray(target_xyz, float).copy()
 
     def posed_bodies(self) -> PosedBodies:
-        """The ideal robot: the pointing arm exactly on its aim, the head on its point."""
-        pointing = None if self._pointing_arm is None or self._aim is None else (
-            self._pointing_arm, self._aim)
+        """The ideal robot: the pointing (or beckoning) arm exactly on its aim, the head on its
+        point."""
+        arm = self._pointing_arm or self._beckoning_arm
+        pointing = None if arm is None or self._aim is None else (arm, self._aim)
         return ideal_bodies(self.sim_time, self._robot, self._visitor, pointing=pointing,
                             look_at_xyz=self._look_at)
 

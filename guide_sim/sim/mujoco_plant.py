@@ -4,7 +4,8 @@ Physics runs at the model's timestep; ``advance`` is one control period (~50 Hz)
 follows its waypoints with the velocity servos (yielding to the visitor) and turns to the
 commanded heading (or its direction of travel); a pointing gesture is solved by mink IK when
 commanded and executed by the arm's position servos, the head's by closed-form gaze, both with
-servo targets on minimum-jerk profiles (guide_sim.sim.motion), commanded every physics step: a
+servo targets on minimum-jerk profiles (guide_sim.sim.motion), commanded every physics step
+(a beckoning wave, guide_sim.sim.beckon, is the same IK's raise followed by strokes): a
 new gesture (an arm starting to point, lowered to rest, or the head turning between straight
 ahead and a look-at point) takes GestureParams.gesture_duration; a re-solve of the pointing arm
 or of the gaze (the base moves) adds a correction to the motion under way, at
@@ -28,15 +29,18 @@ from guide_sim.perception.bodies import PosedArm, PosedBodies
 from guide_sim.scene import Scene
 from guide_sim.sim import names
 from guide_sim.sim.base_guard import BaseGuard
+from guide_sim.sim.beckon import BeckonWave, beckon_poses
 from guide_sim.sim.gestures import Gesture, GestureSolver
 from guide_sim.sim.names import SIDES, Side
 from guide_sim.sim.params import (
     CONTROL_DT,
     DEFAULT_BASE,
+    DEFAULT_BECKON,
     DEFAULT_GESTURE,
     DEFAULT_PARAMS,
     DEFAULT_VISITOR_BODY,
     BaseParams,
+    BeckonParams,
     GestureParams,
     VisitorBodyParams,
     WorldParams,
@@ -61,7 +65,9 @@ class MujocoPlant:
                  world: WorldParams = DEFAULT_PARAMS,
                  gesture: GestureParams = DEFAULT_GESTURE,
                  base: BaseParams = DEFAULT_BASE,
-                 visitor_body: VisitorBodyParams = DEFAULT_VISITOR_BODY) -> None:
+                 visitor_body: VisitorBodyParams = DEFAULT_VISITOR_BODY,
+                 beckon: BeckonParams = DEFAULT_BECKON) -> None:
+        self.beckon_params = beckon
         self.scene = scene = scene.with_hall(world.hall)
         self.model = build_model(scene, world)
         self.data = make_data(model := self.model)
@@ -91,6 +97,7 @@ class MujocoPlant:
         self._pointing_arm: Side | None = None
         self._pointing_target: np.ndarray | None = None
         self._solution: Gesture | None = None
+        self._wave: BeckonWave | None = None
         self._heading: float | None = None
         self._look_at: np.ndarray | None = None
         self.tracker = VisitorTracker(self.visitor.position(self.data),
@@ -110,6 +117,11 @@ class MujocoPlant:
     def pointing_arm(self) -> Side | None:
         """The arm executing the current gesture (None while the arms rest)."""
         return self._pointing_arm
+
+    @property
+    def beckoning_arm(self) -> Side | None:
+        """The arm waving the visitor over (None: no beckoning)."""
+        return None if self._wave is None else self._wave.side
 
     @property
     def pointing_target(self) -> np.ndarray | None:
@@ -190,14 +202,31 @@ class MujocoPlant:
             motion.move(g.q_arm, t, p.gesture_duration)
         other: Side = "right" if side == "left" else "left"
         self._to_rest(other)
+        self._wave = None
         self._pointing_arm = side
         self._pointing_target = np.asarray(target_xyz, float).copy()
         self._solution = g
+
+    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
+        """Raise ``side``'s arm towards ``toward_xyz`` [m] (the pointing IK, for the base
+        facing ``base_yaw``) and wave it towards the body (guide_sim.sim.beckon); an arm that
+        already waves keeps waving; the other arm goes to rest."""
+        if self._wave is not None and self._wave.side == side:
+            return
+        self.rest_arms()
+        q = self.data.qpos.copy()
+        if base_yaw is not None:
+            q[self.robot.base_qpos_adr[2]] = base_yaw
+        p = self.beckon_params
+        out, inward = beckon_poses(self.solver, q, side, toward_xyz, p)
+        self._arm_motion[side].move(out, self.sim_time, self.solver.params.gesture_duration)
+        self._wave = BeckonWave(side, out, inward, p.stroke_duration)
 
     def rest_arms(self) -> None:
         self._pointing_arm = None
         self._pointing_target = None
         self._solution = None
+        self._wave = None
         for s in SIDES:
             self._to_rest(s)
 
@@ -248,6 +277,8 @@ class MujocoPlant:
             self._yaw_goal = math.atan2(vy, vx)
         r.set_base_velocity(d, vx, vy, heading_rate(self.base, self._yaw_goal - yaw))
         self._aim_head()
+        if self._wave is not None:
+            self._wave.tick(float(d.time), self._arm_motion[self._wave.side])
         self.visitor.set_velocity(d, *self.tracker.velocity_xy(float(d.time), hx, hy))
         servo = self._servo_commands()
         model, step = self.model, mujoco.mj_step

@@ -175,3 +175,27 @@ class GestureParams(Checked):
 
 
 DEFAULT_GESTURE = GestureParams()
+
+
+@dataclass(frozen=True)
+class BeckonParams(Checked):
+    """The beckoning wave (guide_sim.sim.beckon), configuration keys ``beckon.*``: the arm on
+    the visitor's side is raised towards the visitor by the pointing IK (``gesture.*``), then
+    waves towards the body and back, each stroke a minimum-jerk movement (Flash & Hogan 1985;
+    guide_sim.sim.motion): the "come here" gesture, the hand drawn back towards the body,
+    repeatedly. Its amplitude and pace are ours (chosen, not measured: no source we know
+    gives them for a robot arm)."""
+
+    aim_height: float = param(1.2, 0.3, 2.5, unit="m")
+    """The raised arm points at the visitor at this height [m] (its chest: below the eyes,
+    ``execution.head_height``, so that the hand is seen against the robot's body)."""
+    curl: float = param(0.7, 0.0, 2.3, low_open=True, unit="rad")
+    """Each stroke towards the body bends the elbow by this much more [rad] (clipped to the
+    joint's range): the hand drawn back, the forearm ~40 deg (ours)."""
+    stroke_duration: float = param(0.5, 0.05, 5.0, unit="s")
+    """T [s] of one stroke (out -> in or in -> out): a wave of about one cycle per second
+    (ours), its peak joint speed 1.875 curl / T (2.6 rad/s) within what the arm's servos
+    follow."""
+
+
+DEFAULT_BECKON = BeckonParams()

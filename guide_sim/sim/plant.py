@@ -1,7 +1,7 @@
 """What the closed loop drives: the Plant protocol and the base's path follower.
 
 A plant holds the robot and the visitor bodies. It offers actuator-level commands (drive along
-waypoints, face a heading, point an arm at a target, look at a point, walk the visitor to a
+waypoints, face a heading, point an arm at a target, beckon, look at a point, walk the visitor to a
 target) and advances one control period. How a guiding behavior uses them is decided one
 layer up, in guide_sim.trial.execution; the plants only execute.
 """
@@ -45,6 +45,14 @@ class Plant(Protocol):
     def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
         """Solve and execute a pointing gesture of ``side``'s arm at ``target_xyz`` [m], for
         the base facing ``base_yaw`` [rad] (default: as it stands now)."""
+
+    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
+        """Raise ``side``'s arm towards ``toward_xyz`` [m] and wave it towards the body (the
+        beckoning gesture), for the base facing ``base_yaw`` [rad]; the other arm rests."""
+
+    @property
+    def beckoning_arm(self) -> Side | None:
+        """The arm waving the visitor over (None: no beckoning)."""
 
     def rest_arms(self) -> None:
         """Both arms to their rest pose."""

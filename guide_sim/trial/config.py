@@ -28,12 +28,14 @@ from guide_sim.perception.params import PerceptionParams
 from guide_sim.sim.params import (
     CONTROL_DT,
     BaseParams,
+    BeckonParams,
     GestureParams,
     VisitorBodyParams,
     WorldParams,
 )
 from guide_sim.trial import keys
 from guide_sim.visitors.params import VisitorParams
+from planner import beckoning  # noqa: F401  (registers beckoning: behaviors.beckoning.*)
 from planner.apf import APFParams
 from planner.behaviors import BehaviorSet
 from planner.cost import CostParams
@@ -106,6 +108,11 @@ class MetricParams(Checked):
     still_speed: float = param(0.1, 0.0, 1.0, low_open=True, unit="m/s")
     """Below this speed [m/s] a body counts as not moving: the visitor for
     ``time_not_moving``, the robot for ``stalled_time`` (HuNavSim's time_not_moving)."""
+    lost_distance: float = param(5.0, 0.0, 100.0, low_open=True, unit="m")
+    """Farther than this [m] from the robot (or without line of sight to it) the visitor
+    counts as lost (``visitor_lost_ratio``): the range beyond which a walker's neighbours no
+    longer influence it (Rio, Dachner & Warren 2018, "Local interactions underlying collective
+    motion in human crowds", Proc. R. Soc. B 285:20180611)."""
 
     def _check(self) -> None:
         if not self.d_intimate < self.d_personal:
@@ -139,6 +146,8 @@ class TrialConfig:
     """What the simulated visitors perceive of the robot (guide_sim.perception)."""
     execution: ExecutionParams = field(default_factory=ExecutionParams)
     gesture: GestureParams = field(default_factory=GestureParams)
+    beckon: BeckonParams = field(default_factory=BeckonParams)
+    """The beckoning wave (guide_sim.sim.beckon)."""
     world: WorldParams = field(default_factory=WorldParams)
     metrics: MetricParams = field(default_factory=MetricParams)
     base: BaseParams = field(default_factory=BaseParams)

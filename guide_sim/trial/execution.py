@@ -1,7 +1,8 @@
 """How a guide's Command becomes plant commands: one executor per execution kind.
 
 A behavior names its kind (planner.behaviors); :data:`EXECUTORS` holds the executor of each,
-registered with :func:`register_executor`; :class:`BehaviorExecutor` runs a trial's commands,
+registered with :func:`register_executor` (beckoning's, ``drive-then-beckon``, in
+guide_sim.trial.beckoning); :class:`BehaviorExecutor` runs a trial's commands,
 each with the executor of its behavior's kind. A new way of moving is a new executor class
 registered under a new kind; nothing else branches on kinds but the visitors' reactions.
 
@@ -33,6 +34,7 @@ import numpy as np
 
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import Scene
+from guide_sim.sim.params import BeckonParams
 from guide_sim.sim.plant import Plant, stop_point, target_side
 from guide_sim.trial.config import ExecutionParams, TrialConfig
 from planner.behaviors import DRIVE, DRIVE_THEN_GESTURE, register_kind
@@ -130,6 +132,7 @@ class ExecutionContext:
         self.scene = scene
         self.layout = scene.layout
         self.params: ExecutionParams = config.execution
+        self.beckon: BeckonParams = config.beckon
         self.period = config.decision_period
         self.braking = config.base.braking
         self.guiding = GuidingMap.of(scene.layout, config.cost)

@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.scene import Scene
+from guide_sim.trial import beckoning  # noqa: F401  (beckoning's executor and reactions)
 from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.plugins import PLUGIN_FORM, PluginGuide, load_plugin
 from planner.apf import APFGuide
@@ -26,10 +27,20 @@ GuideFactory = Callable[[Scene, TrialConfig], Guide]
 
 
 def _mcts(scene: Scene, config: TrialConfig) -> Guide:
-    """The paper's multi-behavior guide: MCTS over leading and pointing."""
+    """The paper's multi-behavior guide: MCTS over leading and pointing (exactly the paper's
+    two, whatever else is registered: the paper's tables stay reproducible)."""
     return MCTSPlanner(scene.layout, config.planner, config.prediction,
-                       behaviors=config.behaviors.all(), cost=config.cost,
-                       arrival_radius=scene.task.arrival_radius, name="mcts")
+                       behaviors=(config.behaviors.leading, config.behaviors.pointing),
+                       cost=config.cost, arrival_radius=scene.task.arrival_radius, name="mcts")
+
+
+def _mcts_beckoning(scene: Scene, config: TrialConfig) -> Guide:
+    """MCTS over leading, pointing and beckoning (planner/beckoning.py)."""
+    behaviors = config.behaviors
+    return MCTSPlanner(scene.layout, config.planner, config.prediction,
+                       behaviors=(behaviors.leading, behaviors.pointing, behaviors.beckoning),
+                       cost=config.cost, arrival_radius=scene.task.arrival_radius,
+                       name="mcts-beckoning")
 
 
 def _mcts_leading(scene: Scene, config: TrialConfig) -> Guide:
@@ -48,7 +59,8 @@ def _apf(scene: Scene, config: TrialConfig) -> Guide:
                                                     config.prediction.personal_distance))
 
 
-GUIDES: dict[str, GuideFactory] = {"mcts": _mcts, "mcts-leading": _mcts_leading, "apf": _apf}
+GUIDES: dict[str, GuideFactory] = {"mcts": _mcts, "mcts-beckoning": _mcts_beckoning,
+                                   "mcts-leading": _mcts_leading, "apf": _apf}
 """Built-in guides, in the order the report lists them."""
 
 __all__ = ["GUIDES", "PLUGIN_FORM", "check_guide", "file_safe", "is_plugin", "load_plugin",

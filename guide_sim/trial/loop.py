@@ -112,7 +112,7 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
-                       visitor_body=config.visitor_body)
+                       visitor_body=config.visitor_body, beckon=config.beckon)
 
 
 class ClosedLoop:

@@ -4,7 +4,8 @@ The paper's (section IV): success, context-ambiguity ratio, discomfort ratios t_
 The social-navigation community's, each with its source in docs/metrics.md: path efficiency
 (SocNavBench), mean robot-visitor distance and social-space ratio (HuNavSim's evaluator),
 minimum time to collision, robot jerk and stalled time (Francis et al. 2023), who moved into
-whom at a contact (HuNavSim / SEAN 2.0), and the paper's own cost C_final of the real walk.
+whom at a contact (HuNavSim / SEAN 2.0), the share of time the visitor had lost the robot
+(Rio, Dachner & Warren 2018), and the paper's own cost C_final of the real walk.
 
 Velocities are backward differences over one control period, starting from the bodies'
 initial positions (the sample at t = 0 that the trajectory does not hold).
@@ -140,6 +141,7 @@ def compute_metrics(scene: Scene, traj: Trajectory, dt: float,
     ttc = time_to_collision(traj.visitor_xy - traj.robot_xy, v_vis - v_rob, radius)
     jerk = jerk_magnitudes(traj.robot_xy, robot0, dt)
     robot_still = np.linalg.norm(v_rob, axis=1) < params.still_speed
+    lost = visitor_lost(scene, traj, params.lost_distance)
     return TrialMetrics(
         success=bool(success),
         arrival_time=arrival_time,
@@ -158,7 +160,19 @@ def compute_metrics(scene: Scene, traj: Trajectory, dt: float,
         robot_jerk={"mean": float(jerk.mean()) if jerk.size else 0.0,
                     "max": float(jerk.max()) if jerk.size else 0.0},
         stalled_time=float((robot_still & ~arrived).sum() * dt),
+        visitor_lost_ratio=float(lost.mean()) if n else 0.0,
     )
+
+
+def visitor_lost(scene: Scene, traj: Trajectory, lost_distance: float) -> np.ndarray:
+    """(n,) whether the visitor had lost the robot at each sample: no line of sight between
+    their base centres (sight-blocking obstacles, the layout's), or farther apart than
+    ``lost_distance`` [m]."""
+    if not len(traj.t):
+        return np.zeros(0, bool)
+    gap = np.linalg.norm(traj.visitor_xy - traj.robot_xy, axis=1)
+    sight = scene.layout.line_of_sight(traj.visitor_xy, traj.robot_xy)
+    return (gap > lost_distance) | ~sight
 
 
 # --- contacts ---------------------------------------------------------------------------------

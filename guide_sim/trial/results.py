@@ -106,6 +106,13 @@ class TrialMetrics:
         NONNEG, "time the robot's base moved slower than `metrics.still_speed` while the "
         "visitor had not arrived", Section.SOCIAL, unit="s",
         column=Column(Table.SOCIAL, "stalled time", sweep=True))
+    visitor_lost_ratio: float = summary_field(
+        RATIO, "share of the trial in which the visitor had lost the robot: no line of sight "
+        "between their base centres (obstacles at least 1.3 m high block it) or farther apart "
+        "than `metrics.lost_distance` = {c.metrics.lost_distance:g} m (the range beyond which a "
+        "walker's neighbours no longer influence it, Rio, Dachner & Warren 2018)",
+        Section.SOCIAL,
+        column=Column(Table.SOCIAL, "visitor lost ratio", sweep=True))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,116 @@
+"""Beckoning in the closed loop: the executor of its kind and how the visitors perceive it
+(the behavior's record and its prediction values: planner/beckoning.py).
+
+The executor (``drive-then-beckon``) drives to the step's spot as a pointing step does (no
+further than the behavior's speed allows in a decision period, at
+``execution.gesture_drive_speed``), stops, turns to the visitor, waves it over with the arm on
+its side (guide_sim.sim.beckon: the pointing IK's raise towards the visitor, then strokes
+towards the body), looks at it and calls "Please follow me to board C." (said once while the
+beckoning continues, by the loop's Speech). Where the arm lacks room (the behavior's
+clearance, checked as for pointing), or ``execution.arm_gestures`` is false, it turns, looks
+and calls with its arms at rest: still beckoning.
+
+The visitors perceive it through guide_sim.perception: a call is seen (the robot in sight) or
+heard (within earshot). The model visitor applies the behavior's xi times q, q = 1 when the
+robot is seen or heard, else 0 (:func:`call_quality`; a kinematic trial's ideal robot is
+perceived the same way, exactly); the independent visitor takes the robot as its leader again
+(:meth:`IndependentPedestrian.acquire_leader`), and the board it hears named becomes its
+intended one. Importing this module registers all three.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from guide_sim.perception.params import PerceptionParams
+from guide_sim.perception.percept import Percept
+from guide_sim.sim.plant import Plant, target_side
+from guide_sim.trial.execution import (
+    ROOM_SPACING,
+    Execution,
+    ExecutionContext,
+    register_executor,
+)
+from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
+from guide_sim.visitors.pedestrian import REACTIONS, IndependentPedestrian
+from planner.beckoning import BECKON
+from planner.guide import Command
+from planner.paths import resample, truncate
+
+
+def call_sentence(board: str) -> str:
+    """What a beckoning robot says."""
+    return f"Please follow me to board {board}."
+
+
+@register_executor(BECKON)
+class BeckoningExecutor:
+    """Drive to the spot, stop, turn to the visitor, wave it over where there is room for the
+    arm, look at it and call it."""
+
+    def __init__(self, context: ExecutionContext) -> None:
+        self.context = context
+        self._facing: float | None = None
+        self._clearance = 0.0
+        self.waving = False
+        """An arm is commanded to wave this step."""
+
+    def start(self, plant: Plant, cmd: Command) -> Execution:
+        ctx, p = self.context, self.context.params
+        robot_xy = plant.robot_xy()
+        waypoints = ctx.base_waypoints(robot_xy, cmd.target_xy)
+        reach = truncate(np.vstack([robot_xy[None], waypoints]),
+                         cmd.behavior.speed * ctx.period)[1:]
+        plant.drive(reach, p.gesture_drive_speed)
+        drive = resample(np.vstack([robot_xy[None], reach]), ROOM_SPACING)
+        room = ctx.arm_room.enough(np.vstack([drive, ctx.stop_point(robot_xy)]),
+                                   cmd.behavior.clearance)
+        spot = reach[-1] if len(reach) else robot_xy
+        visitor = plant.visitor_xy()
+        pose = plant.robot_pose()
+        d = visitor - spot
+        self._facing = math.atan2(d[1], d[0]) if float(np.hypot(*d)) > 1e-6 else pose[2]
+        self._clearance = cmd.behavior.clearance
+        plant.face(self._facing)
+        self.waving = room and p.arm_gestures
+        if self.waving:
+            # The arm on the visitor's side of the base as it stands (before it turns).
+            side = target_side(pose, visitor, plant.beckoning_arm, p.side_hysteresis)
+            plant.beckon(side, np.array([*visitor, ctx.beckon.aim_height]),
+                         base_yaw=self._facing)
+        else:
+            plant.rest_arms()
+        plant.look_at(np.array([*visitor, p.head_height]))
+        return Execution(call_sentence(ctx.scene.task.destination), None, gesturing=True)
+
+    def tick(self, plant: Plant) -> None:
+        """Keep turned to the visitor; lower the arm once the base lacks room for it."""
+        plant.face(self._facing)
+        if not self.waving:
+            return
+        ctx = self.context
+        xy = plant.robot_xy()
+        if not ctx.arm_room.enough(np.vstack([xy, ctx.stop_point(xy)]), self._clearance):
+            plant.rest_arms()
+            self.waving = False
+
+
+def call_quality(percept: Percept, params: PerceptionParams) -> float:
+    """q of a call for the model visitor: 1 when the robot is seen or its call heard, else 0."""
+    return 1.0 if percept.robot_seen or percept.heard is not None else 0.0
+
+
+def called_over(pedestrian: IndependentPedestrian, xy: np.ndarray, robot: np.ndarray,
+                percept: Percept) -> bool:
+    """The independent visitor called over takes the robot as its leader again; the board
+    the call names, heard, becomes its intended one."""
+    named = pedestrian.named_board(percept.heard)
+    if named is not None:
+        pedestrian.intended = named
+    return pedestrian.acquire_leader(percept)
+
+
+PERCEIVED_QUALITY[BECKON] = call_quality
+REACTIONS[BECKON] = called_over
