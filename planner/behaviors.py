@@ -51,8 +51,9 @@ class Behavior(Checked):
         sample_radius: Radius [m] of the behavior's sample arc around the visitor (Fig. 3).
         speed: Robot base speed limit [m/s] while executing the behavior (the shipped base
             drives at up to 1.5 m/s; its velocity actuators clip at that).
-        kind: How the robot executes it: ``drive`` or ``drive-then-gesture`` (or a kind
-            registered with its executor).
+        kind: How the robot executes it: ``drive``, ``drive-then-gesture`` or
+            ``drive-then-beckon`` (planner/beckoning.py), or a kind registered with its
+            executor.
         clearance: Free space [m] the robot needs around its base centre at the behavior's
             positions (its base, or its reach with an arm out).
     """
@@ -77,7 +78,8 @@ _REGISTERED: dict[str, Behavior] = {}
 
 def register_behavior(behavior: Behavior) -> Behavior:
     """Add ``behavior`` to the behaviors every trial configuration made from now on holds
-    (``behaviors.<name>.*``); the MCTS guide searches over all of them."""
+    (``behaviors.<name>.*``); a guide searches over the ones it names (``mcts`` the paper's
+    two, ``mcts-beckoning`` beckoning as well)."""
     if behavior.name in _REGISTERED and _REGISTERED[behavior.name] != behavior:
         raise ValueError(f"behavior {behavior.name!r} is already registered")
     _REGISTERED[behavior.name] = behavior

@@ -16,12 +16,13 @@ from guide_sim.visitors.base import RobotCue
 from planner import behaviors as registry
 from planner.behaviors import LEADING, POINTING, Behavior, register_behavior
 from planner.guide import Command
+from planner.mcts_guide import MCTSPlanner
 
 
 @pytest.fixture
-def beckoning():
+def hurrying():
     """A behavior that only changes numbers: its record and its registration."""
-    b = register_behavior(Behavior("beckoning", legibility_gain=3.0, sample_radius=2.6,
+    b = register_behavior(Behavior("hurrying", legibility_gain=3.0, sample_radius=2.6,
                                    speed=1.0, kind="drive"))
     yield b
     registry.unregister_behavior(b.name)
@@ -59,20 +60,29 @@ def waiting_kind():
 def test_the_shipped_kinds_each_have_an_executor():
     assert set(execution.EXECUTORS) == set(registry.execution_kinds())
     assert (LEADING.kind, POINTING.kind) == ("drive", "drive-then-gesture")
+    assert TrialConfig().behaviors["beckoning"].kind == "drive-then-beckon"
 
 
-def test_a_behavior_that_only_changes_numbers_is_one_registration(scene1, beckoning):
+def test_a_behavior_that_only_changes_numbers_is_one_registration(scene1, hurrying):
     config = TrialConfig()
-    assert list(config.behaviors) == ["leading", "pointing", "beckoning"]
-    assert config.with_overrides(["behaviors.beckoning.speed=1.2"]).behaviors[
-        "beckoning"].speed == 1.2
-    assert config.to_dict()["behaviors"]["beckoning"]["legibility_gain"] == 3.0
-    result = run_trial(scene1, "mcts", 0, config=config.with_overrides(
-        ["planner.iterations=60"]), kinematic=True)
-    s = result.summary
-    assert s.config["behaviors"]["beckoning"]["sample_radius"] == 2.6
+    assert list(config.behaviors) == ["leading", "pointing", "beckoning", "hurrying"]
+    assert config.with_overrides(["behaviors.hurrying.speed=1.2"]).behaviors[
+        "hurrying"].speed == 1.2
+    assert config.to_dict()["behaviors"]["hurrying"]["legibility_gain"] == 3.0
+    config = config.with_overrides(["planner.iterations=60"])
+    guide = MCTSPlanner(scene1.layout, config.planner, config.prediction,
+                        behaviors=config.behaviors.all(), cost=config.cost,
+                        arrival_radius=scene1.task.arrival_radius)
+    loop = ClosedLoop(scene1, 0, config=config, kinematic=True)
+    while not loop.done:
+        loop.step(guide.command(loop.observe()))
+    s = loop.result("all-behaviors").summary
+    assert s.config["behaviors"]["hurrying"]["sample_radius"] == 2.6
     assert s.decisions > 0 and s.valid
-    assert set(s.behavior_time) <= {"leading", "pointing", "beckoning"}
+    assert set(s.behavior_time) <= {"leading", "pointing", "beckoning", "hurrying"}
+    assert "hurrying" in s.behavior_time  # searched over and executed as a drive
+    mcts = run_trial(scene1, "mcts", 0, config=config, kinematic=True).summary
+    assert set(mcts.behavior_time) <= {"leading", "pointing"}  # the paper's two, always
 
 
 class _Always:

@@ -1,6 +1,7 @@
 """Every colour guide-sim draws with, RGBA in [0, 1]: the MuJoCo world, rerun and figures agree.
 
-Behaviors follow the paper's Fig. 5: red = pointing, green = leading.
+Behaviors follow the paper's Fig. 5: red = pointing, green = leading; beckoning, which the
+paper does not have, is blue.
 """
 
 from __future__ import annotations
@@ -12,10 +13,11 @@ RGBA = tuple[float, float, float, float]
 BEHAVIOR: dict[str, RGBA] = {
     "pointing": (0.86, 0.16, 0.16, 1.0),
     "leading": (0.12, 0.63, 0.24, 1.0),
+    "beckoning": (0.16, 0.39, 0.86, 1.0),
     "none": (0.5, 0.5, 0.5, 1.0),
 }
 OTHER_BEHAVIORS: tuple[RGBA, ...] = (
-    (0.16, 0.39, 0.86, 1.0), (0.94, 0.59, 0.08, 1.0), (0.59, 0.24, 0.78, 1.0),
+    (0.94, 0.59, 0.08, 1.0), (0.59, 0.24, 0.78, 1.0),
     (0.08, 0.67, 0.71, 1.0), (0.78, 0.31, 0.59, 1.0), (0.47, 0.47, 0.16, 1.0),
 )
 """Colours of any other behavior name, chosen by a stable hash of the name."""
@@ -43,6 +45,7 @@ UNREACHABLE: RGBA = (0.8, 0.8, 0.8, 1.0)
 """Gesture heat maps: cells without a value (unreachable or unsettled targets)."""
 PLANNER: dict[str, RGBA] = {
     "mcts": (0.12, 0.47, 0.71, 1.0),
+    "mcts-beckoning": (0.17, 0.63, 0.17, 1.0),
     "mcts-leading": (0.09, 0.75, 0.81, 1.0),
     "apf": (1.0, 0.5, 0.05, 1.0),
 }
@@ -57,7 +60,8 @@ def _pick(name: str, known: dict[str, RGBA], others: tuple[RGBA, ...]) -> RGBA:
 
 
 def behavior_color(name: str) -> RGBA:
-    """A behavior's colour: red pointing, green leading, a fixed palette entry otherwise."""
+    """A behavior's colour: red pointing, green leading, blue beckoning, a fixed palette
+    entry otherwise."""
     return _pick(name, BEHAVIOR, OTHER_BEHAVIORS)
 
 

@@ -80,8 +80,9 @@ def plot_planner_trajectories(path: str | Path, scene: Scene,
         ax.set_title(f"{planner} ({len(trajs)} trials)")
     ax0 = axes[0][0]
     ax0.plot([], [], color=palette.VISITOR, label="visitor")
-    ax0.plot([], [], color=palette.behavior_color("leading"), label="robot, leading")
-    ax0.plot([], [], color=palette.behavior_color("pointing"), label="robot, pointing")
+    shown = {b for trajs in by_planner.values() for tr in trajs for b in tr.behavior}
+    for b in sorted(shown, key=lambda b: (b not in palette.BEHAVIOR, b)):
+        ax0.plot([], [], color=palette.behavior_color(b), label=f"robot, {b}")
     ax0.legend(loc="upper right", fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()

@@ -7,8 +7,10 @@ further than the behavior's speed allows in a decision period, at
 its side (guide_sim.sim.beckon: the pointing IK's raise towards the visitor, then strokes
 towards the body), looks at it and calls "Please follow me to board C." (said once while the
 beckoning continues, by the loop's Speech). Where the arm lacks room (the behavior's
-clearance, checked as for pointing), or ``execution.arm_gestures`` is false, it turns, looks
-and calls with its arms at rest: still beckoning.
+clearance, checked as for pointing), where the visitor is within the arm's reach (that
+clearance plus the visitor's body radius: the wave would touch it), or
+``execution.arm_gestures`` is false, it turns, looks and calls with its arms at rest: still
+beckoning; an arm that waves comes down when either happens during the step.
 
 The visitors perceive it through guide_sim.perception: a call is seen (the robot in sight) or
 heard (within earshot). The model visitor applies the behavior's xi times q, q = 1 when the
@@ -54,6 +56,7 @@ class BeckoningExecutor:
         self.context = context
         self._facing: float | None = None
         self._clearance = 0.0
+        self._near = 0.0
         self.waving = False
         """An arm is commanded to wave this step."""
 
@@ -74,7 +77,8 @@ class BeckoningExecutor:
         self._facing = math.atan2(d[1], d[0]) if float(np.hypot(*d)) > 1e-6 else pose[2]
         self._clearance = cmd.behavior.clearance
         plant.face(self._facing)
-        self.waving = room and p.arm_gestures
+        self._near = cmd.behavior.clearance + ctx.layout.human_radius
+        self.waving = room and p.arm_gestures and not self._within_reach(spot, visitor)
         if self.waving:
             # The arm on the visitor's side of the base as it stands (before it turns).
             side = target_side(pose, visitor, plant.beckoning_arm, p.side_hysteresis)
@@ -86,15 +90,23 @@ class BeckoningExecutor:
         return Execution(call_sentence(ctx.scene.task.destination), None, gesturing=True)
 
     def tick(self, plant: Plant) -> None:
-        """Keep turned to the visitor; lower the arm once the base lacks room for it."""
+        """Keep turned to the visitor; lower the arm once the base lacks room for it or the
+        visitor comes within its reach."""
         plant.face(self._facing)
         if not self.waving:
             return
         ctx = self.context
         xy = plant.robot_xy()
-        if not ctx.arm_room.enough(np.vstack([xy, ctx.stop_point(xy)]), self._clearance):
+        if not ctx.arm_room.enough(np.vstack([xy, ctx.stop_point(xy)]), self._clearance) \
+                or self._within_reach(xy, plant.visitor_xy()):
             plant.rest_arms()
             self.waving = False
+
+    def _within_reach(self, robot_xy: np.ndarray, visitor_xy: np.ndarray) -> bool:
+        """The visitor's body within the arm's reach (the behavior's clearance) of the base
+        centre: a wave there would touch it, and a visitor that close is called by voice."""
+        d = np.asarray(visitor_xy, float) - np.asarray(robot_xy, float)
+        return float(np.hypot(*d)) < self._near
 
 
 def call_quality(percept: Percept, params: PerceptionParams) -> float:

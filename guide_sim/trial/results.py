@@ -126,8 +126,9 @@ class TrialSummary(TrialMetrics):
 
     scene: str = summary_field(Name(), "the scene's `name`", Section.TRIAL, required=True)
     planner: str = summary_field(
-        Name(plugin=True), "the guide: a registry name (`mcts`, `mcts-leading`, `apf`) or a "
-        "plug-in's `package.module:Class` (docs/guides.md)", Section.TRIAL, required=True)
+        Name(plugin=True), "the guide: a registry name (`mcts`, `mcts-beckoning`, "
+        "`mcts-leading`, `apf`) or a plug-in's `package.module:Class` (docs/guides.md)",
+        Section.TRIAL, required=True)
     seed: int = summary_field(
         Integer(0), "the trial's seed: the visitor's randomness and every decision's seed "
         "derive from it", Section.TRIAL, required=True)

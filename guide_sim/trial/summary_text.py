@@ -22,7 +22,7 @@ EXAMPLE: dict[str, Any] = {
     "behavior_time": {"leading": 14.0, "pointing": 3.62}, "code_version": "0.1.0",
     "collisions": {"robot_human": 0, "robot_into_visitor": 0, "robot_obstacle": 0,
                    "visitor_into_robot": 0},
-    "config_digest": "2124d37e5df9a534", "decisions": 18, "discomfort_intimate_ratio": 0.0,
+    "config_digest": "b0166e59cfdd3d37", "decisions": 18, "discomfort_intimate_ratio": 0.0,
     "discomfort_personal_ratio": 0.0510783200908059, "duration": 17.62, "gesture_onset_s": None,
     "guide_cost": {"affordance": 0.0, "distance": 60.920579537282194,
                    "final": 6.609205795372822, "time": 6.0},
@@ -36,8 +36,8 @@ EXAMPLE: dict[str, Any] = {
     "scene_hash": "cd61f0850b4e7c61", "seed": 0, "sim_time": 17.619999999999713,
     "social_space_ratio": 1.0, "source_hash": "fdef141bd3d85d98", "stalled_time": 1.6,
     "success": True, "time_capped_decisions": 0, "time_limit": 90.0, "time_not_moving": 1.0,
-    "utterances": 3, "valid": True, "visitor": "model", "visitor_sample": None,
-    "visitor_tracking_m": None,
+    "utterances": 3, "valid": True, "visitor": "model", "visitor_lost_ratio": 0.0,
+    "visitor_sample": None, "visitor_tracking_m": None,
     "wall_time": 0.10528353600057017,
 }
 """What `guide-sim run scene1 --kinematic --summary s.json` wrote, without ``config``."""
