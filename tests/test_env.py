@@ -163,7 +163,7 @@ def test_truncated_at_the_time_limit_with_the_summary():
 
 @pytest.mark.parametrize("planner, seed, plant", [
     ("mcts", 0, "kinematic"), ("mcts", 4, "kinematic"), ("apf", 1, "kinematic"),
-    ("mcts", 0, "physics")])
+    ("mcts-beckoning", 0, "kinematic"), ("mcts", 0, "physics")])
 def test_a_guide_through_the_env_is_the_same_trial_as_guide_sim_run(planner, seed, plant):
     env = _make(config=CONFIG, planner=planner, plant=plant,
                 time_limit=6.0 if plant == "physics" else None)
@@ -181,6 +181,8 @@ def test_a_guide_through_the_env_is_the_same_trial_as_guide_sim_run(planner, see
     if planner == "mcts":
         assert ref["behavior_time"].get("pointing", 0.0) > 0  # gestures went through too
         assert ref["utterances"] > 0
+    if planner == "mcts-beckoning":
+        assert ref["behavior_time"].get("beckoning", 0.0) > 0  # and calls
 
 
 def test_observation_units_and_the_local_grid(scene1):
@@ -208,7 +210,7 @@ def test_observation_units_and_the_local_grid(scene1):
 
 
 @pytest.mark.parametrize("action, what", [
-    ({"behavior": 2, "target": np.zeros(2)}, "action['behavior']"),
+    ({"behavior": 3, "target": np.zeros(2)}, "action['behavior']"),
     ({"behavior": -1, "target": np.zeros(2)}, "action['behavior']"),
     ({"behavior": "leading", "target": np.zeros(2)}, "action['behavior']"),
     ({"behavior": 0, "target": np.array([17.0, 0.0])}, "action['target']"),
