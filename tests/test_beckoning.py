@@ -15,6 +15,7 @@ from guide_sim.common import palette
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.perception.percept import Percept
 from guide_sim.perception.pointing import pointing_arm
+from guide_sim.recording.planner_drawing import plan_colors
 from guide_sim.sim.kinematic_plant import KinematicPlant
 from guide_sim.trial.beckoning import call_quality, call_sentence, called_over
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
@@ -57,6 +58,9 @@ def test_beckoning_is_registered_with_its_values_and_only_mcts_beckoning_searche
         "leading", "pointing", "beckoning"]
     colours = {palette.behavior_color(n) for n in ("leading", "pointing", "beckoning")}
     assert len(colours) == 3
+    r, g, b = palette.rgb8(palette.behavior_color("beckoning"))
+    assert b > 200 and r < 60 and g < 120  # blue, beside the paper's red and green
+    assert tuple(plan_colors(["beckoning"])[0, :3]) == (r, g, b)  # the recording's plan
 
 
 def test_from_afar_the_model_weighs_a_call_above_pointing_and_leading(predictor1):

@@ -60,8 +60,9 @@ hall; 1 where it is inside an avoid area."""
 
 
 def action_space(scene: Scene, params: EnvParams, n_behaviors: int) -> spaces.Dict:
-    """``behavior``: index into the behaviors (0 leading, 1 pointing); ``target``: the robot's
-    target minus the visitor's position (x, y) [m], float64 so that no guide loses precision."""
+    """``behavior``: index into the behaviors (0 leading, 1 pointing, 2 beckoning); ``target``:
+    the robot's target minus the visitor's position (x, y) [m], float64 so that no guide loses
+    precision."""
     r = np.array(scene.hall_size if params.max_offset is None else [params.max_offset] * 2,
                  dtype=np.float64)
     return spaces.Dict({
