@@ -88,7 +88,7 @@ BAD_SETS = [
     ("nan", "planner.c=nan", "[0, 100]"),
     ("inf", "apf.k_att=inf", "[0, 10] m/s"),
     ("speed", "behaviors.pointing.speed=1e6", "(0, 5] m/s"),
-    ("kind", "behaviors.pointing.kind=fly", "one of drive, drive-then-gesture"),
+    ("kind", "behaviors.pointing.kind=fly", "one of drive, drive-then-beckon, drive-then-gesture"),
     ("braking", "base.braking=0", "[0.05, 5] m/s^2"),
     ("yaw", "base.yaw_rate=-1", "(0, 10] rad/s"),
 ]

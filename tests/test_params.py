@@ -134,7 +134,7 @@ def test_values_that_only_fit_together_are_checked_together():
                                 "[1, 100000]"]),
     ("planner.iterations=abc", ["expected an integer"]),
     ("prediction.beta_a=x", ["--set prediction.beta_a=x: expected a number", "[0, 10]"]),
-    ("behaviors.leading.kind=fly", ["one of drive, drive-then-gesture"]),
+    ("behaviors.leading.kind=fly", ["one of drive, drive-then-beckon, drive-then-gesture"]),
     ("behaviors.leading.name=x", ["a name (not set by --set)"]),
     ("world.robot_xml=x.xml", ["optional model input"]),
     ("prediction.motion.speeds=[0,1]", ["expected 3 numbers"]),
@@ -191,7 +191,7 @@ def test_the_summary_records_every_key_and_the_digest_follows_overrides():
     c = DEFAULT_CONFIG.with_overrides(["base.braking=0.8", "visitor_body.turn_gain=5"])
     d = c.to_dict()
     assert d["base"]["braking"] == 0.8 and d["visitor_body"]["turn_gain"] == 5.0
-    assert set(d["behaviors"]) == {"leading", "pointing"}
+    assert set(d["behaviors"]) == {"leading", "pointing", "beckoning"}
     assert d["behaviors"]["pointing"]["kind"] == "drive-then-gesture"
     assert json.loads(json.dumps(d)) == d
     assert c.digest() != DEFAULT_CONFIG.digest()

@@ -414,7 +414,7 @@ def test_set_values_are_parsed_by_the_fields_type() -> None:
     ("behaviors.pointing.legibility_gain=-2", "legibility_gain=-2: accepted: a number in (1,"),
     ("execution.control_dt=0", "--set execution.control_dt=0: accepted: a number in [0.001,"),
     ("prediction.motion.gamma=1.5", "accepted: a number in (0, 1]"),
-    ("behaviors.leading.kind=yes", "accepted: one of drive, drive-then-gesture"),
+    ("behaviors.leading.kind=yes", "accepted: one of drive, drive-then-beckon, drive-then-gesture"),
     ("behaviors.leading.gestures=true", "did you mean behaviors.leading.kind"),
     ("prediction.motion.speeds=[0,1]", "expected 3 numbers"),
     ("prediction.motion.speeds=0.6", "expected a list"),
