@@ -16,6 +16,7 @@ from guide_sim.trial.guides import GUIDES, PLUGIN_FORM, check_guide
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.plugins import plugin_time_limit
 from guide_sim.trial.visitors import VISITORS, check_visitor
+from guide_sim.visitors.bystanders import check_bystanders
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -95,6 +96,7 @@ def _main(args: argparse.Namespace) -> int:
     check_outputs({"--record": args.record, "--summary": args.summary, **video_out},
                   inputs=command_inputs(args.scene, robot=args.robot, planners=[args.planner]))
     scene = load_scene(args.scene)
+    check_bystanders(scene, config.bystanders)
     if args.record or args.video or stills:
         from guide_sim.recording.trial_log import observed_trial
 

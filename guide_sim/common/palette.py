@@ -32,6 +32,9 @@ DESTINATION: RGBA = (0.9, 0.71, 0.08, 1.0)
 VISITOR: RGBA = (0.95, 0.5, 0.1, 1.0)
 """The visitor's path and trail."""
 ROBOT: RGBA = (0.1, 0.1, 0.1, 1.0)
+BYSTANDER: RGBA = (0.45, 0.5, 0.62, 1.0)
+"""The bystanders' bodies and marks (a muted slate blue: people, not the guided visitor)."""
+BYSTANDER_HEAD: RGBA = (0.87, 0.72, 0.6, 1.0)
 TARGET_PATH: RGBA = (0.47, 0.47, 0.47, 1.0)
 POINTING_RAY: RGBA = (0.86, 0.16, 0.16, 1.0)
 """The executed pointing ray (the pointing behavior's red)."""

@@ -9,7 +9,7 @@ every gesture as perfectly executed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -61,6 +61,8 @@ class PosedBodies:
         visitor_xy: (2,) the visitor's body centre [m].
         ideal: The arms are not simulated (a kinematic plant's ideal robot): every gesture is
             exactly what the executor aimed at.
+        bystanders_xy: (n, 2) the other visitors' body centres [m] (bodies that block
+            sight).
     """
 
     time: float
@@ -72,6 +74,7 @@ class PosedBodies:
     arms: tuple[PosedArm, ...]
     visitor_xy: np.ndarray
     ideal: bool = False
+    bystanders_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def arm(self, side: str) -> PosedArm:
         for a in self.arms:
@@ -101,7 +104,8 @@ def ideal_arm(side: str, robot_xy: np.ndarray, robot_yaw: float,
 
 def ideal_bodies(time: float, robot_xy: np.ndarray, visitor_xy: np.ndarray, *,
                  robot_yaw: float = 0.0, pointing: tuple[str, np.ndarray] | None = None,
-                 look_at_xyz: np.ndarray | None = None) -> PosedBodies:
+                 look_at_xyz: np.ndarray | None = None,
+                 bystanders_xy: np.ndarray | None = None) -> PosedBodies:
     """The ideal robot of kinematic trials: ``pointing`` (side, aim [m]) points that arm
     exactly at the aim, the other hangs; the head looks at ``look_at_xyz`` (None: ahead)."""
     xy = np.asarray(robot_xy, float)
@@ -113,4 +117,6 @@ def ideal_bodies(time: float, robot_xy: np.ndarray, visitor_xy: np.ndarray, *,
                  for side in ("left", "right"))
     return PosedBodies(time, xy.copy(), robot_yaw, head, gaze,
                        np.array([xy[0], xy[1], IDEAL_SPEAKER_HEIGHT]), arms,
-                       np.asarray(visitor_xy, float).copy(), ideal=True)
+                       np.asarray(visitor_xy, float).copy(), ideal=True,
+                       bystanders_xy=np.zeros((0, 2)) if bystanders_xy is None
+                       else np.asarray(bystanders_xy, float).reshape(-1, 2).copy())

@@ -4,7 +4,8 @@ From the posed bodies (guide_sim.perception.bodies), the sentence the robot is s
 point its gesture is meant for, a visitor perceives:
 
 - **sight**: the robot in line of sight (the layout's: obstacles at least 1.3 m high block
-  it), within ``sight_distance``, and, while the visitor walks, within its ``field_of_view``
+  it, and so does a bystander's body, a disc of the visitor's radius that the line from the
+  visitor to the robot crosses: a person stands taller than the robot's 1.3 m), within ``sight_distance``, and, while the visitor walks, within its ``field_of_view``
   of its walking direction; a visitor standing still looks around, and one that hears the
   robot speak turns to it (any direction);
 - **hearing**: the sentence, when its speaker is within ``hearing_distance`` of the visitor's
@@ -75,7 +76,7 @@ class Percept:
     Attributes:
         robot_xy: (2,) where the robot's base is [m].
         distance: From the visitor's centre to the robot's [m].
-        line_of_sight: No obstacle blocks the view between them.
+        line_of_sight: No obstacle and no bystander blocks the view between them.
         robot_seen: The robot is seen (line of sight, distance and field of view).
         heard: The sentence heard (None: silence, or out of earshot).
         pointing: The pointing gesture seen (None: none seen).
@@ -96,6 +97,20 @@ def pointing_quality(percept: Percept | None, tolerance: float) -> float:
         return 0.0
     err = percept.pointing.error
     return 1.0 if err <= tolerance else tolerance / err
+
+
+def blocked_by_bodies(a_xy: np.ndarray, b_xy: np.ndarray, centers_xy: np.ndarray,
+                      radius: float) -> bool:
+    """Whether the segment from ``a_xy`` to ``b_xy`` [m] crosses a disc of ``radius`` [m]
+    about any of ``centers_xy`` (n, 2)."""
+    c = np.asarray(centers_xy, float).reshape(-1, 2)
+    if not len(c):
+        return False
+    a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
+    d = b - a
+    s = np.clip((c - a) @ d / max(float(d @ d), 1e-12), 0.0, 1.0)
+    gap = np.linalg.norm(a + s[:, None] * d[None] - c, axis=1)
+    return bool((gap < radius).any())
 
 
 def in_view(visitor_xy: np.ndarray, heading: float | None, point_xy: np.ndarray,
@@ -141,7 +156,8 @@ class Perceiver:
         visitor, robot = np.asarray(bodies.visitor_xy, float), np.asarray(bodies.robot_xy, float)
         eye = self.eye(visitor)
         distance = float(np.linalg.norm(robot - visitor))
-        los = bool(self.scene.layout.line_of_sight(visitor, robot))
+        los = bool(self.scene.layout.line_of_sight(visitor, robot)) and not blocked_by_bodies(
+            visitor, robot, bodies.bystanders_xy, self.scene.layout.human_radius)
         heard = utterance if utterance and float(
             np.linalg.norm(np.asarray(bodies.speaker_xyz, float) - eye)) <= p.hearing_distance \
             else None

@@ -30,8 +30,10 @@ from planner.geometry import Box
 from planner.mdp import MotionModel, make_actions
 
 # The keys each table may hold (anything else is refused as an unknown key).
-TOP_KEYS = frozenset({"name", "description", "hall", "obstacles", "boards", "avoid", "task"})
+TOP_KEYS = frozenset({"name", "description", "hall", "obstacles", "boards", "avoid", "task",
+                      "bystanders"})
 HALL_KEYS = frozenset({"size"})
+BYSTANDER_KEYS = frozenset({"count"})
 OBSTACLE_KEYS = {"box": frozenset({"shape", "center", "size", "yaw", "height"}),
                  "cylinder": frozenset({"shape", "center", "radius", "height"})}
 """Keys of an [[obstacles]] table, by its shape."""
@@ -52,6 +54,9 @@ MAX_GRID_CELLS = 100_000
 MAX_PLANNER_BYTES = 512 * 2**20
 """Largest estimated peak of the visitor model's arrays (:func:`planner_bytes`): 512 MiB."""
 MAX_BOARDS = 32
+MAX_BYSTANDERS = 32
+"""Most bystanders a hall may hold (``[bystanders] count``, ``bystanders.count``): each is
+walked by navground every update period."""
 MAX_OBSTACLES = 500
 MAX_AVOID_AREAS = 100
 MAX_POLYGON_POINTS = 64
@@ -280,6 +285,13 @@ def _parse(where: str, doc: dict, default_name: str) -> Scene:
         raise SceneError(where, "task.destination",
                          f"unknown board {short(task.destination)} (boards: "
                          f"{short(', '.join(names))})")
+    crowd = TableReader(where, top.get("bystanders", {}), "bystanders")
+    crowd.check_keys(BYSTANDER_KEYS)
+    bystanders = crowd.get("count", 0)
+    if isinstance(bystanders, bool) or not isinstance(bystanders, int):
+        raise crowd.fail("count", f"expected a whole number, got {short(bystanders)}")
+    if not 0 <= bystanders <= MAX_BYSTANDERS:
+        raise crowd.fail("count", f"must be >= 0 and <= {MAX_BYSTANDERS}, got {bystanders}")
     scene = Scene(
         name=name,
         description=top.string("description", ""),
@@ -289,6 +301,7 @@ def _parse(where: str, doc: dict, default_name: str) -> Scene:
         boards=tuple(boards),
         avoid=avoid,
         task=task,
+        bystanders=bystanders,
     )
     check_placement(scene)
     return scene

@@ -107,6 +107,9 @@ class Scene:
     """How walls and boards are built (the trial configuration's ``world.hall``, applied by
     :meth:`with_hall` when a trial is built); every reader of a board's panel takes it from
     here."""
+    bystanders: int = 0
+    """How many other visitors the hall holds (the file's ``[bystanders] count``; the
+    configuration's ``bystanders.count`` overrides it)."""
 
     def with_hall(self, hall: HallGeometry) -> Scene:
         """This scene with its walls and boards built as ``hall`` (itself if they already

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from guide_sim.perception.bodies import PosedBodies, ideal_bodies
+from guide_sim.sim.crowd_guard import CrowdGuard
 from guide_sim.sim.params import CONTROL_DT, DEFAULT_BASE, BaseParams
 from guide_sim.sim.plant import PathFollower
 
@@ -17,7 +18,8 @@ if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
 
 
 class KinematicPlant:
-    """Robot and visitor as points moving at their commanded velocities; no arms, no head."""
+    """Robot and visitor as points moving at their commanded velocities; no arms, no head;
+    bystanders where they are placed (:meth:`place_bystanders`), the robot yielding to them."""
 
     def __init__(self, robot_xy: np.ndarray, visitor_xy: np.ndarray,
                  control_dt: float = CONTROL_DT, base: BaseParams = DEFAULT_BASE) -> None:
@@ -26,6 +28,9 @@ class KinematicPlant:
         self._robot = np.asarray(robot_xy, float).copy()
         self._visitor = np.asarray(visitor_xy, float).copy()
         self._follower = PathFollower(base)
+        self._crowd_guard = CrowdGuard(base)
+        self._bystander_xy = np.zeros((0, 2))
+        self._bystander_v = np.zeros((0, 2))
         self._visitor_target = self._visitor.copy()
         self._visitor_speed = 0.0
         self._pointing_arm: Side | None = None
@@ -68,7 +73,20 @@ class KinematicPlant:
         pointing = None if self._pointing_arm is None or self._aim is None else (
             self._pointing_arm, self._aim)
         return ideal_bodies(self.sim_time, self._robot, self._visitor, pointing=pointing,
-                            look_at_xyz=self._look_at)
+                            look_at_xyz=self._look_at, bystanders_xy=self._bystander_xy)
+
+    def place_bystanders(self, xy: np.ndarray, velocity: np.ndarray) -> None:
+        """The bystanders' positions (n, 2) [m] (they are there at once) and velocities
+        (n, 2) [m/s]."""
+        self._bystander_xy = np.asarray(xy, float).reshape(-1, 2).copy()
+        self._bystander_v = np.asarray(velocity, float).reshape(-1, 2).copy()
+
+    def bystanders_xy(self) -> np.ndarray:
+        return self._bystander_xy.copy()
+
+    def bystander_contacts(self) -> np.ndarray | None:
+        """None: contacts are overlaps of the body discs, found on the trajectory."""
+        return None
 
     def command_visitor(self, target_xy: np.ndarray, duration: float) -> None:
         self._visitor_target = np.asarray(target_xy, float).copy()
@@ -77,7 +95,13 @@ class KinematicPlant:
 
     def advance(self) -> None:
         dt = self.control_dt
-        self._robot = self._robot + self._follower.velocity(self._robot, self._visitor, dt) * dt
+        v = self._follower.velocity(self._robot, self._visitor, dt)
+        if len(self._bystander_xy):
+            v = np.array(self._crowd_guard.filter_xy(
+                float(self._robot[0]), float(self._robot[1]), float(v[0]), float(v[1]),
+                float(v[0]), float(v[1]), self._bystander_xy.tolist(),
+                self._bystander_v.tolist()))
+        self._robot = self._robot + v * dt
         d = self._visitor_target - self._visitor
         dist = float(np.linalg.norm(d))
         if dist > 1e-9:

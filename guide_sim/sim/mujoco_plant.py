@@ -28,6 +28,7 @@ from guide_sim.perception.bodies import PosedArm, PosedBodies
 from guide_sim.scene import Scene
 from guide_sim.sim import names
 from guide_sim.sim.base_guard import BaseGuard
+from guide_sim.sim.crowd_guard import CrowdGuard
 from guide_sim.sim.gestures import Gesture, GestureSolver
 from guide_sim.sim.names import SIDES, Side
 from guide_sim.sim.params import (
@@ -55,15 +56,17 @@ StepHook = Callable[[], bool]
 
 class MujocoPlant:
     """Robot and visitor bodies in a MuJoCo model of the scene (built with ``world.hall``: a
-    trial passes its scene with that geometry applied, ``Scene.with_hall``)."""
+    trial passes its scene with that geometry applied, ``Scene.with_hall``), and
+    ``bystanders`` mocap bodies placed every control period (:meth:`place_bystanders`)."""
 
     def __init__(self, scene: Scene, *, control_dt: float = CONTROL_DT,
                  world: WorldParams = DEFAULT_PARAMS,
                  gesture: GestureParams = DEFAULT_GESTURE,
                  base: BaseParams = DEFAULT_BASE,
-                 visitor_body: VisitorBodyParams = DEFAULT_VISITOR_BODY) -> None:
+                 visitor_body: VisitorBodyParams = DEFAULT_VISITOR_BODY,
+                 bystanders: int = 0) -> None:
         self.scene = scene = scene.with_hall(world.hall)
-        self.model = build_model(scene, world)
+        self.model = build_model(scene, world, bystanders=bystanders)
         self.data = make_data(model := self.model)
         self._timestep = float(model.opt.timestep)
         self.substeps = max(1, round(control_dt / model.opt.timestep))
@@ -72,6 +75,9 @@ class MujocoPlant:
         self.robot = RobotHandle(model, base)
         self.visitor = VisitorHandle(model, visitor_body)
         self.solver = GestureSolver(model, gesture)
+        self.n_bystanders = bystanders
+        self._mocap = [int(model.body_mocapid[model.body(names.bystander(i)).id])
+                       for i in range(bystanders)]
         self._classify_geoms()
         self.reset(home=False)
         base_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)
@@ -79,6 +85,7 @@ class MujocoPlant:
         self._guard = BaseGuard(scene, float(model.geom_size[base_geom, 0]),
                                 lag=float(model.body_subtreemass[self.robot.base_body]) / kv,
                                 params=base)
+        self._crowd_guard = CrowdGuard(base, lag=self._guard.lag)
 
     def reset(self, *, home: bool = True) -> None:
         """Back to the start: the data at the ``home`` keyframe (``home`` False: as it is,
@@ -99,6 +106,11 @@ class MujocoPlant:
         self._touching = {"robot_obstacle": False, "robot_human": False}
         self._touching_any = False
         self._contacts = {"robot_obstacle": 0, "robot_human": 0}
+        n = self.n_bystanders
+        self._bystander_xy = [(0.0, 0.0)] * n
+        self._bystander_v = [(0.0, 0.0)] * n
+        self._bystander_touching = np.zeros(n, bool)
+        self._bystander_onsets = np.zeros(n, int)
         self._self_contacts: set[tuple[str, str]] = set()
         self._stability = StabilityMonitor(self.data)
 
@@ -137,8 +149,13 @@ class MujocoPlant:
                                      for b in geom_body])
         self._visitor_geom = np.array([body_names[b].startswith(names.VISITOR_PREFIX)
                                        for b in geom_body])
+        self._geom_bystander = np.array([int(body_names[b].removeprefix(
+            names.BYSTANDER_PREFIX)) if body_names[b].startswith(names.BYSTANDER_PREFIX)
+            else -1 for b in geom_body])
+        """Per geom: the bystander it belongs to (-1: none)."""
         floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, names.FLOOR)
-        self._obstacle_geom = ~self._robot_geom & ~self._visitor_geom
+        self._obstacle_geom = ~self._robot_geom & ~self._visitor_geom & (
+            self._geom_bystander < 0)
         if floor >= 0:
             self._obstacle_geom[floor] = False
 
@@ -163,7 +180,30 @@ class MujocoPlant:
             arms.append(PosedArm(side, shoulder, elbow, tip, axis))
         head, gaze = r.gaze(d)
         return PosedBodies(self.sim_time, np.array([x, y]), yaw, head, gaze,
-                           r.speaker_position(d), tuple(arms), self.visitor_xy())
+                           r.speaker_position(d), tuple(arms), self.visitor_xy(),
+                           bystanders_xy=self.bystanders_xy())
+
+    # --- bystanders ----------------------------------------------------------------------------
+    def place_bystanders(self, xy: np.ndarray, velocity: np.ndarray) -> None:
+        """Where the bystanders are at the end of the next control period (n, 2) [m] and how
+        fast they walk (n, 2) [m/s]: their bodies slide there over the period's physics
+        steps."""
+        self._bystander_xy = [(float(a), float(b)) for a, b in np.asarray(xy, float)]
+        self._bystander_v = [(float(a), float(b)) for a, b in np.asarray(velocity, float)]
+        pos = self.data.mocap_pos
+        for i, m in enumerate(self._mocap):
+            if pos[m, 2] < -1.0:  # parked below the floor: its first placement, at once
+                pos[m] = (*self._bystander_xy[i], 0.0)
+
+    def bystanders_xy(self) -> np.ndarray:
+        """(n, 2) the bystanders' body centres [m]."""
+        if not self.n_bystanders:
+            return np.zeros((0, 2))
+        return self.data.mocap_pos[self._mocap, :2].copy()
+
+    def bystander_contacts(self) -> np.ndarray:
+        """(n,) robot contact onsets with each bystander so far."""
+        return self._bystander_onsets.copy()
 
     # --- commands ------------------------------------------------------------------------------
     def drive(self, waypoints: np.ndarray, speed: float) -> None:
@@ -241,6 +281,9 @@ class MujocoPlant:
         hx, hy = self.visitor.position_xy(d)
         vx_now, vy_now, _ = r.base_velocity(d)
         vx, vy = self._follower.velocity_xy(rx, ry, hx, hy, self.control_dt)
+        if self.n_bystanders:
+            vx, vy = self._crowd_guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now,
+                                                 self._bystander_xy, self._bystander_v)
         vx, vy = self._guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now)
         if self._heading is not None:
             self._yaw_goal = self._heading
@@ -252,9 +295,12 @@ class MujocoPlant:
         servo = self._servo_commands()
         model, step = self.model, mujoco.mj_step
         stopped = False
+        glide = self._bystander_glide() if self.n_bystanders else None
         for k in range(self.substeps):
             for u, commands in servo:
                 d.ctrl[u] = commands[k]
+            if glide is not None:
+                d.mocap_pos[self._mocap] = glide[k]
             step(model, d)
             if d.ncon or self._touching_any:
                 self._count_contacts()
@@ -263,6 +309,17 @@ class MujocoPlant:
                 break
         self._stability.check(d)  # raises PhysicsDivergedError
         return stopped
+
+    def _bystander_glide(self) -> np.ndarray:
+        """(substeps, n, 3) the bystanders' mocap positions after each physics step of the
+        period: from where they are to where they were placed, in equal steps (at once from
+        below the floor, where they wait before their first placement)."""
+        now = self.data.mocap_pos[self._mocap].copy()
+        end = np.c_[np.array(self._bystander_xy, float), np.zeros(self.n_bystanders)]
+        parked = now[:, 2] < -1.0
+        now[parked] = end[parked]
+        s = (np.arange(1, self.substeps + 1) / self.substeps)[:, None, None]
+        return now[None] + s * (end - now)[None]
 
     def _aim_head(self) -> None:
         """Re-aim the head when the gaze goal moved by more than the deadband on an axis."""
@@ -298,6 +355,7 @@ class MujocoPlant:
         if n == 0:
             self._touching["robot_obstacle"] = self._touching["robot_human"] = False
             self._touching_any = False
+            self._bystander_touching[:] = False
             return
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
         both = self._robot_geom[g1] & self._robot_geom[g2]
@@ -314,6 +372,18 @@ class MujocoPlant:
                 self._contacts[k] += 1
             self._touching[k] = touching
         self._touching_any = any(now.values())
+        if self.n_bystanders:
+            self._count_bystander_contacts(g1, g2)
+
+    def _count_bystander_contacts(self, g1: np.ndarray, g2: np.ndarray) -> None:
+        """Robot contact onsets per bystander."""
+        which = self._geom_bystander
+        hit = np.concatenate([which[g2][self._robot_geom[g1]], which[g1][self._robot_geom[g2]]])
+        touching = np.zeros(self.n_bystanders, bool)
+        touching[hit[hit >= 0]] = True
+        self._bystander_onsets += touching & ~self._bystander_touching
+        self._bystander_touching = touching
+        self._touching_any = self._touching_any or bool(touching.any())
 
     def _count_self_contacts(self, g1: np.ndarray, g2: np.ndarray) -> None:
         body = self.model.geom_bodyid
@@ -322,6 +392,9 @@ class MujocoPlant:
             self._self_contacts.add((min(n1, n2), max(n1, n2)))
 
     def collisions(self) -> dict[str, int] | None:
+        """Contact onsets by kind; ``robot_bystander`` only in a hall with bystanders."""
+        if self.n_bystanders:
+            return self._contacts | {"robot_bystander": int(self._bystander_onsets.sum())}
         return dict(self._contacts)
 
     def self_contacts(self) -> list[tuple[str, str]]:

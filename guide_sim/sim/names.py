@@ -17,6 +17,7 @@ SIDES: tuple[Side, Side] = ("left", "right")
 
 ROBOT_PREFIX = "robot/"
 VISITOR_PREFIX = "visitor/"
+BYSTANDER_PREFIX = "bystander/"
 
 # --- names inside robot.xml (unprefixed) -----------------------------------------------------
 ROBOT_ROOT_BODY = "base"
@@ -161,3 +162,8 @@ def obstacle(index: int) -> str:
 def avoid_area(index: int) -> str:
     """Geom (and mesh) of the scene's ``index``-th avoid area."""
     return f"avoid_{index}"
+
+
+def bystander(index: int) -> str:
+    """Mocap body of the ``index``-th bystander (its collision geom has the same name)."""
+    return f"{BYSTANDER_PREFIX}{index}"

@@ -297,8 +297,32 @@ def _add_hall(spec: mujoco.MjSpec, scene: Scene, params: WorldParams) -> None:
     cam.alt.xyaxes = [*x_axis.tolist(), *y_axis.tolist()]
 
 
-def build_spec(scene: Scene, params: WorldParams = DEFAULT_PARAMS) -> mujoco.MjSpec:
-    """The scene as an MjSpec: hall, boards, avoid patches, robot and visitor at their starts.
+BYSTANDER_RADIUS = 0.24
+"""A bystander's body: a capsule of the visitor's planar radius (human.xml: 0.24 m) ..."""
+BYSTANDER_HEIGHT = 1.70
+"""... and height [m] (a mocap body, moved by guide_sim.visitors.bystanders)."""
+
+
+def _add_bystanders(spec: mujoco.MjSpec, count: int) -> None:
+    """``count`` mocap bodies (names.bystander(i)) parked below the floor until placed: a
+    collision capsule (contacts with the robot and the visitor; MuJoCo never collides two
+    mocap or static bodies) and a head, visual only."""
+    r, h = BYSTANDER_RADIUS, BYSTANDER_HEIGHT
+    for i in range(count):
+        body = spec.worldbody.add_body(name=names.bystander(i), mocap=True,
+                                       pos=[0.0, 0.0, -5.0 - 2.0 * i])
+        body.add_geom(name=names.bystander(i), type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                      size=[r, (h - 0.22 - 2 * r) / 2, 0.0],
+                      pos=[0.0, 0.0, r + (h - 0.22 - 2 * r) / 2], rgba=list(palette.BYSTANDER))
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.11, 0.0, 0.0],
+                      pos=[0.0, 0.0, h - 0.11], rgba=list(palette.BYSTANDER_HEAD),
+                      contype=0, conaffinity=0, group=2)
+
+
+def build_spec(scene: Scene, params: WorldParams = DEFAULT_PARAMS, *,
+               bystanders: int = 0) -> mujoco.MjSpec:
+    """The scene as an MjSpec: hall, boards, avoid patches, robot and visitor at their starts,
+    and ``bystanders`` mocap bodies.
 
     Walls and boards are built as ``params.hall`` (a trial's scene carries the same
     geometry: ``Scene.with_hall``).
@@ -333,6 +357,7 @@ def build_spec(scene: Scene, params: WorldParams = DEFAULT_PARAMS) -> mujoco.MjS
                 task.human_start, task.human_heading)
     spec.worldbody.add_frame().attach_body(human.body(names.VISITOR_ROOT_BODY),
                                            names.VISITOR_PREFIX, "")
+    _add_bystanders(spec, bystanders)
     return spec
 
 
@@ -368,15 +393,17 @@ def _add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel, params: WorldParam
     spec.add_key(name=names.HOME_KEYFRAME, qpos=qpos.tolist(), ctrl=ctrl.tolist())
 
 
-def build_model(scene: Scene, params: WorldParams = DEFAULT_PARAMS) -> mujoco.MjModel:
+def build_model(scene: Scene, params: WorldParams = DEFAULT_PARAMS, *,
+                bystanders: int = 0) -> mujoco.MjModel:
     """Compile the scene, with the ``home`` keyframe (starts, arms at rest)."""
-    spec = build_spec_with_home(scene, params)
+    spec = build_spec_with_home(scene, params, bystanders=bystanders)
     return spec.compile()
 
 
-def build_spec_with_home(scene: Scene, params: WorldParams = DEFAULT_PARAMS) -> mujoco.MjSpec:
+def build_spec_with_home(scene: Scene, params: WorldParams = DEFAULT_PARAMS, *,
+                         bystanders: int = 0) -> mujoco.MjSpec:
     """:func:`build_spec` plus the ``home`` keyframe."""
-    spec = build_spec(scene, params)
+    spec = build_spec(scene, params, bystanders=bystanders)
     _add_home_key(spec, spec.compile(), params)
     return spec
 

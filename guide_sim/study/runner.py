@@ -73,6 +73,7 @@ from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.guides import check_guide, plugin_sources
 from guide_sim.trial.plugins import DEFAULT_TIMEOUT_S, check_time_limit, plugin_time_limit
 from guide_sim.trial.visitors import check_visitor
+from guide_sim.visitors.bystanders import check_bystanders
 
 __all__ = ["LOCK_FILE", "ExperimentConfig", "StudyPlan", "WorkerCrashError", "plan_tasks",
            "run_experiment", "validate"]
@@ -248,6 +249,9 @@ def validate(config: ExperimentConfig) -> StudyPlan:
         raise GuideSimError(f"--trials: {total} trials in all, more than the limit of "
                             f"{MAX_TASKS}")
     scenes = _load_scenes(config)
+    for s in scenes.values():  # a crowd that does not fit the hall, before anything runs
+        for cell in cells:
+            check_bystanders(s.scene.with_hall(cell.config.world.hall), cell.config.bystanders)
     out = Path(config.out)
     if out.exists() and not out.is_dir():
         raise GuideSimError(f"{out}: --out: exists and is not a directory")

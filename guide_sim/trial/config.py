@@ -33,7 +33,7 @@ from guide_sim.sim.params import (
     WorldParams,
 )
 from guide_sim.trial import keys
-from guide_sim.visitors.params import VisitorParams
+from guide_sim.visitors.params import BystanderParams, VisitorParams
 from planner.apf import APFParams
 from planner.behaviors import BehaviorSet
 from planner.cost import CostParams
@@ -135,6 +135,8 @@ class TrialConfig:
     """The behaviors by name: every registered one (planner.behaviors.register_behavior)."""
     apf: APFParams = field(default_factory=APFParams)
     visitor: VisitorParams = field(default_factory=VisitorParams)
+    bystanders: BystanderParams = field(default_factory=BystanderParams)
+    """The other visitors of the hall (guide_sim.visitors.bystanders)."""
     perception: PerceptionParams = field(default_factory=PerceptionParams)
     """What the simulated visitors perceive of the robot (guide_sim.perception)."""
     execution: ExecutionParams = field(default_factory=ExecutionParams)
@@ -164,6 +166,9 @@ class TrialConfig:
                    f"a whole number of physics steps (world.timestep = {step:g} s)")
         if not _whole_multiple(period, dt):
             refuse("prediction.motion.t_per_step", period,
+                   f"a whole number of control periods (execution.control_dt = {dt:g} s)")
+        if not _whole_multiple(self.bystanders.update_period, dt):
+            refuse("bystanders.update_period", self.bystanders.update_period,
                    f"a whole number of control periods (execution.control_dt = {dt:g} s)")
         if "leading" not in self.behaviors:
             refuse("behaviors", sorted(self.behaviors), "a set holding 'leading' (the "

@@ -29,6 +29,7 @@ from guide_sim.sim.kinematic_plant import KinematicPlant
 from guide_sim.sim.plant import Plant
 from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.trial.crowd import TrialCrowd, make_crowd
 from guide_sim.trial.execution import BehaviorExecutor, Execution
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
@@ -103,8 +104,9 @@ def trial_scene(scene: Scene, config: TrialConfig) -> Scene:
     return scene.with_hall(config.world.hall)
 
 
-def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
-    """The MuJoCo plant, or the kinematic one."""
+def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool,
+               bystanders: int = 0) -> Plant:
+    """The MuJoCo plant (with ``bystanders`` bodies), or the kinematic one."""
     if kinematic:
         return KinematicPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start),
                               config.execution.control_dt, config.base)
@@ -112,7 +114,7 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
-                       visitor_body=config.visitor_body)
+                       visitor_body=config.visitor_body, bystanders=bystanders)
 
 
 class ClosedLoop:
@@ -133,8 +135,12 @@ class ClosedLoop:
         scene = trial_scene(scene, config)
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
         self.person = make_visitor(visitor, scene, config, seed)
-        self.plant = plant if plant is not None else make_plant(scene, config,
-                                                                kinematic=kinematic)
+        crowd = make_crowd(scene, config, seed)
+        self.plant = plant if plant is not None else make_plant(
+            scene, config, kinematic=kinematic, bystanders=0 if crowd is None else crowd.count)
+        self.crowd: TrialCrowd | None = None if crowd is None else TrialCrowd(
+            crowd, self.plant, self.person)
+        """The bystanders and what they do in the hall (None: the hall holds none)."""
         self.hooks = hooks or TrialHooks()
         self.executor = BehaviorExecutor(scene, config)
         self.speech = Speech(self.hooks.on_utterance)
@@ -220,13 +226,19 @@ class ClosedLoop:
         if self._watch is not None:
             self._reconsider()
         self.executor.tick(plant)
+        crowd = self.crowd
+        if crowd is not None:
+            crowd.before_steer()
         steer = self.person.steer(plant.sim_time, plant.visitor_xy(), plant.robot_xy())
         if steer is not None:
             plant.command_visitor(*steer)
+        if crowd is not None:
+            crowd.advance()
         plant.advance()
         self.tick += 1
         vxy = plant.visitor_xy()
-        self.log.append(plant.sim_time, vxy, plant.robot_xy(), self.behavior.name)
+        self.log.append(plant.sim_time, vxy, plant.robot_xy(), self.behavior.name,
+                        None if crowd is None else crowd.crowd.xy.copy())
         if self.pointing.active:
             self._note_pointing()
         elif self._pointing_shown and self.hooks.on_pointing:
@@ -270,6 +282,8 @@ class ClosedLoop:
         if n > self._human_contacts:
             self._human_contact_samples += [self.tick - 1] * (n - self._human_contacts)
             self._human_contacts = n
+        if self.crowd is not None:
+            self.crowd.note_contacts(self.tick - 1)
 
     def result(self, planner: str, wall_time: float | None = None) -> TrialResult:
         """The trial's summary, trajectory and utterances (call once done)."""
@@ -285,14 +299,18 @@ class ClosedLoop:
         metrics = {f.name: getattr(m, f.name) for f in fields(m)}
         if self.invalid_reason is not None:
             metrics.update(success=False, arrival_time=None)
+        crowd = {} if self.crowd is None else self.crowd.summary(traj, dt, self.config.metrics)
+        collisions = trial_collisions(self.scene, traj, dt, self.plant.collisions(),
+                                      self._human_contact_samples, self._start)
+        collisions.pop("robot_bystander", None)  # the plant's count: the crowd's says the same
+        collisions |= crowd.pop("collisions", {})
         summary = TrialSummary(
             scene=self.scene.name, planner=planner, seed=self.seed, visitor=self.visitor_name,
             kinematic=isinstance(self.plant, KinematicPlant),
             time_limit=self.scene.task.time_limit, decisions=self.decisions,
             plan_latency_ms={"mean": float(lat.mean()), "p95": float(np.percentile(lat, 95))},
             mcts_iterations=float(np.mean(self.iterations)) if self.iterations else None,
-            collisions=trial_collisions(self.scene, traj, dt, self.plant.collisions(),
-                                        self._human_contact_samples, self._start),
+            collisions=collisions,
             sim_time=float(self.plant.sim_time if self._stopped_at is None else self._stopped_at),
             wall_time=self._wall if wall_time is None else wall_time,
             **metrics,
@@ -304,6 +322,7 @@ class ClosedLoop:
             visitor_tracking_m=tracking, **self.pointing.summary(),
             visitor_sample=self.person.sampled,
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
+            **crowd,
         )
         return TrialResult(summary, traj, tuple(self.speech.said))
 

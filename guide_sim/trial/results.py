@@ -155,7 +155,15 @@ class TrialSummary(TrialMetrics):
                  "visitor (ties included)", required=False,
                  column=Column(Table.CONTACTS, "robot into visitor")),
             Part("visitor_into_robot", "those where the visitor moved into the robot",
-                 required=False, column=Column(Table.CONTACTS, "visitor into robot")))),
+                 required=False, column=Column(Table.CONTACTS, "visitor into robot")),
+            Part("robot_bystander", "the robot against a bystander (each bystander's onsets; "
+                 "only in a hall with bystanders)", required=False,
+                 column=Column(Table.CONTACTS, "robot-bystander contacts")),
+            Part("robot_into_bystander", "robot-bystander onsets where the robot moved into "
+                 "the bystander (ties included)", required=False,
+                 column=Column(Table.CONTACTS, "robot into bystander", sweep=True)),
+            Part("bystander_into_robot", "those where the bystander moved into the robot",
+                 required=False, column=Column(Table.CONTACTS, "bystander into robot")))),
         "contact onsets (a touch that starts after none): in physics MuJoCo's contacts; in "
         "kinematic trials overlaps of the planner's body discs (docs/metrics.md)",
         Section.SOCIAL, required=True,
@@ -235,6 +243,26 @@ class TrialSummary(TrialMetrics):
         "(a guide without pointing, `execution.arm_gestures` false, no room for the arm), or "
         "the trial is kinematic (no arm is simulated: perception takes every gesture as "
         "executed exactly)", default=None)
+    bystanders: int = summary_field(
+        Integer(0), "the other visitors in the hall: `bystanders.count`, or the scene's "
+        "`[bystanders] count` when that is -1 (docs/visitors.md#bystanders)", Section.TRIAL,
+        default=0)
+    min_bystander_distance: float | None = summary_field(
+        NONNEG, "smallest robot-bystander distance (base centre to body centre) over the trial "
+        "and the bystanders", Section.SOCIAL, unit="m",
+        null_when="the hall held no bystander (or the trial has no sample)", default=None,
+        column=Column(Table.SOCIAL, "min robot-bystander distance", sweep=True))
+    bystander_personal_ratio: float | None = summary_field(
+        RATIO, "share of the trial with a bystander closer to the robot than d_p = "
+        "{c.metrics.d_personal:g} m (`metrics.d_personal`)", Section.SOCIAL,
+        null_when="the hall held no bystander", default=None,
+        column=Column(Table.SOCIAL, "bystander personal-space ratio", sweep=True))
+    bystander_intrusions: int | None = summary_field(
+        Integer(0), "onsets of a bystander inside the robot's d_p where the robot moved in "
+        "(approached faster than the bystander, as for contacts): the bystanders' "
+        "personal-space intrusions by the robot", Section.SOCIAL,
+        null_when="the hall held no bystander", default=None,
+        column=Column(Table.SOCIAL, "bystander intrusions by the robot", sweep=True))
     valid: bool = summary_field(
         Boolean(), "false when the physics became unstable (a MuJoCo warning, a reset, a "
         "non-finite state): the trial stopped there and is not a result; a summary without "
@@ -286,12 +314,15 @@ class Trajectory:
         visitor_xy: (n, 2) visitor base centre [m].
         robot_xy: (n, 2) robot base centre [m].
         behavior: (n,) name of the behavior the robot executes at each sample.
+        bystanders_xy: (n, k, 2) the bystanders' centres [m] (None: the hall held none; not
+            saved: a study's trajectory files keep the four arrays above).
     """
 
     t: np.ndarray
     visitor_xy: np.ndarray
     robot_xy: np.ndarray
     behavior: tuple[str, ...]
+    bystanders_xy: np.ndarray | None = None
 
     def save(self, path: str) -> None:
         np.savez_compressed(path, t=self.t, visitor_xy=self.visitor_xy, robot_xy=self.robot_xy,
@@ -311,17 +342,22 @@ class TrajectoryBuffer:
         self._visitor: list[np.ndarray] = []
         self._robot: list[np.ndarray] = []
         self._behavior: list[str] = []
+        self._bystanders: list[np.ndarray] = []
 
     def append(self, t: float, visitor_xy: np.ndarray, robot_xy: np.ndarray,
-               behavior: str) -> None:
+               behavior: str, bystanders_xy: np.ndarray | None = None) -> None:
         self._t.append(t)
         self._visitor.append(visitor_xy)
         self._robot.append(robot_xy)
         self._behavior.append(behavior)
+        if bystanders_xy is not None:
+            self._bystanders.append(bystanders_xy)
 
     def trajectory(self) -> Trajectory:
+        crowd = np.array(self._bystanders).reshape(len(self._t), -1, 2) \
+            if self._bystanders else None
         return Trajectory(np.array(self._t), np.array(self._visitor).reshape(-1, 2),
-                          np.array(self._robot).reshape(-1, 2), tuple(self._behavior))
+                          np.array(self._robot).reshape(-1, 2), tuple(self._behavior), crowd)
 
 
 @dataclass(frozen=True)

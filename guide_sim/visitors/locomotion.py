@@ -27,18 +27,19 @@ from guide_sim.scene import Scene
 from planner.geometry import Box
 
 
-def require_navground() -> None:
-    """Refuse, in one line, to build an independent visitor where navground is missing."""
-    _navground()
+def require_navground(what: str = "--visitor sfm") -> None:
+    """Refuse, in one line naming ``what`` needs it, to build a walker of the hall (the
+    independent visitor, bystanders) where navground is missing."""
+    _navground(what)
 
 
-def _navground():
+def _navground(what: str = "--visitor sfm"):
     try:
         import navground.core as core
         from navground.core.kinematics import OmnidirectionalKinematics
     except ImportError:
         raise GuideSimError(
-            "--visitor sfm: needs navground (pip install 'guide-sim[sfm]'; wheels for Linux "
+            f"{what}: needs navground (pip install 'guide-sim[sfm]'; wheels for Linux "
             "x86_64 with glibc >= 2.34, macOS and Windows)") from None
     return core, OmnidirectionalKinematics
 

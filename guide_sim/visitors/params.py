@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from guide_sim.scene.loader import MAX_BYSTANDERS
 from planner.params import Checked, param, require
 
 
@@ -148,6 +149,48 @@ class FollowerParams(Checked):
     stopped_board_radius: float = param(3.6, 0.0, 50.0, unit="m")
     waypoint_tolerance: float = param(0.5, 0.01, 5.0, unit="m")
     min_progress: float = param(0.1, 0.0, 5.0, unit="m")
+
+
+@dataclass(frozen=True)
+class BystanderParams(Checked):
+    """Other visitors of the hall (configuration keys ``bystanders.*``;
+    guide_sim.visitors.bystanders): each walks from board to board on its own plan, dwells at
+    each board (the dwell time of ``visitor.exhibits.*``), and walks with navground's HL like
+    the independent visitor (``visitor.follower.*``: horizon, eta, tau, safety margin, top
+    speed; ``visitor.personal_distance`` from everyone else), avoiding the robot, the guided
+    visitor and each other.
+
+    Attributes:
+        count: How many bystanders the hall holds; -1 (the default): the scene's
+            ``[bystanders] count`` (0 for a scene without one). Any other value overrides
+            the scene's.
+        seed: Mixed with the trial seed into the bystanders' own stream (where they start,
+            their speeds, boards, spots and dwell times): the same seed, the same crowd.
+        speed: Mean preferred walking speed [m/s] of a bystander (sampled per bystander):
+            1.3 m/s, about the normal walking speed of adults aged 20 to 69 in the
+            meta-analysis of Bohannon & Williams Andrews 2011 ("Normal walking speed: a
+            descriptive meta-analysis", Physiotherapy 97(3)), whose age and sex groups range
+            from about 0.94 to 1.43 m/s: the range here, rounded out.
+        speed_sd: Spread [m/s] of the speed between bystanders (ours: the spread of that
+            meta-analysis' group means under 70 years).
+        spot_radius: A bystander looks at a board from a spot drawn uniformly within this
+            [m] of its view point (ours: people at an exhibit spread over about Hall's
+            personal zone, 1.2 m).
+        start_gap: Bystanders start at least this far [m] (centre to centre) from the robot,
+            the visitor and each other: d_p = 1.2 m, the outer limit of Hall's personal zone
+            (Hall 1966).
+        update_period: navground re-plans each walking bystander's velocity every this [s];
+            between updates it keeps it (ours: about a pedestrian's reaction time, and a
+            fifth of the cost of planning every control period).
+    """
+
+    count: int = param(-1, -1, MAX_BYSTANDERS)
+    seed: int = param(0, 0, 2**31 - 1)
+    speed: float = param(1.3, 0.9, 1.5, unit="m/s")
+    speed_sd: float = param(0.1, 0.0, 1.0, unit="m/s")
+    spot_radius: float = param(1.0, 0.0, 5.0, unit="m")
+    start_gap: float = param(1.2, 0.0, 10.0, unit="m")
+    update_period: float = param(0.1, 0.001, 1.0, unit="s")
 
 
 @dataclass(frozen=True)

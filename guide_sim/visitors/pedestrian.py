@@ -81,6 +81,8 @@ class IndependentPedestrian:
         following: The leader's position it pursues at this decision (None: it does not).
         intended: Its intended board (index into ``scene.boards``).
         waypoint: The perceived pointing target it walks to (None: none).
+        others: The other people of the hall it walks round (navground neighbours beside
+            the robot; the trial sets them every control period when there are bystanders).
     """
 
     def __init__(self, scene: Scene, params: FollowerParams, exhibits: ExhibitParams,
@@ -124,6 +126,7 @@ class IndependentPedestrian:
             body_gap - params.safety_margin), layout.human_radius, start,
             float(scene.task.human_heading))
         self.mode = ALONE
+        self.others: list[Neighbour] = []
         self.following: np.ndarray | None = None
         self.waypoint: np.ndarray | None = None
         self._waypoint_gap: float | None = None
@@ -405,7 +408,7 @@ class IndependentPedestrian:
         self._tick_xy = xy.copy()
         if self._sees:
             self.pursuit.see(sim_time, robot)
-        neighbours = [Neighbour(robot, self.layout.robot_radius, v_robot)]
+        neighbours = [Neighbour(robot, self.layout.robot_radius, v_robot), *self.others]
         if self.attraction.dwelling:
             return xy, dt
         if self.pursuing and self.pursuit.has_track:
