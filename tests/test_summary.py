@@ -95,7 +95,10 @@ def test_every_key_of_a_real_summary_is_declared_checked_and_documented(
             row = _doc_row(doc, key)
             parts = SPECS[key].parts
             if parts and isinstance(value, dict):
-                assert set(value) == {p.key for p in parts}, key
+                # every required part, and no part undeclared (the bystander contacts only
+                # appear in a hall with bystanders)
+                assert {p.key for p in parts if p.required} <= set(value) <= \
+                    {p.key for p in parts}, key
                 assert all(f"`{p.key}`" in row for p in parts), key
     physics = [s for s in real_summaries if not s["kinematic"]]
     kinematic = [s for s in real_summaries if s["kinematic"]]

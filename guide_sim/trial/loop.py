@@ -136,8 +136,9 @@ class ClosedLoop:
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
         self.person = make_visitor(visitor, scene, config, seed)
         crowd = make_crowd(scene, config, seed)
-        self.plant = plant if plant is not None else make_plant(
-            scene, config, kinematic=kinematic, bystanders=0 if crowd is None else crowd.count)
+        more = {} if crowd is None else {"bystanders": crowd.count}
+        self.plant = plant if plant is not None else make_plant(scene, config,
+                                                                kinematic=kinematic, **more)
         self.crowd: TrialCrowd | None = None if crowd is None else TrialCrowd(
             crowd, self.plant, self.person)
         """The bystanders and what they do in the hall (None: the hall holds none)."""

@@ -19,7 +19,8 @@ from guide_sim.trial.summary_fields import FieldSpec, Mapping, Section, Table
 
 EXAMPLE: dict[str, Any] = {
     "ambiguity_ratio": 0.0, "arrival_time": 17.619999999999713,
-    "behavior_time": {"leading": 14.0, "pointing": 3.62}, "code_version": "0.1.0",
+    "behavior_time": {"leading": 14.0, "pointing": 3.62}, "bystander_intrusions": None,
+    "bystander_personal_ratio": None, "bystanders": 0, "code_version": "0.1.0",
     "collisions": {"robot_human": 0, "robot_into_visitor": 0, "robot_obstacle": 0,
                    "visitor_into_robot": 0},
     "config_digest": "2124d37e5df9a534", "decisions": 18, "discomfort_intimate_ratio": 0.0,
@@ -27,7 +28,8 @@ EXAMPLE: dict[str, Any] = {
     "guide_cost": {"affordance": 0.0, "distance": 60.920579537282194,
                    "final": 6.609205795372822, "time": 6.0},
     "invalid_reason": None, "kinematic": True, "mcts_iterations": 300.0,
-    "mean_distance": 1.9056659851907254, "min_distance": 1.0607863802136186,
+    "mean_distance": 1.9056659851907254, "min_bystander_distance": None,
+    "min_distance": 1.0607863802136186,
     "min_time_to_collision": 1.445364651098477, "path_efficiency": 0.678870341464198,
     "path_length": {"robot": 15.817791977818683, "visitor": 18.240899504532752},
     "plan_latency_ms": {"mean": 4.101770888660718, "p95": 5.925792300695319}, "planner": "mcts",
