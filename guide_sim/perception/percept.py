@@ -5,7 +5,8 @@ point its gesture is meant for, a visitor perceives:
 
 - **sight**: the robot in line of sight (the layout's: obstacles at least 1.3 m high block
   it, and so does a bystander's body, a disc of the visitor's radius that the line from the
-  visitor to the robot crosses: a person stands taller than the robot's 1.3 m), within ``sight_distance``, and, while the visitor walks, within its ``field_of_view``
+  visitor to the robot crosses: a person stands taller than the robot's 1.3 m), within
+  ``sight_distance``, and, while the visitor walks, within its ``field_of_view``
   of its walking direction; a visitor standing still looks around, and one that hears the
   robot speak turns to it (any direction);
 - **hearing**: the sentence, when its speaker is within ``hearing_distance`` of the visitor's

@@ -81,8 +81,7 @@ class IndependentPedestrian:
         following: The leader's position it pursues at this decision (None: it does not).
         intended: Its intended board (index into ``scene.boards``).
         waypoint: The perceived pointing target it walks to (None: none).
-        others: The other people of the hall it walks round (navground neighbours beside
-            the robot; the trial sets them every control period when there are bystanders).
+        others: The bystanders it walks round (HL neighbours beside the robot's base).
     """
 
     def __init__(self, scene: Scene, params: FollowerParams, exhibits: ExhibitParams,
