@@ -193,3 +193,23 @@ def test_contacts_split_by_who_moved(scene1) -> None:
     assert m.collisions == {"robot_bystander": 1, "robot_into_bystander": 0,
                             "bystander_into_robot": 1}
     assert m.bystander_intrusions == 0
+
+
+def test_bystanders_in_the_recording(tmp_path) -> None:
+    """A scene's own [bystanders] count, in physics: their bodies under world/bystanders/,
+    posed every tick."""
+    from guide_sim.recording.reader import read_recording
+    from guide_sim.recording.trial_log import record_trial
+
+    text = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
+    assert text != GOOD
+    path = tmp_path / "busy.toml"
+    path.write_text(text + "\n[bystanders]\ncount = 2\n")
+    rrd = tmp_path / "t.rrd"
+    result = record_trial(load_scene(path), "apf", 0, rrd)
+    assert result.summary.bystanders == 2
+    rec = read_recording(rrd)
+    for i in range(2):
+        ent = f"world/bystanders/{i}"
+        assert ent in rec.entities
+        assert rec.rows[ent]["sim_time"] == round(3.0 / 0.02)

@@ -169,6 +169,12 @@ def bench_loop() -> dict[str, Any]:
     return loop.run()
 
 
+def bench_crowd() -> dict[str, Any]:
+    from guide_sim.bench import crowd
+
+    return crowd.run()
+
+
 def bench_growth() -> dict[str, Any]:
     from guide_sim.bench import growth
 
@@ -192,6 +198,7 @@ GROUPS: dict[str, Callable[[], dict[str, Any]]] = {
     "planner": bench_planner,
     "world": bench_world,
     "loop": bench_loop,
+    "crowd": bench_crowd,
     "growth": bench_growth,
     "workers": bench_workers,
     "study": bench_study,

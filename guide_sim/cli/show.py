@@ -11,6 +11,8 @@ from pathlib import Path
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import check_outputs
 from guide_sim.scene import load_scene, resolve_scene_path
+from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.visitors.bystanders import check_bystanders
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -20,6 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="F.png")
     p.add_argument("--clearance", action="store_true",
                    help="shade the planner's clearance grid (distance to obstacles)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a configuration key (repeatable), e.g. bystanders.count=8 to draw "
+                        "where that many bystanders start")
     p.set_defaults(func=main)
 
 
@@ -28,12 +33,14 @@ def main(args: argparse.Namespace) -> int:
                   inputs={"SCENE": str(resolve_scene_path(args.scene))})
     if Path(args.output).suffix.lower() != ".png":
         raise GuideSimError(f"{args.output}: --output: expected a .png file name")
+    config = DEFAULT_CONFIG.with_overrides(args.set)
     scene = load_scene(args.scene)
+    check_bystanders(scene, config.bystanders)
     from guide_sim.plots.scene_map import plot_scene_map
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        plot_scene_map(args.output, scene, clearance=args.clearance)
+        plot_scene_map(args.output, scene, clearance=args.clearance, config=config)
     missing = sorted({m.group(1) for w in caught
                       if (m := _MISSING_GLYPH.search(str(w.message)))})
     others = [w for w in caught if not _MISSING_GLYPH.search(str(w.message))]

@@ -98,6 +98,7 @@ def scene_map_figure(scene: Scene, *, clearance: bool = False,
     ax.plot(*task.robot_start, "s", color=palette.ROBOT, ms=10, zorder=6, ls="none",
             label="robot start")
     _arrow(ax, task.robot_start, task.robot_heading, palette.ROBOT)
+    _draw_bystanders(ax, scene, config)
 
     w, h = scene.hall_size
     ax.set_title(f"{scene.name}: {scene.description}\n{w:g} m x {h:g} m, time limit "
@@ -109,6 +110,23 @@ def scene_map_figure(scene: Scene, *, clearance: bool = False,
     return fig
 
 
-def plot_scene_map(path: str | Path, scene: Scene, *, clearance: bool = False) -> None:
+def _draw_bystanders(ax: Axes, scene: Scene, config: TrialConfig) -> None:
+    """The bystanders of trial seed 0 where they start, each with a line to the spot of the
+    first board it walks to (nothing for a hall without them)."""
+    from guide_sim.trial.crowd import make_crowd
+
+    crowd = make_crowd(scene, config, 0)
+    if crowd is None:
+        return
+    for i in range(crowd.count):
+        ax.plot(*zip(crowd.xy[i], crowd.spot[i], strict=True), ":", color=palette.BYSTANDER,
+                lw=1.2, zorder=4)
+    ax.plot(crowd.xy[:, 0], crowd.xy[:, 1], "o", color=palette.BYSTANDER, ms=9, mec="k",
+            zorder=6, ls="none", label=f"{crowd.count} bystanders' starts (trial seed 0), "
+                                       "dotted to their first board")
+
+
+def plot_scene_map(path: str | Path, scene: Scene, *, clearance: bool = False,
+                   config: TrialConfig = DEFAULT_CONFIG) -> None:
     """Write the map of ``scene`` as a PNG (whole or not at all)."""
-    save_figure(scene_map_figure(scene, clearance=clearance), path)
+    save_figure(scene_map_figure(scene, clearance=clearance, config=config), path)

@@ -42,10 +42,13 @@ class CrowdGuard:
         speed = max(hypot(vx, vy), hypot(vx_now, vy_now))
         # Farther than this nothing limits the command (a bystander closes at <= 2 m/s).
         reach = self.safe_gap + (speed + 2.0) * self.lag + speed * speed / (2.0 * self.braking)
+        reach2 = reach * reach
         for (bx, by), (bvx, bvy) in zip(crowd_xy, crowd_v, strict=True):
             dx, dy = bx - x, by - y
+            if dx * dx + dy * dy > reach2:
+                continue
             d = hypot(dx, dy)
-            if d > reach or d < 1e-9:
+            if d < 1e-9:
                 continue
             nx, ny = dx / d, dy / d  # towards the bystander
             away = dot(bvx, bvy, nx, ny)  # the bystander's speed away from the base

@@ -76,8 +76,13 @@ class MujocoPlant:
         self.visitor = VisitorHandle(model, visitor_body)
         self.solver = GestureSolver(model, gesture)
         self.n_bystanders = bystanders
-        self._mocap = [int(model.body_mocapid[model.body(names.bystander(i)).id])
-                       for i in range(bystanders)]
+        ids = [int(model.body_mocapid[model.body(names.bystander(i)).id])
+               for i in range(bystanders)]
+        # the bystanders' mocap bodies are added last, in order: a slice (a view) of
+        # mocap_pos, cheap to move every physics step
+        lo = ids[0] if ids else 0
+        assert ids == list(range(lo, lo + bystanders)), ids
+        self._mocap = slice(lo, lo + bystanders)
         self._classify_geoms()
         self.reset(home=False)
         base_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)
@@ -188,12 +193,12 @@ class MujocoPlant:
         """Where the bystanders are at the end of the next control period (n, 2) [m] and how
         fast they walk (n, 2) [m/s]: their bodies slide there over the period's physics
         steps."""
-        self._bystander_xy = [(float(a), float(b)) for a, b in np.asarray(xy, float)]
-        self._bystander_v = [(float(a), float(b)) for a, b in np.asarray(velocity, float)]
-        pos = self.data.mocap_pos
-        for i, m in enumerate(self._mocap):
-            if pos[m, 2] < -1.0:  # parked below the floor: its first placement, at once
-                pos[m] = (*self._bystander_xy[i], 0.0)
+        self._bystander_xy = np.asarray(xy, float).reshape(-1, 2).tolist()
+        self._bystander_v = np.asarray(velocity, float).reshape(-1, 2).tolist()
+        pos = self.data.mocap_pos[self._mocap]
+        for i in range(self.n_bystanders):
+            if pos[i, 2] < -1.0:  # parked below the floor: its first placement, at once
+                pos[i] = (*self._bystander_xy[i], 0.0)
 
     def bystanders_xy(self) -> np.ndarray:
         """(n, 2) the bystanders' body centres [m]."""
@@ -296,11 +301,12 @@ class MujocoPlant:
         model, step = self.model, mujoco.mj_step
         stopped = False
         glide = self._bystander_glide() if self.n_bystanders else None
+        moving = d.mocap_pos[self._mocap, :2]
         for k in range(self.substeps):
             for u, commands in servo:
                 d.ctrl[u] = commands[k]
             if glide is not None:
-                d.mocap_pos[self._mocap] = glide[k]
+                moving[:] += glide
             step(model, d)
             if d.ncon or self._touching_any:
                 self._count_contacts()
@@ -310,16 +316,12 @@ class MujocoPlant:
         self._stability.check(d)  # raises PhysicsDivergedError
         return stopped
 
-    def _bystander_glide(self) -> np.ndarray:
-        """(substeps, n, 3) the bystanders' mocap positions after each physics step of the
-        period: from where they are to where they were placed, in equal steps (at once from
-        below the floor, where they wait before their first placement)."""
-        now = self.data.mocap_pos[self._mocap].copy()
-        end = np.c_[np.array(self._bystander_xy, float), np.zeros(self.n_bystanders)]
-        parked = now[:, 2] < -1.0
-        now[parked] = end[parked]
-        s = (np.arange(1, self.substeps + 1) / self.substeps)[:, None, None]
-        return now[None] + s * (end - now)[None]
+    def _bystander_glide(self) -> np.ndarray | None:
+        """(n, 2) the bystanders' step per physics step of the period: from where they are to
+        where they were placed, in equal steps (None: they all stand)."""
+        now = self.data.mocap_pos[self._mocap, :2]
+        step = (np.array(self._bystander_xy, float) - now) / self.substeps
+        return step if step.any() else None
 
     def _aim_head(self) -> None:
         """Re-aim the head when the gaze goal moved by more than the deadband on an axis."""

@@ -17,7 +17,7 @@ SIDES: tuple[Side, Side] = ("left", "right")
 
 ROBOT_PREFIX = "robot/"
 VISITOR_PREFIX = "visitor/"
-BYSTANDER_PREFIX = "bystander/"
+BYSTANDER_PREFIX = "bystanders/"
 
 # --- names inside robot.xml (unprefixed) -----------------------------------------------------
 ROBOT_ROOT_BODY = "base"

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from guide_sim.common.errors import GuideSimError
 from guide_sim.scene import Scene
 from guide_sim.sim.plant import Plant
 from guide_sim.trial.config import MetricParams, TrialConfig
@@ -37,6 +38,10 @@ class TrialCrowd:
     """A trial's crowd, its plant and its visitor, stepped by the closed loop."""
 
     def __init__(self, crowd: Crowd, plant: Plant, person: Visitor) -> None:
+        held = getattr(plant, "n_bystanders", None)
+        if held is not None and held != crowd.count:
+            raise GuideSimError(f"plant: built for {held} bystanders, the trial has "
+                                f"{crowd.count} (make it with guide_sim.trial.loop.make_plant)")
         self.crowd, self.plant, self.person = crowd, plant, person
         layout = crowd.scene.layout
         self._r_robot, self._r_human = layout.robot_radius, layout.human_radius
@@ -45,6 +50,7 @@ class TrialCrowd:
         self._onsets = np.zeros(crowd.count, int)
         self._robot_prev = self._robot_start = plant.robot_xy()
         self._visitor_prev = plant.visitor_xy()
+        self._has_contacts = plant.bystander_contacts() is not None
         plant.place_bystanders(crowd.xy, crowd.velocity)
 
     def before_steer(self) -> None:
@@ -67,16 +73,18 @@ class TrialCrowd:
     def note_contacts(self, sample: int) -> None:
         """Remember (sample, bystander) of each new robot-bystander contact onset of a plant
         with contacts."""
-        counts = self.plant.bystander_contacts()
-        if counts is None:
+        if not self._has_contacts:
             return
+        if self.plant.collisions().get("robot_bystander", 0) == len(self.contact_samples):
+            return  # no new onset (the kinematic plant has none: None, never called)
+        counts = self.plant.bystander_contacts()
         for j in np.flatnonzero(counts > self._onsets):
             self.contact_samples += [(sample, int(j))] * int(counts[j] - self._onsets[j])
         self._onsets = np.maximum(self._onsets, counts)
 
     def summary(self, traj: Trajectory, dt: float, params: MetricParams) -> dict[str, Any]:
         """The summary's bystander fields, ``collisions`` the bystander parts of its own."""
-        has_contacts = self.plant.bystander_contacts() is not None
+        has_contacts = self._has_contacts
         crowd = traj.bystanders_xy if traj.bystanders_xy is not None else \
             np.zeros((len(traj.t), self.crowd.count, 2))
         m = crowd_metrics(self.crowd.scene, traj.robot_xy, crowd, dt, params,

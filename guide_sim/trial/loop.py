@@ -36,6 +36,7 @@ from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
 from guide_sim.trial.results import TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.visitors import make_visitor
+from guide_sim.visitors.bystanders import effective_count
 from guide_sim.visitors.base import RobotCue
 from planner.behaviors import Behavior
 from planner.guide import Command, Observation
@@ -104,9 +105,9 @@ def trial_scene(scene: Scene, config: TrialConfig) -> Scene:
     return scene.with_hall(config.world.hall)
 
 
-def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool,
-               bystanders: int = 0) -> Plant:
-    """The MuJoCo plant (with ``bystanders`` bodies), or the kinematic one."""
+def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
+    """The MuJoCo plant (with a body for each bystander of the trial), or the kinematic
+    one."""
     if kinematic:
         return KinematicPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start),
                               config.execution.control_dt, config.base)
@@ -114,7 +115,8 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool,
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
-                       visitor_body=config.visitor_body, bystanders=bystanders)
+                       visitor_body=config.visitor_body,
+                       bystanders=effective_count(scene, config.bystanders))
 
 
 class ClosedLoop:
@@ -136,9 +138,8 @@ class ClosedLoop:
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
         self.person = make_visitor(visitor, scene, config, seed)
         crowd = make_crowd(scene, config, seed)
-        more = {} if crowd is None else {"bystanders": crowd.count}
         self.plant = plant if plant is not None else make_plant(scene, config,
-                                                                kinematic=kinematic, **more)
+                                                                kinematic=kinematic)
         self.crowd: TrialCrowd | None = None if crowd is None else TrialCrowd(
             crowd, self.plant, self.person)
         """The bystanders and what they do in the hall (None: the hall holds none)."""

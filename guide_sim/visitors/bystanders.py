@@ -62,14 +62,16 @@ def start_slots(scene: Scene, params: BystanderParams) -> np.ndarray:
     rng = np.random.default_rng(np.random.SeedSequence([params.seed, SLOT_STREAM]))
     cand = cand[rng.permutation(cand.size)]
     gap = params.start_gap
-    taken = [np.asarray(scene.task.robot_start, float), np.asarray(scene.task.human_start, float)]
-    slots: list[np.ndarray] = []
-    for c in cand:
-        p = centers[c]
-        if min(float(np.hypot(*(p - q))) for q in taken) >= gap:
-            taken.append(p)
-            slots.append(p)
-    return np.array(slots, float).reshape(-1, 2)
+    pts = centers[cand]
+    open_ = np.ones(len(cand), bool)  # still at least ``gap`` from everything taken
+    for q in (scene.task.robot_start, scene.task.human_start):
+        open_ &= np.hypot(*(pts - np.asarray(q, float)).T) >= gap
+    slots: list[int] = []
+    for i in range(len(cand)):
+        if open_[i]:
+            slots.append(i)
+            open_ &= np.hypot(*(pts - pts[i]).T) >= gap
+    return pts[slots].reshape(-1, 2)
 
 
 def check_bystanders(scene: Scene, params: BystanderParams) -> int:
@@ -200,18 +202,14 @@ class Crowd:
         re-planned every update period, avoiding the robot, the visitor and each other)."""
         update = self._tick % self._every == 0
         self._tick += 1
-        dt = self.dt
-        for i in range(self.count):
-            if self.dwelling[i]:
-                if time >= self._until[i]:
-                    self.dwelling[i] = False
-                    self._next_board(i)
-                else:
-                    self.velocity[i] = 0.0
-                    continue
-            if update:
-                self.velocity[i] = self._plan(i, time, robot, visitor)
-            self.xy[i] = self.xy[i] + self.velocity[i] * dt
+        for i in np.flatnonzero(self.dwelling & (self._until <= time)):
+            self.dwelling[i] = False
+            self._next_board(int(i))
+        if update:
+            for i in np.flatnonzero(~self.dwelling):
+                self.velocity[i] = self._plan(int(i), time, robot, visitor)
+        self.velocity[self.dwelling] = 0.0
+        self.xy += self.velocity * self.dt
 
     def _plan(self, i: int, time: float, robot: Neighbour, visitor: Neighbour) -> np.ndarray:
         """Bystander ``i``'s velocity (2,) [m/s] until the next update (0: it starts to

@@ -180,8 +180,9 @@ class BystanderParams(Checked):
             the visitor and each other: d_p = 1.2 m, the outer limit of Hall's personal zone
             (Hall 1966).
         update_period: navground re-plans each walking bystander's velocity every this [s];
-            between updates it keeps it (ours: about a pedestrian's reaction time, and a
-            fifth of the cost of planning every control period).
+            between updates it keeps it (ours: shorter than a walker's reaction delay to
+            others, 0.5-1 s, Rio, Rhea & Warren 2014, see ``visitor.follower.delay``; a tenth
+            of the cost of re-planning every control period).
     """
 
     count: int = param(-1, -1, MAX_BYSTANDERS)
@@ -190,7 +191,7 @@ class BystanderParams(Checked):
     speed_sd: float = param(0.1, 0.0, 1.0, unit="m/s")
     spot_radius: float = param(1.0, 0.0, 5.0, unit="m")
     start_gap: float = param(1.2, 0.0, 10.0, unit="m")
-    update_period: float = param(0.1, 0.001, 1.0, unit="s")
+    update_period: float = param(0.2, 0.001, 1.0, unit="s")
 
 
 @dataclass(frozen=True)
