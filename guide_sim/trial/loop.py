@@ -36,8 +36,8 @@ from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
 from guide_sim.trial.results import TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.visitors import make_visitor
-from guide_sim.visitors.bystanders import effective_count
 from guide_sim.visitors.base import RobotCue
+from guide_sim.visitors.bystanders import effective_count
 from planner.behaviors import Behavior
 from planner.guide import Command, Observation
 from planner.mcts_guide import move_toward
