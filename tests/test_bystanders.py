@@ -213,3 +213,29 @@ def test_bystanders_in_the_recording(tmp_path) -> None:
         ent = f"world/bystanders/{i}"
         assert ent in rec.entities
         assert rec.rows[ent]["sim_time"] == round(3.0 / 0.02)
+
+
+def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
+    """A pointing step with a bystander within the arm's room keeps the arm at rest; once the
+    bystander has walked off, the arm points."""
+    from guide_sim.trial.execution import BehaviorExecutor
+    from planner.guide import Command
+
+    config = DEFAULT_CONFIG
+    pointing = config.behaviors["pointing"]
+    start = np.array(scene1.task.robot_start, float)
+    plant = KinematicPlant(start, np.array(scene1.task.human_start), base=config.base)
+    executor = BehaviorExecutor(scene1, config)
+    near = start + np.array([0.0, pointing.clearance])  # within clearance + body radius
+    plant.place_bystanders(near[None], np.zeros((1, 2)))
+    cmd = Command(pointing, start.copy(), np.array(scene1.destination.view_point), "board C")
+    execution = executor.start(plant, cmd)
+    assert execution.arm and plant.pointing_arm is None
+    executor.tick(plant)
+    assert plant.pointing_arm is None
+    far = start + np.array([0.0, pointing.clearance + scene1.layout.human_radius + 0.5])
+    plant.place_bystanders(far[None], np.zeros((1, 2)))
+    executor.tick(plant)
+    assert plant.pointing_arm is not None
+    executor.start(plant, cmd)  # no bystander in the way: the gesture starts with the step
+    assert plant.pointing_arm is not None

@@ -18,7 +18,10 @@ arms at rest). A gesture needs room for the arm (the behavior's clearance, 1 m f
 against walls, obstacles and the board panels standing out of the walls at arm height): where
 the step's drive or the point where the base would stop lacks it, the robot speaks and looks
 but keeps its arms down; when the base drifts out of room mid-step (momentum from the previous
-step, yielding to the visitor) the arm comes down until it is back in room.
+step, yielding to the visitor) the arm comes down until it is back in room. In a hall with
+bystanders the arm's room is also clear of people: while a bystander's body is within the
+clearance of the base (:meth:`ExecutionContext.clear_of_people`) the arm stays down, so it
+never swings into one.
 """
 
 from __future__ import annotations
@@ -170,6 +173,17 @@ class ExecutionContext:
             return target[None]
         return self.guiding.robot_path(robot_xy, target)[1:]
 
+    def clear_of_people(self, plant: Plant, points_xy: np.ndarray, need: float) -> bool:
+        """Whether no bystander's body comes within ``need`` [m] of any point (n, 2) [m]
+        (always, in a hall without bystanders)."""
+        people = getattr(plant, "bystanders_xy", None)
+        crowd = np.zeros((0, 2)) if people is None else people()
+        if not len(crowd):
+            return True
+        pts = np.asarray(points_xy, float).reshape(-1, 2)
+        gap = np.linalg.norm(pts[:, None, :] - crowd[None], axis=2)
+        return bool(gap.min() >= need + self.layout.human_radius)
+
     def gesture_target(self, point_at_xy: np.ndarray) -> np.ndarray:
         """World point (3,) [m] a gesture aims at: the board's panel when pointing at the
         destination, else the floor point at ``point_height``."""
@@ -262,7 +276,11 @@ class DriveThenGestureExecutor:
         execution = Execution(cmd.utterance, aim, gesturing=True, arm=self.gesture is not None)
         if self.gesture is not None:
             plant.look_at(self.gesture.look_at_xyz)
-            self._aim_arm(plant)  # the gesture starts with the step
+            if ctx.clear_of_people(plant, np.vstack([robot_xy, ctx.stop_point(robot_xy)]),
+                                   self._clearance):
+                self._aim_arm(plant)  # the gesture starts with the step
+            else:
+                plant.rest_arms()  # until no bystander stands in the arm's way (tick)
             return execution
         plant.rest_arms()
         plant.look_at(head if cmd.utterance is not None else None)
@@ -276,7 +294,9 @@ class DriveThenGestureExecutor:
             return
         ctx, p = self.context, self.context.params
         xy = plant.robot_xy()
-        if not ctx.arm_room.enough(np.vstack([xy, ctx.stop_point(xy)]), self._clearance):
+        here = np.vstack([xy, ctx.stop_point(xy)])
+        if not (ctx.arm_room.enough(here, self._clearance)
+                and ctx.clear_of_people(plant, here, self._clearance)):
             if plant.pointing_arm is not None:
                 plant.rest_arms()
             self._solved_at = None
