@@ -81,6 +81,7 @@ class IndependentPedestrian:
         following: The leader's position it pursues at this decision (None: it does not).
         intended: Its intended board (index into ``scene.boards``).
         waypoint: The perceived pointing target it walks to (None: none).
+        others: The bystanders it walks round (HL neighbours beside the robot's base).
     """
 
     def __init__(self, scene: Scene, params: FollowerParams, exhibits: ExhibitParams,
@@ -124,6 +125,7 @@ class IndependentPedestrian:
             body_gap - params.safety_margin), layout.human_radius, start,
             float(scene.task.human_heading))
         self.mode = ALONE
+        self.others: list[Neighbour] = []
         self.following: np.ndarray | None = None
         self.waypoint: np.ndarray | None = None
         self._waypoint_gap: float | None = None
@@ -405,7 +407,7 @@ class IndependentPedestrian:
         self._tick_xy = xy.copy()
         if self._sees:
             self.pursuit.see(sim_time, robot)
-        neighbours = [Neighbour(robot, self.layout.robot_radius, v_robot)]
+        neighbours = [Neighbour(robot, self.layout.robot_radius, v_robot), *self.others]
         if self.attraction.dwelling:
             return xy, dt
         if self.pursuing and self.pursuit.has_track:
