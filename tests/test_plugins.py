@@ -221,6 +221,31 @@ def test_the_example_guide_points_at_the_next_turn_every_step(scene1, tmp_path: 
     assert line["planner"] == EXAMPLE and line["decisions"] == s.decisions
 
 
+def test_the_example_guide_takes_its_behavior_from_the_trials_configuration(scene1, tmp_path):
+    """One owner per fact: with ``--set behaviors.pointing.*`` the example points with the
+    trial's record (a copy of the default would be refused at the plug-in boundary), stands
+    where the configured clearance has room, and samples its path at the configured step."""
+    config = DEFAULT_CONFIG.with_overrides(["behaviors.pointing.clearance=1.3",
+                                            "behaviors.pointing.speed=0.5",
+                                            "prediction.motion.t_per_step=2.0"])
+    from guide_sim.examples.next_turn import NextTurnGuide
+
+    guide = NextTurnGuide.from_scene(scene1, config)
+    start = np.array(scene1.task.human_start, float)
+    cmd = guide.command(Observation(0.0, start[None, :], np.array(scene1.task.robot_start), 0))
+    motion = config.prediction.motion
+    assert guide.spacing == pytest.approx(motion.nominal_speed * 2.0)  # the configured step
+    assert cmd.behavior == config.behaviors["pointing"] != DEFAULT_CONFIG.behaviors["pointing"]
+    layout = scene1.layout
+    assert layout.lookup(layout.clearance, cmd.target_xy) >= 1.3
+    summary = tmp_path / "s.json"
+    argv = ["run", "scene1", "--kinematic", "--planner", EXAMPLE, "--set",
+            "behaviors.pointing.clearance=1.3", "--summary", str(summary)]
+    assert cli.main(argv) == 0
+    line = json.loads(summary.read_text())
+    assert line["valid"] and set(line["behavior_time"]) == {"pointing"}
+
+
 def test_plugins_run_in_a_study_with_paired_seeds_and_tables(
         plugin_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The example guide (shipped in the package) and a plug-in from a directory the

@@ -15,15 +15,21 @@ It ships inside the package, so it runs from any directory wherever guide-sim is
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from planner.behaviors import POINTING
+from planner.behaviors import Behavior
 from planner.cost import GuidingMap
 from planner.guide import Command, Observation
 from planner.layout import Layout
 from planner.mcts_guide import pointing_cue
+from planner.mdp import MotionModel
 from planner.paths import truncate
-from planner.prediction import PredictionParams
+
+if TYPE_CHECKING:  # only for the types: the trial hands these in
+    from guide_sim.scene import Scene
+    from guide_sim.trial.config import TrialConfig
 
 AHEAD = 2.0
 """Where the robot stands: this far [m] along the target path from the visitor ..."""
@@ -34,17 +40,23 @@ BESIDE = (1.0, -1.0, 1.5, -1.5)
 class NextTurnGuide:
     """Points at the next turn of the visitor's target path, standing beside the path.
 
-    Built by the registry as ``NextTurnGuide(layout)`` with the scene's planner Layout.
+    Built by the registry with :meth:`from_scene`, from the trial's configuration: its
+    pointing behavior and the visitor's motion model are the trial's (``--set
+    behaviors.pointing.*`` or ``prediction.motion.*`` change them here too), never copies.
     """
 
     name = "next-turn"
 
-    def __init__(self, layout: Layout) -> None:
+    def __init__(self, layout: Layout, pointing: Behavior, motion: MotionModel) -> None:
         self.layout = layout
         self.guiding = GuidingMap(layout)
-        motion = PredictionParams().motion
         self.spacing = motion.nominal_speed * motion.t_per_step  # target path resolution [m]
-        self.behavior = POINTING
+        self.behavior = pointing
+
+    @classmethod
+    def from_scene(cls, scene: Scene, config: TrialConfig) -> NextTurnGuide:
+        """The guide for ``scene`` with the trial's pointing behavior and motion model."""
+        return cls(scene.layout, config.behaviors["pointing"], config.prediction.motion)
 
     def command(self, obs: Observation) -> Command:
         visitor = np.asarray(obs.visitor_xy, float)
