@@ -214,6 +214,37 @@ def test_servo_stability_boundary_is_where_the_servo_starts_to_chatter(scene, ro
     assert shipped.unstable_servos == []
 
 
+@pytest.mark.parametrize(("variant", "servo"), [("stiff", "head_pan"),
+                                             ("stiff_wrist", "left_wrist_yaw")])
+def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
+        tmp_path, capsys, robots, variant, servo):
+    """``run --robot`` with a servo unstable at the physics step: the trial is recorded
+    invalid with the servo named (no decision, no step), never as a result."""
+    short = tmp_path / "short.toml"
+    short.write_text(Path(load_scene("scene1").path).read_text().replace(
+        "time_limit = 90.0", "time_limit = 3.0"))
+    summary = tmp_path / "s.json"
+    code, err, text = _run(capsys, "run", short, "--robot", robots[variant], "--summary",
+                           summary)
+    assert code == 0, err
+    s = json.loads(summary.read_text())
+    assert s["valid"] is False and s["success"] is False and s["decisions"] == 0
+    assert f"servo {servo} is unstable" in s["invalid_reason"]
+    assert "the trial is not run" in s["invalid_reason"] and "INVALID" in text
+    assert s["min_distance"] is None
+
+
+def test_a_robot_with_stable_servos_is_usable(scene, robots):
+    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.params import WorldParams
+
+    assert MujocoPlant(scene).unusable is None
+    stable = WorldParams(robot_xml=str(robots["wrist_1e4"]))
+    assert MujocoPlant(scene, world=stable).unusable is None
+    unstable = WorldParams(robot_xml=str(robots["wrist_3e4"]))
+    assert "left_wrist_yaw" in MujocoPlant(scene, world=unstable).unusable
+
+
 def test_stiff_robot_sweep_counts_every_gesture_invalid(tmp_path, capsys, robots):
     """R10: the sweep's rows and report say invalid, with the reason; no speeds or margins."""
     out = tmp_path / "o"

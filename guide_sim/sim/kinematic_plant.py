@@ -23,6 +23,7 @@ class KinematicPlant:
                  control_dt: float = CONTROL_DT, base: BaseParams = DEFAULT_BASE) -> None:
         self.control_dt = control_dt
         self.sim_time = 0.0
+        self.unusable: str | None = None  # points have no servos
         self._robot = np.asarray(robot_xy, float).copy()
         self._visitor = np.asarray(visitor_xy, float).copy()
         self._follower = PathFollower(base)

@@ -43,6 +43,7 @@ from guide_sim.sim.params import (
 )
 from guide_sim.sim.plant import PathFollower
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
+from guide_sim.sim.robot_checks import unstable_servos
 from guide_sim.sim.stability import StabilityMonitor
 from guide_sim.sim.visitor_tracking import VisitorTracker
 from guide_sim.sim.world import build_model, make_data, reset_home
@@ -74,6 +75,12 @@ class MujocoPlant:
         self.solver = GestureSolver(model, gesture)
         self._classify_geoms()
         self.reset(home=False)
+        unstable = unstable_servos(model, self.data)
+        more = len(unstable) - 1
+        self.unusable: str | None = (f"{unstable[0]}" + (f" (and {more} more servos)" if more
+                                                          else "")) if unstable else None
+        """Why no trial can run on this robot: a servo unstable at the physics step chatters
+        or diverges (guide_sim.sim.robot_checks.unstable_servos), None for a usable robot."""
         base_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)
         kv = float(model.actuator_gainprm[model.actuator(names.BASE_VX).id, 0])
         self._guard = BaseGuard(scene, float(model.geom_size[base_geom, 0]),

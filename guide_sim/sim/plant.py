@@ -26,6 +26,9 @@ class Plant(Protocol):
 
     control_dt: float
     sim_time: float
+    unusable: str | None
+    """Why no trial can be run on this plant (a robot servo unstable at the physics step), or
+    None: a trial on an unusable plant is invalid with this reason and runs no step."""
 
     def robot_pose(self) -> tuple[float, float, float]:
         """Base (x [m], y [m], yaw [rad])."""

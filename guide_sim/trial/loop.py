@@ -152,8 +152,10 @@ class ClosedLoop:
         self.decisions = 0
         self.tick = 0
         self.arrived = False
-        self.invalid_reason: str | None = None
-        """Set when the plant's physics diverged: the trial stopped there (not a result)."""
+        self.invalid_reason: str | None = None if self.plant.unusable is None else \
+            f"{self.plant.unusable}; the trial is not run"
+        """Set when the plant's physics diverged (the trial stopped there) or the plant is
+        unusable (no step runs): not a result."""
         self._stopped_at: float | None = None
         self._destination = tuple(float(c) for c in scene.destination.view_point)
         self._arrival_radius = scene.task.arrival_radius

@@ -237,8 +237,9 @@ class TrialSummary(TrialMetrics):
         "executed exactly)", default=None)
     valid: bool = summary_field(
         Boolean(), "false when the physics became unstable (a MuJoCo warning, a reset, a "
-        "non-finite state): the trial stopped there and is not a result; a summary without "
-        "it is valid", Section.OUTCOME, default=True)
+        "non-finite state): the trial stopped there and is not a result; also when a robot "
+        "servo is unstable at the physics step (no step runs); a summary without it is valid",
+        Section.OUTCOME, default=True)
     invalid_reason: str | None = summary_field(
         Text(), "why the trial is invalid", Section.OUTCOME, null_when="the trial is valid",
         default=None)
