@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from guide_sim.sim.base_guard import _STENCIL, BaseGuard
+from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.params import DEFAULT_BASE
 from guide_sim.sim.plant import PathFollower
@@ -33,24 +33,38 @@ def _follower_reference(p, waypoints, speed, robot_xy, visitor_xy, dt):
     return v, waypoints
 
 
+_H = 1e-6
+_STENCIL = np.array([[0.0, 0.0], [_H, 0.0], [-_H, 0.0], [0.0, _H], [0.0, -_H]])
+
+
 def _guard_reference(g: BaseGuard, xy, v, v_now):
-    """BaseGuard.filter in numpy."""
+    """BaseGuard.filter in numpy: each wall, obstacle and board panel's distance from its own
+    footprint (Shape.signed_distance), its direction by central differences."""
     speed = max(float(np.hypot(*v)), float(np.hypot(*v_now)))
     reach = g.radius + speed * g.lag + speed * speed / (2.0 * g.braking)
-    if g.layout.clearance.reshape(-1)[int(g.layout.to_cell(xy))] - g._slack > reach:
+    scene = g.scene
+    if float(scene.clearance(xy, boards=True)[0]) - g._slack > reach and \
+            g._grid[int(g.layout.to_cell(xy))] - g._slack > reach:
         return v
-    d0, dxp, dxm, dyp, dym = g.scene.clearance(xy + _STENCIL)
-    n = np.array([dxp - dxm, dyp - dym]) / (2.0 * 0.01)
-    norm = float(np.hypot(*n))
-    if norm < 1e-6:
-        return v
-    n = n / norm
-    gap = float(d0) - max(-float(v_now @ n), 0.0) * g.lag - g.radius
-    allowed = math.sqrt(2.0 * g.braking * gap) if gap >= 0.0 else g.retreat_gain * gap
-    approach = -float(v @ n)
-    if approach <= allowed:
-        return v
-    return v + (approach - allowed) * n
+    w, h = scene.hall_size
+    walls = [lambda p: p[:, 0], lambda p: p[:, 1], lambda p: w - p[:, 0], lambda p: h - p[:, 1]]
+    shapes = [o.footprint for o in scene.obstacles] + [b.panel_footprint(scene.hall)
+                                                       for b in scene.boards]
+    fields = walls + [s.signed_distance for s in shapes]
+    near = []
+    for f in fields:
+        d0, dxp, dxm, dyp, dym = (float(x) for x in f(xy[None, :] + _STENCIL))
+        if d0 < reach:
+            n = np.array([dxp - dxm, dyp - dym]) / (2.0 * _H)
+            near.append((d0, n / float(np.hypot(*n))))
+    v = np.asarray(v, float).copy()
+    for d0, n in sorted(near, key=lambda t: -t[0]):
+        gap = d0 - max(-float(v_now @ n), 0.0) * g.lag - g.radius
+        allowed = math.sqrt(2.0 * g.braking * gap) if gap >= 0.0 else g.retreat_gain * gap
+        approach = -float(v @ n)
+        if approach > allowed:
+            v = v + (approach - allowed) * n
+    return v
 
 
 def test_path_follower_is_its_numpy_reference():
@@ -81,8 +95,8 @@ def test_base_guard_is_its_numpy_reference(scenes):
                 near[k % len(near)] + rng.normal(0.0, 0.8, 2)
             v, v_now = rng.normal(0.0, 0.8, 2), rng.normal(0.0, 0.8, 2)
             ours = guard.filter(xy, v, v_now)
-            assert ours.tobytes() == np.asarray(_guard_reference(guard, xy, v, v_now)
-                                                ).tobytes(), (name, xy, v, v_now)
+            ref = _guard_reference(guard, xy, v, v_now)
+            np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-4, err_msg=str((name, xy)))
 
 
 def _profile_reference(events, times):

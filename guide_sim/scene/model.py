@@ -190,6 +190,45 @@ class Scene:
             out.append(d)
         return out
 
+    def surroundings_xy(self, x: float, y: float, reach: float, *,
+                        boards: bool = False) -> list[tuple[float, float, float]]:
+        """Every wall and obstacle footprint (with ``boards`` the board panels too) nearer
+        than ``reach`` [m] to the point (x, y), each as (distance [m], unit direction away
+        from it): the exact distance :meth:`clearance_xy` takes the minimum of, and its
+        gradient. A base guard needs them all, not only the nearest: beside a thin partition
+        the wall ahead is not the nearest until it is too late to brake for it."""
+        w, h = self.hall_size
+        out = [(d, nx, ny) for d, nx, ny in ((x, 1.0, 0.0), (y, 0.0, 1.0), (w - x, -1.0, 0.0),
+                                             (h - y, 0.0, -1.0)) if d < reach]
+        exact = self._float_footprints[boards]
+        if exact is None:
+            raise ValueError("surroundings_xy takes boxes and discs only")
+        for cx, cy, bound, box in exact:
+            dx, dy = x - cx, y - cy
+            r = math.sqrt(dx * dx + dy * dy)
+            if r - bound >= reach:
+                continue
+            if box is None:
+                if r > 0.0:
+                    out.append((r - bound, dx / r, dy / r))
+                continue
+            c, s, hx, hy = box
+            lx, ly = c * dx + s * dy, -s * dx + c * dy  # in the box's frame
+            qx, qy = abs(lx) - hx, abs(ly) - hy
+            ox, oy = max(qx, 0.0), max(qy, 0.0)
+            outside = math.sqrt(ox * ox + oy * oy)
+            d = outside + min(max(qx, qy), 0.0)
+            if d >= reach:
+                continue
+            if outside > 0.0:
+                gx, gy = math.copysign(ox, lx) / outside, math.copysign(oy, ly) / outside
+            elif qx >= qy:
+                gx, gy = math.copysign(1.0, lx), 0.0
+            else:
+                gx, gy = 0.0, math.copysign(1.0, ly)
+            out.append((d, c * gx - s * gy, s * gx + c * gy))
+        return out
+
     @cached_property
     def _float_footprints(self) -> dict[bool, list[tuple[float, float, float,
                                                           tuple[float, ...] | None]]

@@ -45,7 +45,7 @@ from guide_sim.sim.plant import PathFollower
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
 from guide_sim.sim.robot_checks import unstable_servos
 from guide_sim.sim.stability import StabilityMonitor
-from guide_sim.sim.visitor_tracking import VisitorTracker
+from guide_sim.sim.visitor_tracking import VisitorTracker, yield_to
 from guide_sim.sim.world import build_model, make_data, reset_home
 
 __all__ = ["CONTROL_DT", "MujocoPlant", "StepHook"]
@@ -86,6 +86,11 @@ class MujocoPlant:
         self._guard = BaseGuard(scene, float(model.geom_size[base_geom, 0]),
                                 lag=float(model.body_subtreemass[self.robot.base_body]) / kv,
                                 params=base)
+        self._yield_reach = (float(model.geom_size[base_geom, 0]) + self.visitor.body_radius(
+            model, self.data) + visitor_body.yield_margin)
+        """Base centre to visitor centre [m] the visitor's body keeps (guide_sim.sim.
+        visitor_tracking.yield_to)."""
+        self._visitor_lag = self.visitor.servo_lag(model)
 
     def reset(self, *, home: bool = True) -> None:
         """Back to the start: the data at the ``home`` keyframe (``home`` False: as it is,
@@ -255,7 +260,11 @@ class MujocoPlant:
             self._yaw_goal = math.atan2(vy, vx)
         r.set_base_velocity(d, vx, vy, heading_rate(self.base, self._yaw_goal - yaw))
         self._aim_head()
-        self.visitor.set_velocity(d, *self.tracker.velocity_xy(float(d.time), hx, hy))
+        wx, wy = self.tracker.velocity_xy(float(d.time), hx, hy)
+        wx_now, wy_now = self.visitor.velocity_xy(d)
+        self.visitor.set_velocity(d, *yield_to(
+            hx, hy, wx, wy, wx_now, wy_now, rx, ry, self._yield_reach, self._visitor_lag,
+            self.visitor_body.yield_braking))
         servo = self._servo_commands()
         model, step = self.model, mujoco.mj_step
         stopped = False

@@ -103,12 +103,21 @@ class VisitorBodyParams(Checked):
         turn_gain: The body turns to face its walking direction with this P gain [1/s] ...
         turn_rate: ... up to this yaw rate [rad/s] ...
         turn_speed: ... while it walks faster than this [m/s] (slower, it keeps its heading).
+        yield_braking: The body does not walk into the robot it sees (its tracking target may
+            lie beyond the robot's base): its approach speed to the base is limited to what
+            stops it at this deceleration [m/s^2] within the gap
+            (guide_sim/sim/visitor_tracking.py); the speed along the robot is kept, so it
+            walks round.
+            A body that shoved the robot would push it into walls and partitions.
+        yield_margin: ... the gap kept between the two bodies [m].
     """
 
     tracking_gain: float = param(4.0, 0.0, 50.0, unit="1/s")
     turn_gain: float = param(4.0, 0.0, 50.0, low_open=True, unit="1/s")
     turn_rate: float = param(3.0, 0.0, 20.0, low_open=True, unit="rad/s")
     turn_speed: float = param(0.1, 0.0, 3.0, unit="m/s")
+    yield_braking: float = param(2.0, 0.05, 10.0, unit="m/s^2")
+    yield_margin: float = param(0.1, 0.0, 1.0, unit="m")
 
 
 DEFAULT_VISITOR_BODY = VisitorBodyParams()

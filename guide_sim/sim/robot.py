@@ -265,6 +265,29 @@ class VisitorHandle:
         """World (vx, vy) [m/s]."""
         return data.qvel[self._v[:2]].copy()
 
+    def velocity_xy(self, data: mujoco.MjData) -> tuple[float, float]:
+        """World (vx, vy) [m/s] as floats."""
+        vx, vy = data.qvel[self._v[:2]].tolist()
+        return vx, vy
+
+    def body_radius(self, model: mujoco.MjModel, data: mujoco.MjData) -> float:
+        """Planar extent [m] of the body's collision geoms about its vertical axis at ``data``'s
+        pose (spheres and capsules: centre offset plus radius; 0.24 m for models/human.xml)."""
+        x, y = self.position_xy(data)
+        extent = 0.0
+        for g in range(model.ngeom):
+            if model.geom_bodyid[g] != self.body or not (model.geom_contype[g]
+                                                         or model.geom_conaffinity[g]):
+                continue
+            gx, gy = data.geom_xpos[g, :2].tolist()
+            extent = max(extent, math.hypot(gx - x, gy - y) + float(model.geom_size[g, 0]))
+        return extent
+
+    def servo_lag(self, model: mujoco.MjModel) -> float:
+        """Time constant [s] of the body's planar velocity servos: its mass over their kv."""
+        kv = float(model.actuator_gainprm[self._u_list[0], 0])
+        return float(model.body_subtreemass[self.body]) / kv
+
     def set_velocity(self, data: mujoco.MjData, vx: float, vy: float) -> None:
         """Walk with world velocity (vx, vy) [m/s]; turn towards the walking direction."""
         b = self.body_params

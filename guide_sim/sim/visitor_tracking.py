@@ -7,9 +7,13 @@ previous step is made up over this one); the body's
 velocity servos get the segment's velocity plus ``gain`` times the position error to the
 reference, looked ahead by one control period (the servos lag by about m / kv). So the body is
 where the visitor model put it at the end of each step, not a fraction of the way there.
+On its way the body yields to the robot's base (:func:`yield_to`): a person does not walk
+into a robot in front of them.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -82,3 +86,27 @@ class VisitorTracker:
         rx, ry, _, _ = self._reference(min(now + self.lookahead, self._t0 + self._duration))
         _, _, vx, vy = self._reference(now)
         return vx + self.gain * (rx - bx), vy + self.gain * (ry - by)
+
+
+def yield_to(bx: float, by: float, vx: float, vy: float, vx_now: float, vy_now: float,
+             ox: float, oy: float, reach: float, lag: float, braking: float
+             ) -> tuple[float, float]:
+    """The body's velocity command (vx, vy) [m/s] at (bx, by), moving at (vx_now, vy_now),
+    with its approach speed to the robot's base centre (ox, oy) limited to what stops it
+    ``reach`` [m] from that centre (the two bodies' radii plus a margin) at ``braking``
+    [m/s^2], less the drift its servos' ``lag`` [s] still adds; the speed along the robot is
+    kept. Unchanged when it walks away or is far enough to stop in time."""
+    dx, dy = bx - ox, by - oy
+    d = math.sqrt(dx * dx + dy * dy)
+    if d <= 0.0:
+        return vx, vy
+    nx, ny = dx / d, dy / d  # away from the robot
+    approach = -(vx * nx + vy * ny)
+    if approach <= 0.0:
+        return vx, vy
+    gap = d - reach - max(-(vx_now * nx + vy_now * ny), 0.0) * lag
+    allowed = math.sqrt(2.0 * braking * gap) if gap > 0.0 else 0.0
+    if approach <= allowed:
+        return vx, vy
+    k = approach - allowed
+    return vx + k * nx, vy + k * ny
