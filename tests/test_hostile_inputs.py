@@ -477,3 +477,40 @@ def test_traceback_free_in_a_real_process(workdir):
     proc = _popen(["predict", "scene1", "--robot", "nan", "3"], workdir)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+
+
+PLUGIN = """
+import numpy as np
+from planner.behaviors import LEADING
+from planner.guide import Command
+
+
+class G:
+    name = "g"
+
+    def __init__(self, layout):
+        pass
+
+    def command(self, obs):
+        return Command(LEADING, np.asarray(obs.robot_xy, float) + 0.5)
+"""
+
+
+@pytest.mark.parametrize("shadow", ["planner.py", "guide_sim.py", "planner/__init__.py"])
+def test_a_study_with_a_plugin_beside_a_module_named_like_guide_sims_own(workdir, shadow):
+    """The study found its plug-in in the current directory; a planner.py (or guide_sim.py,
+    or a planner/ package) there must not hide guide-sim's own packages in the worker
+    processes (they died with a traceback: 'planner' is not a package)."""
+    (workdir / "S.toml").write_text(_sub("time_limit = 90.0", "time_limit = 3.0"))
+    (workdir / "my_guides.py").write_text(PLUGIN)
+    (workdir / shadow).parent.mkdir(exist_ok=True)
+    (workdir / shadow).write_text("raise ImportError('not the project module')\n")
+    script = Path(sys.executable).parent / "guide-sim"  # as a user runs it: not python -m
+    proc = subprocess.run([str(script), "experiment", "--kinematic", "--scenes", "S.toml",
+                           "--planners", "apf,my_guides:G", "--trials", "1", "--workers", "1",
+                           "--out", "o", "--no-progress"], cwd=workdir, env=os.environ,
+                          capture_output=True, text=True, timeout=300)
+    err = proc.stderr
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    rows = [json.loads(x) for x in (workdir / "o" / "trials.jsonl").read_text().splitlines()]
+    assert sorted(r["planner"] for r in rows) == ["apf", "my_guides:G"]

@@ -64,10 +64,14 @@ class WorkerDiedError(RuntimeError):
     """A local worker process ended while it ran a trial (killed, out of memory)."""
 
 
-_WORKER_CODE = ("import sys; sys.path[:] = {path!r}; "
-                "from guide_sim.study.worker import serve; serve({r}, {w}, {study})")
-"""What a local worker process runs: the study's own module path (plug-ins, PYTHONPATH and
-the current directory resolve as in the study), then the worker loop."""
+_WORKER_CODE = ("import sys; sys.path[:] = {own!r}; "
+                "from guide_sim.study.worker import serve; sys.path[:] = {path!r}; "
+                "serve({r}, {w}, {study})")
+"""What a local worker process runs: guide-sim's own modules imported from the study's module
+path without the current directory (a ``planner.py`` there must not hide guide-sim's
+``planner`` package, which the study itself had imported before it searched the current
+directory for plug-ins), then the study's whole path (plug-ins, PYTHONPATH and the current
+directory resolve as in the study) and the worker loop."""
 
 
 class _Worker:
@@ -78,7 +82,9 @@ class _Worker:
         self.from_r, from_w = os.pipe()
         for fd in (self.to_w, self.from_r):
             os.set_inheritable(fd, False)
-        code = _WORKER_CODE.format(path=list(sys.path), r=to_r, w=from_w, study=study_pid)
+        cwd = os.getcwd()
+        code = _WORKER_CODE.format(own=[p for p in sys.path if p not in ("", cwd)],
+                                   path=list(sys.path), r=to_r, w=from_w, study=study_pid)
         self.proc = subprocess.Popen([sys.executable, "-c", code], pass_fds=(to_r, from_w),
                                      stdin=subprocess.DEVNULL)
         os.close(to_r)
