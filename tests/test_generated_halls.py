@@ -59,6 +59,20 @@ def test_the_guard_brakes_for_the_wall_ahead_while_a_partition_is_nearer(scenes)
     assert np.array_equal(guard.filter(xy, away, away), away)
 
 
+def test_a_base_already_too_fast_towards_a_wall_brakes_along_its_normal(scenes):
+    """With the servos' force bounded per axis, a command that also turned along the wall
+    would spend most of it on the turn and brake at a fraction of the rate."""
+    guard = BaseGuard(scenes["scene1"], base_radius=0.30, lag=0.16)
+    xy = np.array([0.45, 6.0])  # 0.45 m from the west wall
+    v_now = np.array([-0.8, -0.3])  # towards it faster than it may be this near
+    v = guard.filter(xy, np.array([-0.2, -1.2]), v_now)  # still towards it, and turning
+    assert v[1] == pytest.approx(-0.3)  # the speed along the wall is the current one
+    assert v[0] > 0.0
+    calm = guard.filter(xy, np.array([-0.8, -1.2]), np.array([0.0, -0.3]))
+    assert calm[1] == pytest.approx(-1.2)  # not too fast yet: the turn is kept
+    assert -calm[0] == pytest.approx(math.sqrt(2.0 * guard.braking * (0.45 - guard.radius)))
+
+
 def test_the_guard_keeps_the_body_off_a_board_panel(scenes):
     scene = scenes["scene1"]
     guard = BaseGuard(scene, base_radius=0.30, lag=0.16)
@@ -85,6 +99,7 @@ def test_the_visitor_body_yields_to_the_robot_and_walks_round_it():
     (5, "mcts-leading", "sfm", 0),  # the base ran along a partition into the long wall ahead
     (3, "mcts", "model", 1),  # the same at the end of a passage
     (3, "apf", "model", 0),  # the visitor's body shoved the robot into a partition
+    (19, "mcts-leading", "model", 1),  # a turn at a corner took the servos' force from braking
 ])
 def test_trials_that_touched_a_generated_hall_touch_nothing(hall, planner, visitor, seed):
     s = run_trial(generated_scene(hall), planner, seed, visitor=visitor).summary

@@ -64,6 +64,8 @@ def _guard_reference(g: BaseGuard, xy, v, v_now):
         approach = -float(v @ n)
         if approach > allowed:
             v = v + (approach - allowed) * n
+            if -float(v_now @ n) > allowed:  # brake along n: keep the current tangential speed
+                v = float(v @ n) * n + (v_now - float(v_now @ n) * n)
     return v
 
 

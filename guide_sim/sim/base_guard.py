@@ -9,11 +9,14 @@ obstacle and board panel within reach to what the base can brake within the rema
 ``sqrt(2 a (d - r))``, with ``d`` the exact distance of the base centre
 (Scene.surroundings_xy) less the drift the servo lag still adds at the current approach speed,
 ``r`` the base's collision radius plus a margin and ``a`` a braking rate below the base's;
-inside ``r`` it backs away. Every one within reach, not only the nearest: running along a thin
-partition at speed, the wall across the end of the passage is farther than the partition
-until the base can no longer brake for it. The panels stand out of the walls at the height of
-the torso and the resting arms (which stay within the base's radius), so they are kept at the
-same distance. The speed along an obstacle is kept, so the base slides round it.
+inside ``r`` it backs away; when the base already moves towards it faster than that, the
+command keeps the current speed along it, so that the whole bounded force of the servos
+brakes (a turn in the same command would take most of it). Every one within reach, not only
+the nearest: running along a thin partition at speed, the wall across the end of the passage
+is farther than the partition until the base can no longer brake for it. The panels stand
+out of the walls at the height of the torso and the resting arms (which stay within the base's
+radius), so they are kept at the same distance. The speed along an obstacle is kept, so the
+base slides round it.
 """
 
 from __future__ import annotations
@@ -74,4 +77,11 @@ class BaseGuard:
             if approach > allowed:
                 k = approach - allowed
                 vx, vy = vx + k * nx, vy + k * ny
+                if -(vx_now * nx + vy_now * ny) > allowed:
+                    # Already too fast towards it: brake along the normal only. A change of
+                    # the speed along it too would share the servos' bounded force per axis
+                    # (100 N each) and leave the braking to a fraction of it.
+                    t = vx_now * -ny + vy_now * nx  # the current speed along it
+                    a = vx * nx + vy * ny
+                    vx, vy = a * nx - t * ny, a * ny + t * nx
         return vx, vy
