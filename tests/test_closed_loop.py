@@ -217,9 +217,10 @@ def test_pointing_steps_point_right_and_report_it(short_scene):
 def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
     """The ablation (execution.arm_gestures false): the robot still stops and speaks at its
     pointing steps, its arms stay down, and the model visitor, perceiving no pointing ray,
-    spends more time in the avoid areas than with the same seeds and the gestures on. Four
-    paired trials of scene2 (seeds 1-4; with the gestures on they hold 0-0.01 of ambiguity,
-    off 0.06-0.35 each)."""
+    spends more time in the avoid areas than with the same seeds and the gestures on. Six
+    paired trials of scene2 (seeds 1-6; with the gestures on none enters the cordoned zone,
+    off four of them do, 0.1-0.35 of the time; since the visitor's body yields to the robot
+    instead of shoving it, seeds 1 and 3 keep out of it either way)."""
     from guide_sim.trial.config import TrialConfig
 
     off = TrialConfig().with_overrides(["execution.arm_gestures=false"])
@@ -230,7 +231,7 @@ def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
             raised.append(p.sim_time)
 
     worse = []
-    for seed in (1, 2, 3, 4):
+    for seed in (1, 2, 3, 4, 5, 6):
         on = run_trial(scenes["scene2"], "mcts", seed).summary
         without = run_trial(scenes["scene2"], "mcts", seed, config=off,
                             hooks=TrialHooks(on_tick=on_tick)).summary
@@ -238,7 +239,7 @@ def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
         assert without.pointing_within_5deg is None and without.gesture_onset_s is None
         worse.append(without.ambiguity_ratio - on.ambiguity_ratio)
     assert raised == [], "no arm is raised without arm gestures"
-    assert np.mean(worse) > 0.05 and sum(w > 0 for w in worse) >= 3, worse
+    assert np.mean(worse) > 0.05 and sum(w > 0 for w in worse) >= 4 and min(worse) >= 0, worse
 
 
 def test_a_bad_arm_gestures_value_is_one_line_naming_the_key(tmp_path):
