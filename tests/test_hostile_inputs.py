@@ -514,3 +514,13 @@ def test_a_study_with_a_plugin_beside_a_module_named_like_guide_sims_own(workdir
     assert proc.returncode == 0 and "Traceback" not in err, err
     rows = [json.loads(x) for x in (workdir / "o" / "trials.jsonl").read_text().splitlines()]
     assert sorted(r["planner"] for r in rows) == ["apf", "my_guides:G"]
+
+
+@pytest.mark.parametrize("prefix", [b"\xef\xbb\xbf", b"\xef\xbb\xbf\n\n", b"\xef\xbb\xbf# c\n"])
+def test_a_scene_with_a_byte_order_mark_says_so(workdir, prefix):
+    """C30: a UTF-8 BOM (some editors write one) was 'Invalid statement (at line 1,
+    column 1)'; the one line names the BOM."""
+    (workdir / "bom.toml").write_bytes(prefix + GOOD.encode())
+    code, _, err = run_cli(["run", "bom.toml", "--kinematic", "--summary", "s.json"])
+    assert_refused(code, err, "bom.toml", "byte order mark (BOM)")
+    assert listing(workdir) == {"bom.toml"}

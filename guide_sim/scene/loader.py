@@ -217,6 +217,9 @@ def _read_text(path: Path) -> str:
 
 
 def _decode(where: str, data: bytes) -> str:
+    if data.startswith(b"\xef\xbb\xbf"):  # TOML's parser calls it an invalid statement
+        raise SceneError(where, "(file)", "starts with a UTF-8 byte order mark (BOM), which "
+                         "TOML does not allow: save the file as UTF-8 without a BOM")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
