@@ -48,8 +48,9 @@ from guide_sim.sim.params import (
 )
 from guide_sim.sim.plant import PathFollower
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
+from guide_sim.sim.robot_checks import unstable_servos
 from guide_sim.sim.stability import StabilityMonitor
-from guide_sim.sim.visitor_tracking import VisitorTracker
+from guide_sim.sim.visitor_tracking import VisitorTracker, yield_to
 from guide_sim.sim.world import build_model, make_data, reset_home
 
 __all__ = ["CONTROL_DT", "MujocoPlant", "StepHook"]
@@ -91,12 +92,23 @@ class MujocoPlant:
         self._mocap = slice(lo, lo + bystanders)
         self._classify_geoms()
         self.reset(home=False)
+        unstable = unstable_servos(model, self.data)
+        more = len(unstable) - 1
+        self.unusable: str | None = (f"{unstable[0]}" + (f" (and {more} more servos)" if more
+                                                          else "")) if unstable else None
+        """Why no trial can run on this robot: a servo unstable at the physics step chatters
+        or diverges (guide_sim.sim.robot_checks.unstable_servos), None for a usable robot."""
         base_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)
         kv = float(model.actuator_gainprm[model.actuator(names.BASE_VX).id, 0])
         self._guard = BaseGuard(scene, float(model.geom_size[base_geom, 0]),
                                 lag=float(model.body_subtreemass[self.robot.base_body]) / kv,
                                 params=base)
         self._crowd_guard = CrowdGuard(base, lag=self._guard.lag)
+        self._yield_reach = (float(model.geom_size[base_geom, 0]) + self.visitor.body_radius(
+            model, self.data) + visitor_body.yield_margin)
+        """Base centre to visitor centre [m] the visitor's body keeps (guide_sim.sim.
+        visitor_tracking.yield_to)."""
+        self._visitor_lag = self.visitor.servo_lag(model)
 
     def reset(self, *, home: bool = True) -> None:
         """Back to the start: the data at the ``home`` keyframe (``home`` False: as it is,
@@ -327,7 +339,11 @@ class MujocoPlant:
         self._aim_head()
         if self._wave is not None:
             self._wave.tick(float(d.time), self._arm_motion[self._wave.side])
-        self.visitor.set_velocity(d, *self.tracker.velocity_xy(float(d.time), hx, hy))
+        wx, wy = self.tracker.velocity_xy(float(d.time), hx, hy)
+        wx_now, wy_now = self.visitor.velocity_xy(d)
+        self.visitor.set_velocity(d, *yield_to(
+            hx, hy, wx, wy, wx_now, wy_now, rx, ry, self._yield_reach, self._visitor_lag,
+            self.visitor_body.yield_braking))
         servo = self._servo_commands()
         model, step = self.model, mujoco.mj_step
         stopped = False
