@@ -186,11 +186,24 @@ def test_kinematic_contacts_are_body_overlap_onsets(tmp_path: Path) -> None:
     assert onsets(np.array([True, True, False, True])).tolist() == [0, 3]
 
 
-def test_physics_contact_onsets_are_classified(scene1: Scene) -> None:
+def test_physics_contact_onsets_are_classified(scene1: Scene, monkeypatch) -> None:
     """A visitor's body walked into the standing robot in MuJoCo: the plant counts one onset
-    and the velocities there say the visitor moved."""
+    and the velocities there say the visitor moved. The body yields to the robot
+    (guide_sim.sim.visitor_tracking.yield_to): one that does not is made here, and the
+    yielding one touches nothing."""
+    from guide_sim.sim import mujoco_plant
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
+    def walk_at_it(plant: MujocoPlant) -> int:
+        robot = plant.robot_xy()
+        away = plant.visitor_xy() - robot
+        plant.command_visitor(robot + away / np.linalg.norm(away) * 0.2, 0.8)
+        for _ in range(150):
+            plant.advance()
+        return plant.collisions()["robot_human"]
+
+    assert walk_at_it(MujocoPlant(scene1)) == 0
+    monkeypatch.setattr(mujoco_plant, "yield_to", lambda bx, by, vx, vy, *rest: (vx, vy))
     plant = MujocoPlant(scene1)
     robot = plant.robot_xy()
     start = (plant.visitor_xy(), robot)
