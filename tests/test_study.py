@@ -797,3 +797,26 @@ def test_dask_executor_without_an_address_runs_on_its_own_local_cluster(tmp_path
     assert sorted(r["seed"] for r in rows) == [0, 1]
     fresh = run_trial(load_scene("scene1"), "apf", 1, kinematic=True).summary.to_dict()
     assert _strip([r for r in rows if r["seed"] == 1]) == _strip([fresh])
+
+
+def test_each_mcts_variant_is_paired_against_mcts_as_well_as_apf():
+    from guide_sim.study.records import PAPER_METRICS, REPORTED, TrialRecord
+    from guide_sim.study.statistics import group_tables
+
+    def record(planner: str, seed: int, ambiguity: float) -> TrialRecord:
+        metrics = {m: 0.0 for m in REPORTED} | {"success": 1.0, "ambiguity_ratio": ambiguity}
+        return TrialRecord(
+            scene="scene1", planner=planner, seed=seed, visitor="model", kinematic=False,
+            config_digest=None, success=True, arrival_time=10.0, duration=10.0, decisions=5,
+            time_capped_decisions=0, behavior_time={"leading": 10.0}, metrics=metrics,
+            valid=True, invalid_reason=None, code_version=None, source_hash=None,
+            scene_hash=None, config=None, trajectory_file="t.npz")
+
+    amb = {"mcts": (0.1, 0.2), "mcts-beckoning": (0.0, 0.1), "apf": (0.3, 0.3)}
+    rows = [record(p, s, a[s]) for p, a in amb.items() for s in (0, 1)]
+    pairs = {(d.planner, d.baseline, d.metric): d for d in group_tables(rows).diffs}
+    assert {(p, b) for p, b, _ in pairs} == {("mcts", "apf"), ("mcts-beckoning", "apf"),
+                                            ("mcts-beckoning", "mcts")}
+    assert len(pairs) == 3 * len(PAPER_METRICS)
+    assert pairs[("mcts-beckoning", "mcts", "ambiguity_ratio")].diff.value == pytest.approx(-0.1)
+    assert pairs[("mcts-beckoning", "apf", "ambiguity_ratio")].diff.value == pytest.approx(-0.25)

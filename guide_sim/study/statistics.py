@@ -31,6 +31,9 @@ BOOTSTRAP_SEED = 20240601
 BASELINE = "apf"
 """Paired differences are reported as (planner - BASELINE) per seed."""
 
+VARIANT_BASELINE = "mcts"
+"""Each MCTS variant (``mcts-...``: fewer or more behaviors) is also paired against it."""
+
 
 @dataclass(frozen=True)
 class Estimate:
@@ -161,7 +164,8 @@ class PairedDiff:
 
 
 def paired_diffs(scene: str, planner: str, by_seed: dict[int, TrialRecord],
-                 base_by_seed: dict[int, TrialRecord]) -> list[PairedDiff]:
+                 base_by_seed: dict[int, TrialRecord], baseline: str = BASELINE
+                 ) -> list[PairedDiff]:
     """Per paper metric, the mean of (planner - baseline) over the seeds both have run."""
     seeds = sorted(set(by_seed) & set(base_by_seed))
     if not seeds:
@@ -169,7 +173,7 @@ def paired_diffs(scene: str, planner: str, by_seed: dict[int, TrialRecord],
     out = []
     for m in PAPER_METRICS:
         d = np.array([by_seed[s].value(m) - base_by_seed[s].value(m) for s in seeds])
-        out.append(PairedDiff(scene, planner, BASELINE, m, len(seeds), mean_estimate(d)))
+        out.append(PairedDiff(scene, planner, baseline, m, len(seeds), mean_estimate(d)))
     return out
 
 
@@ -185,7 +189,8 @@ class GroupTables:
 
 def group_tables(rows: Sequence[TrialRecord]) -> GroupTables:
     """Every (scene, planner) cell of a group, scenes sorted, planners in registry order, and
-    the paired differences of each planner against the baseline."""
+    the paired differences of each planner against the baseline, then of each MCTS variant
+    against MCTS."""
     scenes = sorted({r.scene for r in rows})
     planners = planner_order({r.planner for r in rows})
     table: dict[tuple[str, str], dict[int, TrialRecord]] = {}
@@ -201,6 +206,11 @@ def group_tables(rows: Sequence[TrialRecord]) -> GroupTables:
             for p in planners:
                 if p != BASELINE and (s, p) in table:
                     diffs += paired_diffs(s, p, table[(s, p)], table[(s, BASELINE)])
+        if (s, VARIANT_BASELINE) in table:
+            for p in planners:
+                if p.startswith(f"{VARIANT_BASELINE}-") and (s, p) in table:
+                    diffs += paired_diffs(s, p, table[(s, p)], table[(s, VARIANT_BASELINE)],
+                                          VARIANT_BASELINE)
     return GroupTables(cells, diffs, table)
 
 
