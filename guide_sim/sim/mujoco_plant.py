@@ -5,15 +5,14 @@ follows its waypoints with the velocity servos (yielding to the visitor) and tur
 commanded heading (or its direction of travel); a pointing gesture is solved by mink IK when
 commanded and executed by the arm's position servos, the head's by closed-form gaze, both with
 servo targets on minimum-jerk profiles (guide_sim.sim.motion), commanded every physics step
-(a beckoning wave, guide_sim.sim.beckon, is the same IK's raise followed by strokes): a
-new gesture (an arm starting to point, lowered to rest, or the head turning between straight
-ahead and a look-at point) takes GestureParams.gesture_duration; a re-solve of the pointing arm
-or of the gaze (the base moves) adds a correction to the motion under way, at
-GestureParams.reaim_speed; the visitor's body is driven to its target by its own velocity
-servos. Contacts are counted as onsets per kind, the robot's self-contacts as the pairs of
-bodies that touched (for the gesture bench). Every control period the simulation's validity is
-checked (guide_sim.sim.stability): a MuJoCo warning, a reset or a non-finite state raises
-PhysicsDivergedError.
+(a beckoning wave, guide_sim.sim.beckon: the same IK's raise, then strokes): a new gesture (an
+arm starting to point, lowered to rest, or the head turning between straight ahead and a
+look-at point) takes GestureParams.gesture_duration; a re-solve of the arm or the gaze (the
+base moves) corrects the motion under way at GestureParams.reaim_speed; the visitor's body is
+driven to its target by its own velocity servos. Contacts are counted as onsets per kind, the
+robot's self-contacts as the pairs of bodies that touched (for the gesture bench). Every control
+period the simulation's validity is checked (guide_sim.sim.stability): a MuJoCo warning, a
+reset or a non-finite state raises PhysicsDivergedError.
 """
 
 from __future__ import annotations
@@ -85,8 +84,7 @@ class MujocoPlant:
         self.n_bystanders = bystanders
         ids = [int(model.body_mocapid[model.body(names.bystander(i)).id])
                for i in range(bystanders)]
-        # the bystanders' mocap bodies are added last, in order: a slice (a view) of
-        # mocap_pos, cheap to move every physics step
+        # bystanders' mocap bodies come last, in order: a view of mocap_pos, cheap to move
         lo = ids[0] if ids else 0
         assert ids == list(range(lo, lo + bystanders)), ids
         self._mocap = slice(lo, lo + bystanders)

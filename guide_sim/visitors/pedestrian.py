@@ -23,8 +23,7 @@ intention layer decides what it walks to, in this order:
 5. **Its own plan**: the shortest path to its intended board (sampled uniformly at the start,
    dropped for another at ``switch_rate``), ignoring the avoid areas (it does not see them).
 
-Parameters: ``visitor.follower.*`` and ``visitor.exhibits.*``
-(guide_sim.visitors.params); docs/visitors.md.
+Parameters: ``visitor.follower.*``, ``visitor.exhibits.*`` (guide_sim.visitors.params).
 """
 
 from __future__ import annotations
