@@ -268,3 +268,13 @@ def test_architecture_code_names_exist():
         except (ModuleNotFoundError, AttributeError):
             missing.append(f"{name} of {path}")
     assert not missing, f"docs/architecture.md names what does not exist: {missing}"
+
+
+MAX_MODULE_LINES = 450
+"""One concept per module: no library module grows past this many lines."""
+
+
+def test_no_library_module_is_over_the_size_limit():
+    sizes = {str(p.relative_to(ROOT)): len(p.read_text().splitlines())
+             for package in ("guide_sim", "planner") for p in (ROOT / package).rglob("*.py")}
+    assert not {p: n for p, n in sizes.items() if n > MAX_MODULE_LINES}
