@@ -30,7 +30,6 @@ from guide_sim.perception.params import PerceptionParams
 from guide_sim.perception.percept import Percept
 from guide_sim.sim.plant import Plant, target_side
 from guide_sim.trial.execution import (
-    ROOM_SPACING,
     Execution,
     ExecutionContext,
     register_executor,
@@ -39,7 +38,6 @@ from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
 from guide_sim.visitors.pedestrian import REACTIONS, IndependentPedestrian
 from planner.beckoning import BECKON
 from planner.guide import Command
-from planner.paths import resample, truncate
 
 
 def call_sentence(board: str) -> str:
@@ -62,15 +60,7 @@ class BeckoningExecutor:
 
     def start(self, plant: Plant, cmd: Command) -> Execution:
         ctx, p = self.context, self.context.params
-        robot_xy = plant.robot_xy()
-        waypoints = ctx.base_waypoints(robot_xy, cmd.target_xy)
-        reach = truncate(np.vstack([robot_xy[None], waypoints]),
-                         cmd.behavior.speed * ctx.period)[1:]
-        plant.drive(reach, p.gesture_drive_speed)
-        drive = resample(np.vstack([robot_xy[None], reach]), ROOM_SPACING)
-        room = ctx.arm_room.enough(np.vstack([drive, ctx.stop_point(robot_xy)]),
-                                   cmd.behavior.clearance)
-        spot = reach[-1] if len(reach) else robot_xy
+        spot, room = ctx.drive_to_gesture_spot(plant, cmd)
         visitor = plant.visitor_xy()
         pose = plant.robot_pose()
         d = visitor - spot

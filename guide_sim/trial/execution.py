@@ -176,6 +176,20 @@ class ExecutionContext:
             return target[None]
         return self.guiding.robot_path(robot_xy, target)[1:]
 
+    def drive_to_gesture_spot(self, plant: Plant, cmd: Command) -> tuple[np.ndarray, bool]:
+        """Drive towards this step's spot, as far as the behavior's speed allows in a step, at
+        the gesture drive speed (the base then stops for the gesture); return that spot and
+        whether the arm has room along the way and where the base would stop now."""
+        robot_xy = plant.robot_xy()
+        waypoints = self.base_waypoints(robot_xy, cmd.target_xy)
+        reach = truncate(np.vstack([robot_xy[None], waypoints]),
+                         cmd.behavior.speed * self.period)[1:]
+        plant.drive(reach, self.params.gesture_drive_speed)
+        drive = resample(np.vstack([robot_xy[None], reach]), ROOM_SPACING)
+        room = self.arm_room.enough(np.vstack([drive, self.stop_point(robot_xy)]),
+                                    cmd.behavior.clearance)
+        return (reach[-1] if len(reach) else robot_xy), room
+
     def clear_of_people(self, plant: Plant, points_xy: np.ndarray, need: float) -> bool:
         """Whether no bystander's body comes within ``need`` [m] of any point (n, 2) [m]
         (always, in a hall without bystanders)."""
@@ -257,19 +271,10 @@ class DriveThenGestureExecutor:
     def start(self, plant: Plant, cmd: Command) -> Execution:
         ctx, p = self.context, self.context.params
         robot_xy = plant.robot_xy()
-        waypoints = ctx.base_waypoints(robot_xy, cmd.target_xy)
-        # Reach this step's spot (as far as the behavior's speed allows in a step) at the
-        # drive speed, then stop and point.
-        reach = truncate(np.vstack([robot_xy[None], waypoints]),
-                         cmd.behavior.speed * ctx.period)[1:]
-        plant.drive(reach, p.gesture_drive_speed)
-        drive = resample(np.vstack([robot_xy[None], reach]), ROOM_SPACING)
-        room = ctx.arm_room.enough(np.vstack([drive, ctx.stop_point(robot_xy)]),
-                                   cmd.behavior.clearance)
+        spot, room = ctx.drive_to_gesture_spot(plant, cmd)  # then stop and point
         self.gesture = None
         head = np.array([*plant.visitor_xy(), p.head_height])
         aim = None if cmd.point_at_xy is None else ctx.gesture_target(cmd.point_at_xy)
-        spot = reach[-1] if len(reach) else robot_xy
         self._facing = None if aim is None else pointing_facing(
             plant.robot_pose()[2], spot, aim[:2], p.arm_reach)
         if aim is not None and room and p.arm_gestures:
