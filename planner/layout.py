@@ -7,13 +7,18 @@ centre at ``((ix + 0.5) * cell, (iy + 0.5) * cell)`` in the hall frame (origin l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import numba
 import numpy as np
 from scipy import ndimage
 
 from planner.geometry import Shape
 
 _INT64 = 2.0**63
+SEGMENT_SAMPLES = 24
+"""Points sampled along a segment by :meth:`Layout.segment_clear` (its ends included)."""
+_SEGMENT_T = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
 
 
 def _grid_index(c: float, n: int) -> int:
@@ -23,6 +28,28 @@ def _grid_index(c: float, n: int) -> int:
         return 0
     i = int(c)
     return 0 if i < 0 else n - 1 if i > n - 1 else i
+
+
+@numba.njit(cache=True)
+def _segment_clear_xy(ax: float, ay: float, bx: float, by: float, ts: np.ndarray,
+                      free: np.ndarray, nx: int, ny: int, cell: float, sx: float,
+                      sy: float) -> bool:
+    """Layout.segment_clear of one segment on floats: the points ``a + t (b - a)`` for every
+    ``t`` of ``ts`` inside the hall (0, sx) x (0, sy) and on True cells of the flat ``free``
+    (numba without fastmath: the same operations, the same bits as the numpy form)."""
+    dx, dy = bx - ax, by - ay
+    for t in ts:
+        x, y = ax + t * dx, ay + t * dy
+        if not (x > 0 and y > 0 and x < sx and y < sy):
+            return False
+        cx, cy = x / cell, y / cell
+        ix = int(cx) if -_INT64 <= cx < _INT64 else 0
+        iy = int(cy) if -_INT64 <= cy < _INT64 else 0
+        ix = 0 if ix < 0 else nx - 1 if ix > nx - 1 else ix
+        iy = 0 if iy < 0 else ny - 1 if iy > ny - 1 else iy
+        if not free[iy * nx + ix]:
+            return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -122,7 +149,8 @@ class Layout:
         )
 
     def segment_clear(
-        self, a_xy: np.ndarray, b_xy: np.ndarray, grid: np.ndarray, *, samples: int = 24
+        self, a_xy: np.ndarray, b_xy: np.ndarray, grid: np.ndarray, *,
+        samples: int = SEGMENT_SAMPLES
     ) -> np.ndarray:
         """Whether every sampled point on segments a->b lies in True cells of ``grid``.
 
@@ -138,6 +166,18 @@ class Layout:
     def line_of_sight(self, a_xy: np.ndarray, b_xy: np.ndarray) -> np.ndarray:
         """Whether no sight-blocking obstacle lies between a and b."""
         return self.segment_clear(a_xy, b_xy, self.sight_clearance > 0.0)
+
+    @cached_property
+    def _sight_free(self) -> np.ndarray:
+        """``sight_clearance > 0`` in flat-index order (built once)."""
+        return np.ascontiguousarray((self.sight_clearance > 0.0).reshape(-1))
+
+    def line_of_sight_xy(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """:meth:`line_of_sight` of one segment (ax, ay) -> (bx, by) [m] on floats, without
+        arrays (per-tick callers): the same sample points, the same answer."""
+        ny, nx = self.shape
+        return _segment_clear_xy(ax, ay, bx, by, _SEGMENT_T, self._sight_free, nx, ny,
+                                 self.cell, self.size[0], self.size[1])
 
 
 def build_layout(

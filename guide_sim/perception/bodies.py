@@ -10,8 +10,11 @@ every gesture as perfectly executed.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
+
+from guide_sim.perception.rays import DOWN, Ray, angle
 
 IDEAL_SHOULDER_HEIGHT = 1.06
 """Shoulder height [m] of the ideal robot of kinematic trials (the shipped robot's: torso
@@ -44,6 +47,19 @@ class PosedArm:
     elbow_xyz: np.ndarray
     fingertip_xyz: np.ndarray
     finger_axis: np.ndarray
+
+    @cached_property
+    def ray(self) -> Ray:
+        """The arm's pointing ray: from the fingertip along the hand's pointing axis (made
+        unit); computed once per posed arm, as every observer of the pose reads the same."""
+        d = np.asarray(self.finger_axis, float)
+        return Ray(np.asarray(self.fingertip_xyz, float),
+                   d / max(float(np.linalg.norm(d)), 1e-12))
+
+    @cached_property
+    def from_down(self) -> float:
+        """The angle [rad] of the finger axis from hanging straight down."""
+        return angle(np.asarray(self.finger_axis, float), DOWN)
 
 
 @dataclass(frozen=True)

@@ -157,7 +157,8 @@ class Perceiver:
         visitor, robot = np.asarray(bodies.visitor_xy, float), np.asarray(bodies.robot_xy, float)
         eye = self.eye(visitor)
         distance = float(np.linalg.norm(robot - visitor))
-        los = bool(self.scene.layout.line_of_sight(visitor, robot)) and not blocked_by_bodies(
+        (vx, vy), (rx, ry) = visitor.tolist(), robot.tolist()
+        los = self.scene.layout.line_of_sight_xy(vx, vy, rx, ry) and not blocked_by_bodies(
             visitor, robot, bodies.bystanders_xy, self.scene.layout.human_radius)
         heard = utterance if utterance and float(
             np.linalg.norm(np.asarray(bodies.speaker_xyz, float) - eye)) <= p.hearing_distance \

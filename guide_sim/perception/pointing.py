@@ -26,20 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from guide_sim.perception.bodies import PosedArm, PosedBodies
+from guide_sim.perception.rays import Ray, angle
 from guide_sim.scene import Scene
 
-DOWN = np.array([0.0, 0.0, -1.0])
-
-
-@dataclass(frozen=True)
-class Ray:
-    """A half-line: ``origin`` (3,) [m] and unit ``direction`` (3,)."""
-
-    origin: np.ndarray
-    direction: np.ndarray
-
-    def at(self, t: float) -> np.ndarray:
-        return self.origin + t * self.direction
+__all__ = ["Hit", "ObserverError", "Ray", "angle", "arm_ray", "pointing_arm", "raised",
+           "ray_error", "ray_hit", "turned"]
 
 
 @dataclass(frozen=True)
@@ -52,24 +43,15 @@ class Hit:
     board: str | None = None
 
 
-def angle(u: np.ndarray, v: np.ndarray) -> float:
-    """The angle [rad] between two vectors."""
-    nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
-    if nu < 1e-12 or nv < 1e-12:
-        return math.pi
-    return math.acos(max(-1.0, min(1.0, float(np.dot(u, v)) / (nu * nv))))
-
-
 def arm_ray(arm: PosedArm) -> Ray:
     """The arm's pointing ray: from the fingertip along the hand's pointing axis."""
-    d = np.asarray(arm.finger_axis, float)
-    return Ray(np.asarray(arm.fingertip_xyz, float), d / max(float(np.linalg.norm(d)), 1e-12))
+    return arm.ray
 
 
 def raised(arm: PosedArm, raised_angle: float) -> bool:
     """Whether the arm is raised to point: its finger axis ``raised_angle`` [rad] or more from
     hanging straight down."""
-    return angle(np.asarray(arm.finger_axis, float), DOWN) >= raised_angle
+    return arm.from_down >= raised_angle
 
 
 def pointing_arm(bodies: PosedBodies, raised_angle: float) -> PosedArm | None:
@@ -77,7 +59,7 @@ def pointing_arm(bodies: PosedBodies, raised_angle: float) -> PosedArm | None:
     up = [a for a in bodies.arms if raised(a, raised_angle)]
     if not up:
         return None
-    return max(up, key=lambda a: angle(np.asarray(a.finger_axis, float), DOWN))
+    return max(up, key=lambda a: a.from_down)
 
 
 def ray_error(ray: Ray, target_xyz: np.ndarray) -> float:

@@ -81,6 +81,13 @@ class MujocoPlant:
         self.robot = RobotHandle(model, base)
         self.visitor = VisitorHandle(model, visitor_body)
         self.solver = GestureSolver(model, gesture)
+        robot = self.robot
+        self._posed_sites = np.array([robot.gaze_site, robot.speaker_site,
+                                      *(robot.hand_site_id(side) for side in SIDES)])
+        """Sites posed_bodies reads: the gaze, the speaker, each arm's hand (SIDES order)."""
+        self._posed_anchors = np.concatenate([robot.shoulder_elbow_joints(side)
+                                              for side in SIDES])
+        """Joints posed_bodies reads: each arm's shoulder and elbow (SIDES order)."""
         self.n_bystanders = bystanders
         ids = [int(model.body_mocapid[model.body(names.bystander(i)).id])
                for i in range(bystanders)]
@@ -135,6 +142,7 @@ class MujocoPlant:
         self._bystander_onsets = np.zeros(n, int)
         self._self_contacts: set[tuple[str, str]] = set()
         self._stability = StabilityMonitor(self.data)
+        self._posed: PosedBodies | None = None
 
     @property
     def sim_time(self) -> float:
@@ -197,18 +205,23 @@ class MujocoPlant:
         return self.visitor.position(self.data)
 
     def posed_bodies(self) -> PosedBodies:
-        """The bodies as simulated now, for perception (kinematics as after mj_step)."""
+        """The bodies as simulated now, for perception (kinematics as after mj_step): read
+        once per state (the plant's state changes only in ``advance``, ``reset`` and a
+        bystander's first placement), the same object until then."""
+        if self._posed is None:
+            self._posed = self._read_bodies()
+        return self._posed
+
+    def _read_bodies(self) -> PosedBodies:
         d, r = self.data, self.robot
         x, y, yaw = r.base_pose(d)
-        arms = []
-        for side in SIDES:
-            shoulder, elbow = r.shoulder_elbow(d, side)
-            tip, axis = r.hand_axis(d, side)
-            arms.append(PosedArm(side, shoulder, elbow, tip, axis))
-        head, gaze = r.gaze(d)
-        return PosedBodies(self.sim_time, np.array([x, y]), yaw, head, gaze,
-                           r.speaker_position(d), tuple(arms), self.visitor_xy(),
-                           bystanders_xy=self.bystanders_xy())
+        sites = d.site_xpos[self._posed_sites]
+        axes = np.ascontiguousarray(d.site_xmat[self._posed_sites][:, 0::3])  # +x axes
+        anchors = d.xanchor[self._posed_anchors]
+        arms = tuple(PosedArm(side, anchors[2 * i], anchors[2 * i + 1], sites[2 + i], axes[2 + i])
+                     for i, side in enumerate(SIDES))
+        return PosedBodies(self.sim_time, np.array([x, y]), yaw, sites[0], axes[0], sites[1],
+                           arms, self.visitor_xy(), bystanders_xy=self.bystanders_xy())
 
     # --- bystanders ----------------------------------------------------------------------------
     def place_bystanders(self, xy: np.ndarray, velocity: np.ndarray) -> None:
@@ -221,6 +234,7 @@ class MujocoPlant:
         for i in range(self.n_bystanders):
             if pos[i, 2] < -1.0:  # parked below the floor: its first placement, at once
                 pos[i] = (*self._bystander_xy[i], 0.0)
+                self._posed = None
 
     def bystanders_xy(self) -> np.ndarray:
         """(n, 2) the bystanders' body centres [m]."""
@@ -345,6 +359,7 @@ class MujocoPlant:
         servo = self._servo_commands()
         model, step = self.model, mujoco.mj_step
         stopped = False
+        self._posed = None
         glide = self._bystander_glide() if self.n_bystanders else None
         moving = d.mocap_pos[self._mocap, :2]
         for k in range(self.substeps):

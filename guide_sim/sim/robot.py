@@ -214,6 +214,11 @@ class RobotHandle:
         kinematics as after mj_step)."""
         return data.xanchor[self._shoulder_elbow[side]].copy()
 
+    def shoulder_elbow_joints(self, side: Side) -> np.ndarray:
+        """Joint ids (2,) of the arm's shoulder and elbow (:meth:`shoulder_elbow` reads their
+        anchors)."""
+        return self._shoulder_elbow[side]
+
     def gaze(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(eyes (3,) [m], unit gaze direction (3,)): the gaze site and its +x axis."""
         i = self.gaze_site

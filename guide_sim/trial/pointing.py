@@ -43,6 +43,18 @@ class PointingSample:
     aim_xyz: np.ndarray
 
 
+def first_min(values: list[float]) -> int:
+    """``np.argmin(values)`` of a short list of floats without an array: the first NaN, else
+    the first smallest."""
+    best = 0
+    for i, v in enumerate(values):
+        if v != v:
+            return i
+        if v < values[best]:
+            best = i
+    return best
+
+
 class PointingMonitor:
     """The errors of every gesture step's control periods, and the step's onset."""
 
@@ -76,7 +88,7 @@ class PointingMonitor:
             return None
         rays = [arm_ray(a) for a in bodies.arms]
         errors = [math.degrees(ray_error(r, self._aim)) for r in rays]
-        i = int(np.argmin(errors))
+        i = first_min(errors)
         t = bodies.time
         self._last, self._measured = t, True
         if self._onset is None and errors[i] <= WITHIN_DEG:
