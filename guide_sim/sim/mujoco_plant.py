@@ -54,6 +54,11 @@ from guide_sim.sim.world import build_model, make_data, reset_home
 
 __all__ = ["CONTROL_DT", "MujocoPlant", "StepHook"]
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
 StepHook = Callable[[], bool]
 """Called after a physics step of :meth:`MujocoPlant.advance`; True ends the period there."""
 
@@ -74,6 +79,8 @@ class MujocoPlant:
         self.scene = scene = scene.with_hall(world.hall)
         self.model = build_model(scene, world, bystanders=bystanders)
         self.data = make_data(model := self.model)
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        """Views of the state (MjData never moves its buffers: cheaper than the attributes)."""
         self._timestep = float(model.opt.timestep)
         self.substeps = max(1, round(control_dt / model.opt.timestep))
         self.control_dt = self.substeps * model.opt.timestep
@@ -143,6 +150,8 @@ class MujocoPlant:
         self._self_contacts: set[tuple[str, str]] = set()
         self._stability = StabilityMonitor(self.data)
         self._posed: PosedBodies | None = None
+        self._robot_xy: np.ndarray | None = None
+        self._visitor_xy: np.ndarray | None = None
 
     @property
     def sim_time(self) -> float:
@@ -199,10 +208,21 @@ class MujocoPlant:
         return self.robot.base_pose(self.data)
 
     def robot_xy(self) -> np.ndarray:
-        return self.robot.base_xy(self.data)
+        """World (x, y) [m] of the base: read once per state, the same read-only array until
+        the state changes (several callers ask every control period)."""
+        if self._robot_xy is None:
+            self._robot_xy = _read_only(self.robot.base_xy(self.data))
+        return self._robot_xy
 
     def visitor_xy(self) -> np.ndarray:
-        return self.visitor.position(self.data)
+        """World (x, y) [m] of the visitor's body, as :meth:`robot_xy`."""
+        if self._visitor_xy is None:
+            self._visitor_xy = _read_only(self.visitor.position(self.data))
+        return self._visitor_xy
+
+    def _state_changed(self) -> None:
+        """Forget what was read of the state (the physics steps or a reset changed it)."""
+        self._posed = self._robot_xy = self._visitor_xy = None
 
     def posed_bodies(self) -> PosedBodies:
         """The bodies as simulated now, for perception (kinematics as after mj_step): read
@@ -234,7 +254,7 @@ class MujocoPlant:
         for i in range(self.n_bystanders):
             if pos[i, 2] < -1.0:  # parked below the floor: its first placement, at once
                 pos[i] = (*self._bystander_xy[i], 0.0)
-                self._posed = None
+                self._state_changed()
 
     def bystanders_xy(self) -> np.ndarray:
         """(n, 2) the bystanders' body centres [m]."""
@@ -335,9 +355,9 @@ class MujocoPlant:
         numpy's results bit for bit); only the servo targets of moving arms or the head change
         from one physics step to the next."""
         d, r = self.data, self.robot
-        rx, ry, yaw = r.base_pose(d)
-        hx, hy = self.visitor.position_xy(d)
-        vx_now, vy_now, _ = r.base_velocity(d)
+        qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
+        rx, ry, yaw, vx_now, vy_now = r.base_state(qpos, qvel)
+        hx, hy, h_yaw, wx_now, wy_now = self.visitor.state(qpos, qvel)
         vx, vy = self._follower.velocity_xy(rx, ry, hx, hy, self.control_dt)
         if self.n_bystanders:
             vx, vy = self._crowd_guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now,
@@ -352,14 +372,13 @@ class MujocoPlant:
         if self._wave is not None:
             self._wave.tick(float(d.time), self._arm_motion[self._wave.side])
         wx, wy = self.tracker.velocity_xy(float(d.time), hx, hy)
-        wx_now, wy_now = self.visitor.velocity_xy(d)
         self.visitor.set_velocity(d, *yield_to(
             hx, hy, wx, wy, wx_now, wy_now, rx, ry, self._yield_reach, self._visitor_lag,
-            self.visitor_body.yield_braking))
+            self.visitor_body.yield_braking), yaw=h_yaw)
         servo = self._servo_commands()
         model, step = self.model, mujoco.mj_step
         stopped = False
-        self._posed = None
+        self._state_changed()
         glide = self._bystander_glide() if self.n_bystanders else None
         moving = d.mocap_pos[self._mocap, :2]
         for k in range(self.substeps):

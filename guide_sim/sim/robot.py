@@ -88,6 +88,8 @@ class RobotHandle:
         self._base_xy_span = _span(self._base_q[:2])
         self._base_u_list = [int(u) for u in self._base_u]
         self._base_range = _ranges(model, self._base_u)
+        self._base_q_ints = [int(i) for i in self._base_q]
+        self._base_v_ints = [int(i) for i in self._base_v]
 
     # --- addresses, for callers that vectorise -------------------------------------------
     def arm_qpos_adr(self, side: Side) -> np.ndarray:
@@ -122,6 +124,13 @@ class RobotHandle:
         """World (x [m], y [m], yaw [rad], wrapped) of the base."""
         x, y, yaw = data.qpos[self._base_q_span].tolist()
         return x, y, wrap_angle(yaw)
+
+    def base_state(self, qpos: list[float], qvel: list[float]
+                   ) -> tuple[float, float, float, float, float]:
+        """(x, y, yaw wrapped, vx, vy) of the base from the state read as lists (one read of
+        qpos and qvel per control period serves the robot and the visitor)."""
+        (x, y, yaw), (vx, vy) = self._base_q_ints, self._base_v_ints[:2]
+        return qpos[x], qpos[y], wrap_angle(qpos[yaw]), qvel[vx], qvel[vy]
 
     def base_xy(self, data: mujoco.MjData) -> np.ndarray:
         """World (x, y) [m] of the base."""
@@ -253,6 +262,8 @@ class VisitorHandle:
         self._yaw_adr = int(self._q[2])
         self._u_list = [int(u) for u in self._u]
         self._range = _ranges(model, self._u)
+        self._q_ints = [int(i) for i in self._q]
+        self._v_ints = [int(i) for i in self._v]
 
     def position(self, data: mujoco.MjData) -> np.ndarray:
         """World (x, y) [m]."""
@@ -293,12 +304,21 @@ class VisitorHandle:
         kv = float(model.actuator_gainprm[self._u_list[0], 0])
         return float(model.body_subtreemass[self.body]) / kv
 
-    def set_velocity(self, data: mujoco.MjData, vx: float, vy: float) -> None:
-        """Walk with world velocity (vx, vy) [m/s]; turn towards the walking direction."""
+    def state(self, qpos: list[float], qvel: list[float]
+              ) -> tuple[float, float, float, float, float]:
+        """(x, y, yaw as simulated, vx, vy) of the body from the state read as lists."""
+        (x, y), yaw, (vx, vy) = self._q_ints[:2], self._yaw_adr, self._v_ints[:2]
+        return qpos[x], qpos[y], qpos[yaw], qvel[vx], qvel[vy]
+
+    def set_velocity(self, data: mujoco.MjData, vx: float, vy: float,
+                     yaw: float | None = None) -> None:
+        """Walk with world velocity (vx, vy) [m/s]; turn towards the walking direction (from
+        the body's heading ``yaw`` [rad] as simulated, read from ``data`` when None)."""
         b = self.body_params
         wz = 0.0
         if math.hypot(vx, vy) > b.turn_speed:
-            err = wrap_angle(math.atan2(vy, vx) - wrap_angle(float(data.qpos[self._yaw_adr])))
+            heading = float(data.qpos[self._yaw_adr]) if yaw is None else yaw
+            err = wrap_angle(math.atan2(vy, vx) - wrap_angle(heading))
             wz = clip(b.turn_gain * err, -b.turn_rate, b.turn_rate)
         ctrl, (ux, uy, uz), ((lx, hx), (ly, hy), (lz, hz)) = data.ctrl, self._u_list, self._range
         ctrl[ux], ctrl[uy], ctrl[uz] = clip(vx, lx, hx), clip(vy, ly, hy), clip(wz, lz, hz)

@@ -43,18 +43,25 @@ def _first_nonfinite(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> in
 
 
 class StabilityMonitor:
-    """Watches one MjData between calls of :meth:`check` (cost: ~2 us per call)."""
+    """Watches one MjData between calls of :meth:`check` (cost: ~1 us per call: the data's
+    arrays are read through views taken once, as MjData never moves its buffers)."""
 
     def __init__(self, data: Any) -> None:
-        self._warnings = np.array(data.warning.number, copy=True)
+        self._data = data
+        self._counts = data.warning.number
+        """A view of the warning counters (reading ``data.warning.number`` costs ~3 us)."""
+        self._state = (data.qpos, data.qvel, data.qacc)
+        self._warnings = np.array(self._counts, copy=True)
         self._warning_bytes = self._warnings.tobytes()
         self._time = float(data.time)
 
     def check(self, data: Any) -> None:
         """Raise PhysicsDivergedError if a warning counter grew, time went back (a reset), or the
         state is not finite, since the last call."""
+        if data is not self._data:
+            raise ValueError("StabilityMonitor.check: not the MjData it watches")
         t0, t = self._time, float(data.time)
-        counts = data.warning.number
+        counts = self._counts
         if counts.tobytes() != self._warning_bytes:  # a counter moved: did one grow?
             grew = np.flatnonzero(counts > self._warnings)
             if grew.size:
@@ -65,7 +72,7 @@ class StabilityMonitor:
         if t < t0:
             raise PhysicsDivergedError(f"the simulation was reset (time went from {t0:.3f} s back "
                                   f"to {t:.3f} s)", t0)
-        bad = _first_nonfinite(data.qpos, data.qvel, data.qacc)
+        bad = _first_nonfinite(*self._state)
         if bad >= 0:
             raise PhysicsDivergedError(f"non-finite {('qpos', 'qvel', 'qacc')[bad]}", t0)
         self._time = t
