@@ -155,3 +155,55 @@ def test_arm_room_on_floats_is_its_array_path(scenes):
             pts = rng.uniform([0.0, 0.0], [w, h], size=(int(rng.integers(1, FEW_POINTS + 1)), 2))
             need = float(rng.uniform(0.3, 1.5))
             assert room.enough(pts, need) == room.enough(np.repeat(pts, FEW_POINTS, 0), need)
+
+
+def test_line_of_sight_of_one_segment_on_floats_is_the_array_path(scenes):
+    """Layout.line_of_sight_xy (the per-tick perception's, compiled) answers as
+    Layout.line_of_sight for random segments, inside, across and outside the hall, and for
+    non-finite ends."""
+    rng = np.random.default_rng(7)
+    for scene in scenes.values():
+        layout = scene.layout
+        w, h = layout.size
+        a = rng.uniform([-1.0, -1.0], [w + 1.0, h + 1.0], (4000, 2))
+        b = rng.uniform([-1.0, -1.0], [w + 1.0, h + 1.0], (4000, 2))
+        a[:3] = [np.nan, 1.0], [np.inf, 2.0], [3.0, -np.inf]
+        with np.errstate(invalid="ignore"):
+            want = layout.line_of_sight(a, b)
+        got = [layout.line_of_sight_xy(ax, ay, bx, by)
+               for (ax, ay), (bx, by) in zip(a.tolist(), b.tolist(), strict=True)]
+        assert got == want.tolist()
+        assert 0.1 < want.mean() < 0.9  # both answers occur
+
+
+def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
+    """The posed bodies (and robot_xy, visitor_xy) are read once per state: the same objects
+    until a control period moves the bodies, then new ones with the values read field by
+    field from the simulated state; the arrays handed out are read-only."""
+    from guide_sim.sim.mujoco_plant import MujocoPlant
+
+    plant = MujocoPlant(scene1)
+    plant.point("left", np.array([6.0, 8.0, 1.0]))
+    plant.drive(np.array([[3.0, 3.0]]), 0.5)
+    for _ in range(10):
+        plant.advance()
+        bodies, xy = plant.posed_bodies(), plant.robot_xy()
+        assert plant.posed_bodies() is bodies and plant.robot_xy() is xy
+        d, r = plant.data, plant.robot
+        assert bodies.robot_xy.tolist() == r.base_xy(d).tolist() == xy.tolist()
+        assert bodies.visitor_xy.tolist() == plant.visitor.position(d).tolist()
+        head, gaze = r.gaze(d)
+        assert bodies.head_xyz.tolist() == head.tolist()
+        assert bodies.gaze_axis.tolist() == gaze.tolist()
+        assert bodies.speaker_xyz.tolist() == r.speaker_position(d).tolist()
+        for arm in bodies.arms:
+            shoulder, elbow = r.shoulder_elbow(d, arm.side)
+            tip, axis = r.hand_axis(d, arm.side)
+            assert arm.shoulder_xyz.tolist() == shoulder.tolist()
+            assert arm.elbow_xyz.tolist() == elbow.tolist()
+            assert arm.fingertip_xyz.tolist() == tip.tolist()
+            assert arm.finger_axis.tolist() == axis.tolist()
+            assert arm.finger_axis.flags.c_contiguous  # numpy's BLAS path as before
+        assert not xy.flags.writeable and not plant.visitor_xy().flags.writeable
+    plant.advance()
+    assert plant.posed_bodies() is not bodies and plant.robot_xy() is not xy
