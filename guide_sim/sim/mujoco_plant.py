@@ -10,7 +10,7 @@ arm starting to point, lowered to rest, or the head turning between straight ahe
 look-at point) takes GestureParams.gesture_duration; a re-solve of the arm or the gaze (the
 base moves) corrects the motion under way at GestureParams.reaim_speed; the visitor's body is
 driven to its target by its own velocity servos. Contacts are counted as onsets per kind, the
-robot's self-contacts as the pairs of bodies that touched (for the gesture bench). Every control
+robot's self-contacts as the pairs of bodies that touched (guide_sim.sim.contacts). Every control
 period the simulation's validity is checked (guide_sim.sim.stability): a MuJoCo warning, a
 reset or a non-finite state raises PhysicsDivergedError.
 """
@@ -29,6 +29,7 @@ from guide_sim.scene import Scene
 from guide_sim.sim import names
 from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.beckon import BeckonWave, beckon_poses
+from guide_sim.sim.contacts import ContactCounter
 from guide_sim.sim.crowd_guard import CrowdGuard
 from guide_sim.sim.gestures import Gesture, GestureSolver
 from guide_sim.sim.names import SIDES, Side
@@ -102,7 +103,6 @@ class MujocoPlant:
         lo = ids[0] if ids else 0
         assert ids == list(range(lo, lo + bystanders)), ids
         self._mocap = slice(lo, lo + bystanders)
-        self._classify_geoms()
         self.reset(home=False)
         unstable = unstable_servos(model, self.data)
         more = len(unstable) - 1
@@ -139,15 +139,10 @@ class MujocoPlant:
         self.tracker = VisitorTracker(self.visitor.position(self.data),
                                       self.visitor_body.tracking_gain, self.control_dt)
         self._yaw_goal = self.robot.base_pose(self.data)[2]
-        self._touching = {"robot_obstacle": False, "robot_human": False}
-        self._touching_any = False
-        self._contacts = {"robot_obstacle": 0, "robot_human": 0}
+        self._contacts = ContactCounter(self.model, self.n_bystanders)
         n = self.n_bystanders
         self._bystander_xy = [(0.0, 0.0)] * n
         self._bystander_v = [(0.0, 0.0)] * n
-        self._bystander_touching = np.zeros(n, bool)
-        self._bystander_onsets = np.zeros(n, int)
-        self._self_contacts: set[tuple[str, str]] = set()
         self._stability = StabilityMonitor(self.data)
         self._posed: PosedBodies | None = None
         self._robot_xy: np.ndarray | None = None
@@ -184,24 +179,6 @@ class MujocoPlant:
     def arm_arrived(self, side: Side) -> bool:
         """True once the arm's servo targets have reached its goal (the profile's end)."""
         return self._arm_motion[side].arrived(self.sim_time)
-
-    def _classify_geoms(self) -> None:
-        m = self.model
-        self._body_names = body_names = [m.body(i).name for i in range(m.nbody)]
-        geom_body = m.geom_bodyid
-        self._robot_geom = np.array([body_names[b].startswith(names.ROBOT_PREFIX)
-                                     for b in geom_body])
-        self._visitor_geom = np.array([body_names[b].startswith(names.VISITOR_PREFIX)
-                                       for b in geom_body])
-        self._geom_bystander = np.array([int(body_names[b].removeprefix(
-            names.BYSTANDER_PREFIX)) if body_names[b].startswith(names.BYSTANDER_PREFIX)
-            else -1 for b in geom_body])
-        """Per geom: the bystander it belongs to (-1: none)."""
-        floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, names.FLOOR)
-        self._obstacle_geom = ~self._robot_geom & ~self._visitor_geom & (
-            self._geom_bystander < 0)
-        if floor >= 0:
-            self._obstacle_geom[floor] = False
 
     # --- state -------------------------------------------------------------------------------
     def robot_pose(self) -> tuple[float, float, float]:
@@ -264,7 +241,7 @@ class MujocoPlant:
 
     def bystander_contacts(self) -> np.ndarray:
         """(n,) robot contact onsets with each bystander so far."""
-        return self._bystander_onsets.copy()
+        return self._contacts.bystander_onsets()
 
     # --- commands ------------------------------------------------------------------------------
     def drive(self, waypoints: np.ndarray, speed: float) -> None:
@@ -376,7 +353,7 @@ class MujocoPlant:
             hx, hy, wx, wy, wx_now, wy_now, rx, ry, self._yield_reach, self._visitor_lag,
             self.visitor_body.yield_braking), yaw=h_yaw)
         servo = self._servo_commands()
-        model, step = self.model, mujoco.mj_step
+        model, step, contacts = self.model, mujoco.mj_step, self._contacts
         stopped = False
         self._state_changed()
         glide = self._bystander_glide() if self.n_bystanders else None
@@ -387,8 +364,8 @@ class MujocoPlant:
             if glide is not None:
                 moving[:] += glide
             step(model, d)
-            if d.ncon or self._touching_any:
-                self._count_contacts()
+            if d.ncon or contacts.touching_any:
+                contacts.count(d)
             if after_step is not None and after_step():
                 stopped = True
                 break
@@ -429,56 +406,11 @@ class MujocoPlant:
         times = self.data.time + dt * np.arange(1, self.substeps + 1)
         return [(u, motion.commands(times)) for u, motion in moving]
 
-    def _count_contacts(self) -> None:
-        """Count contact onsets (a new touch after none) per pair type."""
-        d = self.data
-        n = d.ncon
-        if n == 0:
-            self._touching["robot_obstacle"] = self._touching["robot_human"] = False
-            self._touching_any = False
-            self._bystander_touching[:] = False
-            return
-        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
-        both = self._robot_geom[g1] & self._robot_geom[g2]
-        if both.any():
-            self._count_self_contacts(g1[both], g2[both])
-        rob = self._robot_geom[g1] | self._robot_geom[g2]
-        obs = (self._robot_geom[g1] & self._obstacle_geom[g2]) | (
-            self._robot_geom[g2] & self._obstacle_geom[g1])
-        hum = (self._robot_geom[g1] & self._visitor_geom[g2]) | (
-            self._robot_geom[g2] & self._visitor_geom[g1])
-        now = {"robot_obstacle": bool((rob & obs).any()), "robot_human": bool((rob & hum).any())}
-        for k, touching in now.items():
-            if touching and not self._touching[k]:
-                self._contacts[k] += 1
-            self._touching[k] = touching
-        self._touching_any = any(now.values())
-        if self.n_bystanders:
-            self._count_bystander_contacts(g1, g2)
-
-    def _count_bystander_contacts(self, g1: np.ndarray, g2: np.ndarray) -> None:
-        """Robot contact onsets per bystander."""
-        which = self._geom_bystander
-        hit = np.concatenate([which[g2][self._robot_geom[g1]], which[g1][self._robot_geom[g2]]])
-        touching = np.zeros(self.n_bystanders, bool)
-        touching[hit[hit >= 0]] = True
-        self._bystander_onsets += touching & ~self._bystander_touching
-        self._bystander_touching = touching
-        self._touching_any = self._touching_any or bool(touching.any())
-
-    def _count_self_contacts(self, g1: np.ndarray, g2: np.ndarray) -> None:
-        body = self.model.geom_bodyid
-        for a, b in zip(body[g1], body[g2], strict=True):
-            n1, n2 = self._body_names[a], self._body_names[b]
-            self._self_contacts.add((min(n1, n2), max(n1, n2)))
-
     def collisions(self) -> dict[str, int] | None:
         """Contact onsets by kind; ``robot_bystander`` only in a hall with bystanders."""
-        if self.n_bystanders:
-            return self._contacts | {"robot_bystander": int(self._bystander_onsets.sum())}
-        return dict(self._contacts)
+        return self._contacts.collisions()
 
     def self_contacts(self) -> list[tuple[str, str]]:
         """Pairs of robot bodies (sorted names) that touched each other since the reset: the
         arm's swing must not hit the robot's own body (not counted as collisions)."""
-        return sorted(self._self_contacts)
+        return self._contacts.self_contacts()
