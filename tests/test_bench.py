@@ -26,3 +26,9 @@ def test_unknown_group_is_refused_and_slow_groups_are_groups():
     with pytest.raises(GuideSimError, match="--only: unknown group 'nope'"):
         run("nope")
     assert set(SLOW_GROUPS) <= set(GROUPS)
+
+
+def test_the_command_line_names_every_group():
+    from guide_sim.cli.bench import GROUP_NAMES
+
+    assert GROUP_NAMES == tuple(GROUPS)

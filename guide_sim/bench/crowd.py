@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import os
 import statistics
-import time
 from typing import Any
 
+from guide_sim.bench.timing import timed_trial
 from guide_sim.scene import load_scene
 from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.guides import make_guide
-from guide_sim.trial.loop import ClosedLoop
 
 CROWD = 8
 PAIRS = 3
@@ -26,18 +24,9 @@ SCENE, PLANNER = "scene1", "mcts"
 
 def _speed(count: int, seed: int) -> tuple[float, float]:
     """(simulated s per wall s, per CPU s) of the trial's loop with ``count`` bystanders."""
-    scene = load_scene(SCENE)
     config = DEFAULT_CONFIG.with_overrides({"bystanders.count": count})
-    guide = make_guide(PLANNER, scene, config)
-    loop = ClosedLoop(scene, seed, config=config)
-    wall, cpu = time.perf_counter(), time.process_time()
-    while not loop.done:
-        obs = loop.observe()
-        t = time.perf_counter()
-        cmd = guide.command(obs)
-        loop.step(cmd, (time.perf_counter() - t) * 1000.0)
-    sim = loop.plant.sim_time
-    return sim / (time.perf_counter() - wall), sim / (time.process_time() - cpu)
+    sim, wall, cpu = timed_trial(load_scene(SCENE), PLANNER, seed, config)
+    return sim / wall, sim / cpu
 
 
 def run(pairs: int = PAIRS, seed: int = 0) -> dict[str, Any]:

@@ -8,9 +8,12 @@ positions), one state per second after the first two, at most :data:`MAX_STATES`
   and 60 x 40 m (written here), at the default budget; also what building the planner costs
   there (layout, value iteration, guiding fields: paid once per trial).
 - ``by_iterations``: scene1 at budgets of 30, 100, 300 and 1000 iterations.
+- ``by_bystanders``: the closed loop's speed against the number of bodies in the hall: the
+  MCTS and the APF physics trial of scene1 (seed 0) with 0, 4, 8, 16 and 32 bystanders, each
+  against raw physics of the hall measured in the same run (before and after the trials) and
+  against the same planner's trial without bystanders.
 
-The closed loop's speed against the number of bodies in the hall is the next axis: it is added
-here (one function and one entry in AXES) once bystanders exist as bodies in the plant.
+A new axis is one function and one entry in :data:`AXES`.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from guide_sim.bench.timing import timed_trial
+from guide_sim.bench.world import physics_rtf
 from guide_sim.scene import BUILTIN_SCENES, Scene, load_scene
 from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.guides import make_guide
@@ -30,6 +35,11 @@ from guide_sim.trial.loop import run_trial
 from planner.mcts_guide import MCTSPlanner
 
 ITERATIONS = (30, 100, 300, 1000)
+BYSTANDER_COUNTS = (0, 4, 8, 16, 32)
+BODIES_SCENE = "scene1"
+BODIES_PLANNERS = ("mcts", "apf")
+PHYSICS_SECONDS = 10.0
+"""Simulated seconds of each raw-physics measurement of ``by_bystanders``."""
 MAX_STATES = 40
 GENERATED_SIZES = ((30.0, 20.0), (60.0, 40.0))
 WARM_UP_SIZE = (20.0, 12.0)
@@ -125,6 +135,32 @@ def by_iterations() -> dict[str, Any]:
     return _relative({str(n): _latency(planner, states, n) for n in ITERATIONS})
 
 
+def by_bystanders() -> dict[str, Any]:
+    """Each planner's closed-loop real-time factor with each count of BYSTANDER_COUNTS, by
+    wall clock and CPU time: ``vs_raw_physics`` divides it by raw physics' (the hall without
+    bystanders, the mean of before and after), ``vs_none`` by the same planner's trial
+    without bystanders (the trials differ in length: the bystanders change the walk)."""
+    scene = load_scene(BODIES_SCENE)
+    configs = {n: DEFAULT_CONFIG.with_overrides({"bystanders.count": n})
+               for n in BYSTANDER_COUNTS}
+    for planner in BODIES_PLANNERS:  # warm up: compiled kernels, per-layout caches, navground
+        timed_trial(scene, planner, 1, configs[max(BYSTANDER_COUNTS)])
+    before = physics_rtf(BODIES_SCENE, PHYSICS_SECONDS, cpu=True)
+    runs = {n: {p: timed_trial(scene, p, 0, configs[n]) for p in BODIES_PLANNERS}
+            for n in BYSTANDER_COUNTS}
+    after = physics_rtf(BODIES_SCENE, PHYSICS_SECONDS, cpu=True)
+    raw_wall, raw_cpu = 0.5 * (before[0] + after[0]), 0.5 * (before[1] + after[1])
+    out: dict[str, Any] = {"physics_rtf": raw_wall, "physics_rtf_cpu": raw_cpu}
+    none = runs[BYSTANDER_COUNTS[0]]
+    for n, trials in runs.items():
+        out[str(n)] = {p: {"rtf": sim / wall, "vs_raw_physics": sim / wall / raw_wall,
+                           "vs_raw_physics_cpu": sim / cpu / raw_cpu,
+                           "vs_none": (sim / wall) / (none[p][0] / none[p][1]),
+                           "vs_none_cpu": (sim / cpu) / (none[p][0] / none[p][2])}
+                       for p, (sim, wall, cpu) in trials.items()}
+    return out
+
+
 def _relative(rows: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Each row with ``mean_vs_first``: its mean latency over the first row's, measured in
     the same run (the machine's speed cancels)."""
@@ -135,6 +171,7 @@ def _relative(rows: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
 AXES: dict[str, Callable[[], dict[str, Any]]] = {
     "decision_latency_by_area": by_area,
     "decision_latency_by_iterations": by_iterations,
+    "closed_loop_by_bystanders": by_bystanders,
 }
 
 

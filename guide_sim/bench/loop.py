@@ -26,12 +26,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from guide_sim.bench.timing import timed_trial
 from guide_sim.bench.world import physics_rtf
 from guide_sim.recording.trial_log import record_trial
 from guide_sim.scene import Scene, load_scene
-from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.guides import make_guide
-from guide_sim.trial.loop import ClosedLoop, run_trial
+from guide_sim.trial.loop import run_trial
 
 PLANNERS = ("mcts", "apf")
 SCENES = ("scene1", "scene3")
@@ -41,20 +40,6 @@ REPEATS = 3
 RECORD_PAIRS = 3
 PHYSICS_SECONDS = 10.0
 """Simulated seconds of each raw-physics measurement (before and after a repeat's trials)."""
-
-
-def _trial(scene: Scene, planner: str, seed: int) -> tuple[float, float, float]:
-    """(simulated s, wall s, CPU s) of one physics trial's loop: run_trial's, with the
-    process's CPU time taken too."""
-    guide = make_guide(planner, scene, DEFAULT_CONFIG)
-    loop = ClosedLoop(scene, seed, config=DEFAULT_CONFIG)
-    wall, cpu = time.perf_counter(), time.process_time()
-    while not loop.done:
-        obs = loop.observe()
-        t = time.perf_counter()
-        cmd = guide.command(obs)
-        loop.step(cmd, (time.perf_counter() - t) * 1000.0)
-    return loop.plant.sim_time, time.perf_counter() - wall, time.process_time() - cpu
 
 
 def _recording(scene: Scene, record_to: Path, seed: int) -> dict[str, float]:
@@ -82,7 +67,7 @@ def _repeat(scenes: dict[str, Scene], record_to: Path, seed: int) -> dict[str, A
                                            "closed_loop_ratio_cpu")}
     for name, scene in scenes.items():
         before = physics_rtf(name, PHYSICS_SECONDS, cpu=True)
-        trials = {p: _trial(scene, p, seed) for p in PLANNERS}
+        trials = {p: timed_trial(scene, p, seed) for p in PLANNERS}
         after = physics_rtf(name, PHYSICS_SECONDS, cpu=True)
         raw_wall, raw_cpu = 0.5 * (before[0] + after[0]), 0.5 * (before[1] + after[1])
         out["physics_rtf"][name] = raw_wall

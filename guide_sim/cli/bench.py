@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 
+GROUP_NAMES = ("prediction", "planner", "world", "loop", "crowd", "growth", "workers", "study")
+"""guide_sim.bench.GROUPS's names, for the help without importing the bench (the command line
+loads only the subcommand it runs)."""
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="performance figures (BENCHMARKS.md)")
     p.add_argument("--only", default=None,
-                   help="one group: prediction, planner, world, loop, growth, workers, study")
+                   help=f"one group: {', '.join(GROUP_NAMES)}")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=main)
 
