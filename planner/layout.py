@@ -31,6 +31,15 @@ def _grid_index(c: float, n: int) -> int:
 
 
 @numba.njit(cache=True)
+def grid_index(c: float, n: int) -> int:
+    """:func:`_grid_index` in compiled code (for kernels that look cells up)."""
+    if not -_INT64 <= c < _INT64:
+        return 0
+    i = int(c)
+    return 0 if i < 0 else n - 1 if i > n - 1 else i
+
+
+@numba.njit(cache=True)
 def _segment_clear_xy(ax: float, ay: float, bx: float, by: float, ts: np.ndarray,
                       free: np.ndarray, nx: int, ny: int, cell: float, sx: float,
                       sy: float) -> bool:
@@ -42,12 +51,7 @@ def _segment_clear_xy(ax: float, ay: float, bx: float, by: float, ts: np.ndarray
         x, y = ax + t * dx, ay + t * dy
         if not (x > 0 and y > 0 and x < sx and y < sy):
             return False
-        cx, cy = x / cell, y / cell
-        ix = int(cx) if -_INT64 <= cx < _INT64 else 0
-        iy = int(cy) if -_INT64 <= cy < _INT64 else 0
-        ix = 0 if ix < 0 else nx - 1 if ix > nx - 1 else ix
-        iy = 0 if iy < 0 else ny - 1 if iy > ny - 1 else iy
-        if not free[iy * nx + ix]:
+        if not free[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)]:
             return False
     return True
 

@@ -31,4 +31,4 @@ def test_unknown_group_is_refused_and_slow_groups_are_groups():
 def test_the_command_line_names_every_group():
     from guide_sim.cli.bench import GROUP_NAMES
 
-    assert GROUP_NAMES == tuple(GROUPS)
+    assert tuple(GROUPS) == GROUP_NAMES

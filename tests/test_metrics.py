@@ -191,7 +191,6 @@ def test_physics_contact_onsets_are_classified(scene1: Scene, monkeypatch) -> No
     and the velocities there say the visitor moved. The body yields to the robot
     (guide_sim.sim.visitor_tracking.yield_to): one that does not is made here, and the
     yielding one touches nothing."""
-    from guide_sim.sim import mujoco_plant
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
     def walk_at_it(plant: MujocoPlant) -> int:
@@ -203,8 +202,10 @@ def test_physics_contact_onsets_are_classified(scene1: Scene, monkeypatch) -> No
         return plant.collisions()["robot_human"]
 
     assert walk_at_it(MujocoPlant(scene1)) == 0
-    monkeypatch.setattr(mujoco_plant, "yield_to", lambda bx, by, vx, vy, *rest: (vx, vy))
     plant = MujocoPlant(scene1)
+    tracker = plant.tracker  # the tracker's command without yielding to the robot
+    monkeypatch.setattr(tracker, "yielding_velocity_xy",
+                        lambda now, bx, by, *rest: tracker.velocity_xy(now, bx, by))
     robot = plant.robot_xy()
     start = (plant.visitor_xy(), robot)
     target = robot + (plant.visitor_xy() - robot) / np.linalg.norm(plant.visitor_xy() - robot) * 0.2

@@ -207,3 +207,29 @@ def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
         assert not xy.flags.writeable and not plant.visitor_xy().flags.writeable
     plant.advance()
     assert plant.posed_bodies() is not bodies and plant.robot_xy() is not xy
+
+
+def test_the_compiled_visitor_command_is_the_tracker_then_yield_to():
+    """VisitorTracker.yielding_velocity_xy (compiled) gives velocity_xy followed by yield_to
+    bit for bit, and records the same tracking errors, over random segments and states."""
+    from guide_sim.sim.visitor_tracking import VisitorTracker, yield_to
+
+    rng = np.random.default_rng(11)
+    a, b = VisitorTracker(np.zeros(2)), VisitorTracker(np.zeros(2))
+    t, hits = 0.0, 0
+    for _ in range(3000):
+        if rng.random() < 0.1:
+            target, duration = rng.uniform(-3, 3, 2), float(rng.choice([0.0, 0.5, 1.0]))
+            body = rng.uniform(-3, 3, 2)
+            a.command(t, body, target, duration)
+            b.command(t, body, target, duration)
+        bx, by, vx_now, vy_now, ox, oy = rng.uniform(-3, 3, 6).tolist()
+        reach, lag, braking = 0.6, float(rng.uniform(0.0, 0.3)), float(rng.uniform(0.5, 3.0))
+        want = yield_to(bx, by, *a.velocity_xy(t, bx, by), vx_now, vy_now, ox, oy, reach, lag,
+                        braking)
+        got = b.yielding_velocity_xy(t, bx, by, vx_now, vy_now, ox, oy, reach, lag, braking)
+        assert got == want
+        hits += want != a.velocity_xy(t, bx, by)
+        t += float(rng.choice([0.02, 0.1]))
+    assert a.errors == b.errors and a.errors
+    assert hits > 100  # the yielding changed many commands

@@ -23,11 +23,25 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from guide_sim.common.planar import hypot
 from guide_sim.scene import Scene
 from guide_sim.sim.params import DEFAULT_BASE, BaseParams
+from planner.layout import grid_index
+
+
+@numba.njit(cache=True)
+def _clear_by_grid(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
+                   radius: float, lag: float, braking: float, grid: np.ndarray, nx: int,
+                   ny: int, cell: float, slack: float) -> tuple[bool, float]:
+    """(whether the grid shows nothing within braking reach of the base at (x, y), that reach
+    [m]): BaseGuard.filter_xy's first test, compiled (the same operations in the same order)."""
+    a, b = hypot(vx, vy), hypot(vx_now, vy_now)
+    speed = b if b > a else a  # max(a, b)
+    reach = radius + speed * lag + speed * speed / (2.0 * braking)
+    return grid[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)] - slack > reach, reach
 
 
 class BaseGuard:
@@ -48,9 +62,11 @@ class BaseGuard:
         self.lag = lag
         self.braking = params.braking
         self.retreat_gain = params.guard.retreat_gain
-        self._grid = scene.clearance(layout.flat_centers(), boards=True).tolist()
+        self._grid = np.ascontiguousarray(scene.clearance(layout.flat_centers(), boards=True))
         """Exact clearance of each cell centre to walls, obstacles and board panels [m]."""
         self._slack = layout.cell * math.sqrt(0.5)
+        self._lookup = (*reversed(layout.shape), layout.cell, self._slack)
+        """(nx, ny, cell, slack) of the grid test."""
 
     def filter(self, xy: np.ndarray, v: np.ndarray, v_now: np.ndarray) -> np.ndarray:
         """The command ``v`` (2,) [m/s] at base position ``xy`` moving at ``v_now``, with its
@@ -64,9 +80,9 @@ class BaseGuard:
         """:meth:`filter` on floats: the grid's answer in plain Python (every control period),
         the exact distances only near a wall, an obstacle or a panel. The limits are applied
         from the farthest to the nearest, so the nearest holds exactly."""
-        speed = max(hypot(vx, vy), hypot(vx_now, vy_now))
-        reach = self.radius + speed * self.lag + speed * speed / (2.0 * self.braking)
-        if self._grid[self.layout.cell_index(x, y)] - self._slack > reach:
+        clear, reach = _clear_by_grid(x, y, vx, vy, vx_now, vy_now, self.radius, self.lag,
+                                      self.braking, self._grid, *self._lookup)
+        if clear:
             return vx, vy  # the grid is exact to half a cell diagonal: nothing is that near
         near = sorted(self.scene.surroundings_xy(x, y, reach, boards=True), reverse=True)
         for d, nx, ny in near:  # (distance, unit direction away from it)

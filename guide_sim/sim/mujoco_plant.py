@@ -50,7 +50,7 @@ from guide_sim.sim.plant import PathFollower
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
 from guide_sim.sim.robot_checks import unstable_servos
 from guide_sim.sim.stability import StabilityMonitor
-from guide_sim.sim.visitor_tracking import VisitorTracker, yield_to
+from guide_sim.sim.visitor_tracking import VisitorTracker
 from guide_sim.sim.world import build_model, make_data, reset_home
 
 __all__ = ["CONTROL_DT", "MujocoPlant", "StepHook"]
@@ -348,10 +348,9 @@ class MujocoPlant:
         self._aim_head()
         if self._wave is not None:
             self._wave.tick(float(d.time), self._arm_motion[self._wave.side])
-        wx, wy = self.tracker.velocity_xy(float(d.time), hx, hy)
-        self.visitor.set_velocity(d, *yield_to(
-            hx, hy, wx, wy, wx_now, wy_now, rx, ry, self._yield_reach, self._visitor_lag,
-            self.visitor_body.yield_braking), yaw=h_yaw)
+        self.visitor.set_velocity(d, *self.tracker.yielding_velocity_xy(
+            float(d.time), hx, hy, wx_now, wy_now, rx, ry, self._yield_reach,
+            self._visitor_lag, self.visitor_body.yield_braking), yaw=h_yaw)
         servo = self._servo_commands()
         model, step, contacts = self.model, mujoco.mj_step, self._contacts
         stopped = False

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from guide_sim.common.planar import norm
@@ -87,7 +88,19 @@ class VisitorTracker:
         _, _, vx, vy = self._reference(now)
         return vx + self.gain * (rx - bx), vy + self.gain * (ry - by)
 
+    def yielding_velocity_xy(self, now: float, bx: float, by: float, vx_now: float,
+                             vy_now: float, ox: float, oy: float, reach: float, lag: float,
+                             braking: float) -> tuple[float, float]:
+        """:meth:`velocity_xy` of the body at (bx, by) moving at (vx_now, vy_now), then
+        :func:`yield_to` the robot's base at (ox, oy) [m]: the control period's command, in
+        one compiled call."""
+        self._finish(now, bx, by)
+        return _tracked_yielding(now, bx, by, vx_now, vy_now, ox, oy, self._sx, self._sy,
+                                 self._tx, self._ty, self._t0, self._duration, self.lookahead,
+                                 self.gain, reach, lag, braking)
 
+
+@numba.njit(cache=True)
 def yield_to(bx: float, by: float, vx: float, vy: float, vx_now: float, vy_now: float,
              ox: float, oy: float, reach: float, lag: float, braking: float
              ) -> tuple[float, float]:
@@ -110,3 +123,29 @@ def yield_to(bx: float, by: float, vx: float, vy: float, vx_now: float, vy_now: 
         return vx, vy
     k = approach - allowed
     return vx + k * nx, vy + k * ny
+
+
+@numba.njit(cache=True)
+def _reference_at(t: float, sx: float, sy: float, tx: float, ty: float, t0: float,
+                  duration: float) -> tuple[float, float, float, float]:
+    """VisitorTracker._reference compiled (the same operations in the same order)."""
+    if duration <= 0.0 or t >= t0 + duration:
+        return tx, ty, 0.0, 0.0
+    s = (t - t0) / duration
+    s = s if s > 0.0 else 0.0  # max(0.0, s)
+    dx, dy = tx - sx, ty - sy
+    return sx + s * dx, sy + s * dy, dx / duration, dy / duration
+
+
+@numba.njit(cache=True)
+def _tracked_yielding(now: float, bx: float, by: float, vx_now: float, vy_now: float,
+                      ox: float, oy: float, sx: float, sy: float, tx: float, ty: float,
+                      t0: float, duration: float, lookahead: float, gain: float, reach: float,
+                      lag: float, braking: float) -> tuple[float, float]:
+    """VisitorTracker.velocity_xy's command (without recording the error) yielding to the
+    robot (yield_to), compiled."""
+    ahead, end = now + lookahead, t0 + duration
+    rx, ry, _, _ = _reference_at(end if end < ahead else ahead, sx, sy, tx, ty, t0, duration)
+    _, _, vx, vy = _reference_at(now, sx, sy, tx, ty, t0, duration)
+    return yield_to(bx, by, vx + gain * (rx - bx), vy + gain * (ry - by), vx_now, vy_now, ox,
+                    oy, reach, lag, braking)
