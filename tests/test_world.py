@@ -283,3 +283,30 @@ def test_export_mjcf_is_self_contained_and_reloads(tmp_path: Path, models, all_s
     assert m2.key_qpos == pytest.approx(m.key_qpos)
     assert m2.qpos0 == pytest.approx(m.qpos0)
     assert m2.opt.timestep == m.opt.timestep
+
+
+def test_build_model_hands_out_independent_copies_of_one_compile(tmp_path) -> None:
+    """A process compiles a scene's model once: build_model hands out copies (a change to one
+    reaches no other) equal to a fresh compile, and a robot file changed on disk is compiled
+    again."""
+    scene = load_scene("scene1")
+    a, b = world.build_model(scene), world.build_model(scene)
+    fresh = world.build_spec_with_home(scene).compile()
+    assert a is not b
+    for field in ("geom_size", "geom_pos", "body_mass", "actuator_gainprm", "key_qpos"):
+        assert np.array_equal(getattr(a, field), getattr(fresh, field))
+    a.geom_rgba[0, 3], a.opt.timestep = 0.5, 0.01
+    assert b.geom_rgba[0, 3] == fresh.geom_rgba[0, 3] and b.opt.timestep == fresh.opt.timestep
+    assert world.build_model(scene).opt.timestep == fresh.opt.timestep
+    robot = tmp_path / "robot.xml"
+    text = Path(world.ROBOT_XML).read_text()
+    robot.write_text(text)
+    params = world.WorldParams(robot_xml=str(robot))
+    base = mujoco.mj_name2id(fresh, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)
+    assert world.build_model(scene, params).geom_size[base, 0] == pytest.approx(0.30)
+    wider = text.replace('name="base_collision" class="collision" type="cylinder" '
+                         'size="0.30 0.16"', 'name="base_collision" class="collision" '
+                         'type="cylinder" size="0.310 0.16"')
+    assert wider != text
+    robot.write_text(wider)
+    assert world.build_model(scene, params).geom_size[base, 0] == pytest.approx(0.31)

@@ -21,6 +21,7 @@ base slides round it.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
@@ -44,6 +45,15 @@ def _clear_by_grid(x: float, y: float, vx: float, vy: float, vx_now: float, vy_n
     return grid[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)] - slack > reach, reach
 
 
+@functools.lru_cache(maxsize=8)
+def clearance_grid(scene: Scene) -> np.ndarray:
+    """The exact clearance [m] of each cell centre of the scene's layout to walls, obstacles
+    and board panels, flat (read-only; computed once per scene and process: ~10 ms)."""
+    grid = np.ascontiguousarray(scene.clearance(scene.layout.flat_centers(), boards=True))
+    grid.flags.writeable = False
+    return grid
+
+
 class BaseGuard:
     """Filters planar base velocity commands near walls and obstacles.
 
@@ -62,7 +72,7 @@ class BaseGuard:
         self.lag = lag
         self.braking = params.braking
         self.retreat_gain = params.guard.retreat_gain
-        self._grid = np.ascontiguousarray(scene.clearance(layout.flat_centers(), boards=True))
+        self._grid = clearance_grid(scene)
         """Exact clearance of each cell centre to walls, obstacles and board panels [m]."""
         self._slack = layout.cell * math.sqrt(0.5)
         self._lookup = (*reversed(layout.shape), layout.cell, self._slack)

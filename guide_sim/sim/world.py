@@ -25,6 +25,7 @@ and stability at this step).
 from __future__ import annotations
 
 import contextlib
+import copy
 import functools
 import logging
 import math
@@ -393,11 +394,33 @@ def _add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel, params: WorldParam
     spec.add_key(name=names.HOME_KEYFRAME, qpos=qpos.tolist(), ctrl=ctrl.tolist())
 
 
+MODEL_CACHE_SIZE = 8
+"""Compiled models a process keeps (a study worker runs many trials of few scenes)."""
+
+
 def build_model(scene: Scene, params: WorldParams = DEFAULT_PARAMS, *,
                 bystanders: int = 0) -> mujoco.MjModel:
-    """Compile the scene, with the ``home`` keyframe (starts, arms at rest)."""
-    spec = build_spec_with_home(scene, params, bystanders=bystanders)
-    return spec.compile()
+    """Compile the scene, with the ``home`` keyframe (starts, arms at rest): a copy of the
+    model this process compiled for the same scene, parameters, bystanders and robot file
+    (its path, size and modification time), compiled on first use (~35 ms a model, the largest
+    part of a trial's set-up)."""
+    robot = None if params.robot_xml is None else _file_stamp(params.robot_xml)
+    return copy.copy(_compiled_model(scene, params, bystanders, robot))
+
+
+def _file_stamp(path: str) -> tuple[str, int, int] | None:
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return None  # load_robot says what is wrong with it
+    return path, st.st_size, st.st_mtime_ns
+
+
+@functools.lru_cache(maxsize=MODEL_CACHE_SIZE)
+def _compiled_model(scene: Scene, params: WorldParams, bystanders: int,
+                    robot_file: tuple[str, int, int] | None) -> mujoco.MjModel:
+    """The compiled model (``robot_file`` keys the cache on the robot file's state)."""
+    return build_spec_with_home(scene, params, bystanders=bystanders).compile()
 
 
 def build_spec_with_home(scene: Scene, params: WorldParams = DEFAULT_PARAMS, *,
