@@ -86,7 +86,7 @@ def pack_scalars(**values: float) -> np.ndarray:
     return np.array([float(values[k]) for k in SCALARS])
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, inline="always")
 def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_social, k_n,
                 lam):  # pragma: no cover
     """kappa = max(xi (1 + share), 1) of planner.prediction.HumanMotionPredictor.legibility."""
@@ -114,9 +114,9 @@ def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_socia
     return max(xi * (1.0 + share), 1.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, dirs,
-            offsets, moving, blocked, arc, destination_xy, scalars, kind, out
+            offsets, moving, blocked, arc, destination_xy, scalars, kind, pg, fan_w, out
             ):  # pragma: no cover
     """Next-action probabilities ``out`` (n_a,) of a visitor in ``cur`` (``past`` l steps ago,
     ``prev`` one step ago) with the robot at (rx, ry) behaving with (xi, radius); ``kind`` is
@@ -152,8 +152,6 @@ def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, 
         if reachable[g, cur]:
             lg = beta_g * (V[g, cur] - V[g, past]) + (log_kappa if g == dest else 0.0)
             top = max(top, lg)
-    pg = np.empty(G)
-    fan_w = np.empty(n_a)
     pg_sum = 0.0
     for g in range(G):
         pg[g] = 0.0
@@ -185,7 +183,7 @@ def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, 
     return kappa
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _draw(p, u):  # pragma: no cover
     """Inverse-CDF draw of one index from probabilities ``p`` with the uniform ``u`` in [0, 1)
     (planner.prediction.categorical's rule)."""
@@ -224,6 +222,8 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     hist = np.empty(L, np.int64)
     probs = np.empty(offsets.shape[0])
     kind = np.empty(offsets.shape[0], np.int64)
+    pg = np.empty(V.shape[0])
+    fan_w = np.empty(offsets.shape[0])
     for b in range(B):
         for k in range(L):
             hist[k] = history[k]
@@ -258,7 +258,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
             rx, ry = rx + dx * s, ry + dy * s
             mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], centers, V,
                     reachable, E, adv, dirs, offsets, moving, blocked, arc, destination_xy,
-                    scalars, kind, probs)
+                    scalars, kind, pg, fan_w, probs)
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
             tp = min(i + 1, n_g)

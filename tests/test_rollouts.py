@@ -51,6 +51,7 @@ def test_compiled_mixture_equals_the_prediction_model(scene1, lambda_):
     free = np.flatnonzero(scene1.layout.free_human.reshape(-1))
     out = np.empty(pr.actions.n)
     kind = np.empty(pr.actions.n, np.int64)
+    pg, fan_w = np.empty(rm.V.shape[0]), np.empty(pr.actions.n)
     for _ in range(200):
         cur, past, prev = (int(c) for c in rng.choice(free, 3))
         robot = planner.centers[cur] + rng.uniform(-3, 3, 2)
@@ -60,7 +61,8 @@ def test_compiled_mixture_equals_the_prediction_model(scene1, lambda_):
                                            planner.radius[b:b + 1])
         rollouts.mixture(cur, past, prev, robot[0], robot[1], planner.xi[b], planner.radius[b],
                          rm.centers, rm.V, rm.reachable, rm.E, rm.adv, rm.dirs, rm.offsets,
-                         rm.moving, rm.blocked, rm.arc, rm.destination_xy, rm.scalars, kind, out)
+                         rm.moving, rm.blocked, rm.arc, rm.destination_xy, rm.scalars, kind, pg,
+                         fan_w, out)
         np.testing.assert_allclose(out, mix[0], rtol=0, atol=1e-12)
         assert out.sum() == pytest.approx(1.0)
 
