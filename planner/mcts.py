@@ -270,19 +270,35 @@ def search(
     return root, SearchStats(done, deepest, time.perf_counter() - start, capped)
 
 
+@numba.njit(cache=True)
+def _best_child(node, first_child, n_children, n, total):  # pragma: no cover
+    """Index of the most visited child of ``node`` (ties: the lower mean cost, then the first);
+    -1 if none is visited."""
+    first = first_child[node]
+    best, best_n, best_mean = -1, 0, 0.0
+    if first < 0:
+        return best
+    for ch in range(first, first + n_children[node]):
+        if n[ch] > 0:
+            mean = total[ch] / n[ch]
+            if best < 0 or n[ch] > best_n or (n[ch] == best_n and mean < best_mean):
+                best, best_n, best_mean = ch, n[ch], mean
+    return best
+
+
 def best_child(node: Node) -> Node | None:
     """Most visited child; ties go to the lower mean cost."""
-    visited = [ch for ch in node.children or () if ch.n > 0]
-    if not visited:
-        return None
-    return min(visited, key=lambda ch: (-ch.n, ch.mean_cost))
+    t = node.tree
+    i = _best_child(node.index, t.first_child, t.n_children, t.n, t.total)
+    return Node(t, int(i)) if i >= 0 else None
 
 
 def principal_variation(root: Node) -> list[Node]:
     """The best sequence: most visited children from the root down."""
+    t = root.tree
     seq = []
-    node = best_child(root)
-    while node is not None:
-        seq.append(node)
-        node = best_child(node)
+    i = _best_child(root.index, t.first_child, t.n_children, t.n, t.total)
+    while i >= 0:
+        seq.append(Node(t, int(i)))
+        i = _best_child(i, t.first_child, t.n_children, t.n, t.total)
     return seq

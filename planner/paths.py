@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
@@ -42,7 +43,11 @@ class DistanceField:
     def path_from(self, start_xy: np.ndarray, goal_xy: np.ndarray, clear: np.ndarray
                   ) -> np.ndarray:
         """Smoothed waypoints (n, 2) [m] from start to goal; ``clear`` is the shortcut mask."""
-        centers = self.layout.flat_centers()[self.cells_from(start_xy)]
+        ny, nx = self.layout.shape
+        cells = self.cells_from(start_xy)
+        # flat_centers()[cells] without building every cell's centre
+        centers = np.stack([(cells % nx + 0.5) * self.layout.cell,
+                            (cells // nx + 0.5) * self.layout.cell], axis=1)
         pts = np.vstack([np.asarray(start_xy, float)[None], centers[1:-1],
                          np.asarray(goal_xy, float)[None]])
         return string_pull(self.layout, pts, clear)
@@ -92,21 +97,52 @@ def distance_field(layout: Layout, graph: sparse.csr_matrix, goal_xy: np.ndarray
 
 
 def string_pull(layout: Layout, points: np.ndarray, clear: np.ndarray) -> np.ndarray:
-    """Drop waypoints while the straight segment between kept ones stays in ``clear`` cells."""
+    """Drop waypoints while the straight segment between kept ones stays in ``clear`` cells.
+
+    Each segment is tested as :meth:`Layout.segment_clear` does (32 samples), compiled: from
+    every kept point the farthest clear one is searched from the end, which stops at the first
+    clear segment instead of testing them all.
+    """
     if len(points) <= 2:
         return points
+    ny, nx = layout.shape
+    kept = _string_pull(np.ascontiguousarray(points, dtype=float),
+                        np.ascontiguousarray(clear, dtype=np.bool_).reshape(-1),
+                        np.linspace(0.0, 1.0, 32), float(layout.cell), nx, ny,
+                        float(layout.size[0]), float(layout.size[1]))
+    return points[kept]
+
+
+@numba.njit(cache=True)
+def _string_pull(points, clear, t, cell, nx, ny, size_x, size_y):  # pragma: no cover
+    """Indices of the kept points: from each kept one, the farthest whose segment samples
+    ``points[i] + t * (points[j] - points[i])`` all lie inside the hall in ``clear`` cells (the
+    next point when none does)."""
+    n = points.shape[0]
     kept = [0]
     i = 0
-    while i < len(points) - 1:
-        # farthest j visible from i (vectorised over candidates)
-        js = np.arange(i + 1, len(points))
-        ok = layout.segment_clear(np.broadcast_to(points[i], (js.size, 2)), points[js], clear,
-                                  samples=32)
-        ok[0] = True
-        j = int(js[np.flatnonzero(ok)[-1]])
+    while i < n - 1:
+        ax, ay = points[i, 0], points[i, 1]
+        j = n - 1
+        while j > i + 1:
+            dx, dy = points[j, 0] - ax, points[j, 1] - ay
+            ok = True
+            for k in range(t.shape[0]):
+                px, py = ax + t[k] * dx, ay + t[k] * dy
+                if not (px > 0 and py > 0 and px < size_x and py < size_y):
+                    ok = False
+                    break
+                ix = min(int(px / cell), nx - 1)
+                iy = min(int(py / cell), ny - 1)
+                if not clear[iy * nx + ix]:
+                    ok = False
+                    break
+            if ok:
+                break
+            j -= 1
         kept.append(j)
         i = j
-    return points[kept]
+    return np.array(kept)
 
 
 def resample(points: np.ndarray, spacing: float) -> np.ndarray:
