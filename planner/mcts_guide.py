@@ -30,6 +30,7 @@ from planner.guide import Command, Observation, PlanSummary
 from planner.layout import Layout
 from planner.mcts import SearchStats, best_child, principal_variation, search
 from planner.params import Checked, param
+from planner.paths import string_pull
 from planner.per_layout import per_layout
 from planner.prediction import HumanMotionPredictor, PredictionParams, categorical_from
 
@@ -98,6 +99,9 @@ class GuideSearchModel:
         self.target = target
         self.n_offsets = planner.offsets.size
         self.n_actions = len(planner.behaviors) * self.n_offsets
+        self.root_targets: tuple[np.ndarray, np.ndarray] | None = None
+        """Arc positions (n_actions, 2) of every action at the root and their usability, once
+        :meth:`root_actions` has run (the plan's first spot is read from them)."""
 
     def action_targets(self, cells: np.ndarray, actions: np.ndarray, *, sight: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -120,8 +124,8 @@ class GuideSearchModel:
 
     def root_actions(self) -> list[int]:
         acts = np.arange(self.n_actions)
-        _, ok = self.action_targets(np.full(self.n_actions, self.cells[-1]), acts)
-        usable = acts[ok]
+        self.root_targets = self.action_targets(np.full(self.n_actions, self.cells[-1]), acts)
+        usable = acts[self.root_targets[1]]
         if usable.size:
             return [int(a) for a in usable]
         # Nothing usable around the visitor: each behavior's first action, holding position.
@@ -278,12 +282,15 @@ class MCTSPlanner:
 
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the search's kernels now, so that no decision's
-        time budget pays for it."""
-        cell = int(self.predictor.snap(self.layout.to_cell(self.layout.destination_xy)))
-        model = GuideSearchModel(self, (cell,) * (self.predictor.params.history + 1),
-                                 self.layout.destination_xy,
-                                 TargetPath(self.layout.destination_xy[None].copy()))
-        search(model, rng=np.random.default_rng(0), iterations=2, max_depth=2, batch=2)
+        time budget pays for it: the simulations, the tree's, the target path's string pulling
+        (before the search) and the plan summary's."""
+        dest = self.layout.destination_xy
+        cell = int(self.predictor.snap(self.layout.to_cell(dest)))
+        model = GuideSearchModel(self, (cell,) * (self.predictor.params.history + 1), dest,
+                                 TargetPath(dest[None].copy()))
+        root, _ = search(model, rng=np.random.default_rng(0), iterations=2, max_depth=2, batch=2)
+        principal_variation(root)
+        string_pull(self.layout, np.repeat(dest[None], 3, axis=0), self.layout.free_human)
 
     def _rollout_model(self) -> rollouts.RolloutModel:
         """The flat arrays the compiled simulations read (built once per layout)."""
@@ -292,28 +299,34 @@ class MCTSPlanner:
         with np.errstate(over="ignore", invalid="ignore"):
             E = np.where(np.isfinite(k.advantage_by_cell),
                          np.exp(prm.beta_a * k.advantage_by_cell), 0.0)
+        scalars = rollouts.pack_scalars(
+            beta_g=prm.beta_g, beta_a=prm.beta_a, cos_half_fan=np.cos(prm.theta_m / 2.0),
+            keep_away=k.keep_away, d_social=prm.d_social, k_n=prm.k_n,
+            lambda_=prm.lambda_, destination=L.destination,
+            arrival_radius=self.arrival_radius, keep_free=self.keep_free,
+            t_step=self.t_step, spacing=self.spacing,
+            w_d=self.cost.w_d, k_d=self.cost.k_d, w_t=self.cost.w_t,
+            w_aff=self.cost.w_aff, C_0=self.cost.C_0, cell=L.cell, nx=L.shape[1],
+            ny=L.shape[0], size_x=L.size[0], size_y=L.size[1])
+        clearance = L.clearance.reshape(-1).copy()
+        lookahead = self.guiding.lookahead_cells.astype(np.int64)
+        destination_xy = np.asarray(L.destination_xy, float).copy()
+        radius, clear = self.radius.astype(float), self.clear.astype(float)
+        arc = self.offsets.astype(float)
+        arc_xy, arc_ok, arrived = rollouts.spot_table(self.centers, clearance, lookahead, arc,
+                                                      radius, clear, destination_xy, scalars)
         return rollouts.RolloutModel(
-            centers=self.centers, clearance=L.clearance.reshape(-1).copy(),
-            lookahead=self.guiding.lookahead_cells.astype(np.int64), avoid=self.avoid.copy(),
-            steps_to_go=self.guiding.steps_to_go.astype(float), V=k.V,
+            centers=self.centers, clearance=clearance, lookahead=lookahead,
+            avoid=self.avoid.copy(), steps_to_go=self.guiding.steps_to_go.astype(float), V=k.V,
             reachable=k.reachable, E=np.ascontiguousarray(E),
             adv=np.ascontiguousarray(np.where(np.isfinite(k.advantage_by_cell),
                                               k.advantage_by_cell, -1e300)),
             dirs=np.ascontiguousarray(k.directions), offsets=np.ascontiguousarray(k.offsets),
             moving=k.moving.copy(), blocked=pr.transitions.blocked,
-            next_cell=pr.transitions.next_cell.astype(np.int64), arc=self.offsets.astype(float),
-            radius=self.radius.astype(float), clear=self.clear.astype(float),
-            speed=self.speed.astype(float), xi=self.xi.astype(float),
-            destination_xy=np.asarray(L.destination_xy, float).copy(),
-            scalars=rollouts.pack_scalars(
-                beta_g=prm.beta_g, beta_a=prm.beta_a, cos_half_fan=np.cos(prm.theta_m / 2.0),
-                keep_away=k.keep_away, d_social=prm.d_social, k_n=prm.k_n,
-                lambda_=prm.lambda_, destination=L.destination,
-                arrival_radius=self.arrival_radius, keep_free=self.keep_free,
-                t_step=self.t_step, spacing=self.spacing,
-                w_d=self.cost.w_d, k_d=self.cost.k_d, w_t=self.cost.w_t,
-                w_aff=self.cost.w_aff, C_0=self.cost.C_0, cell=L.cell, nx=L.shape[1],
-                ny=L.shape[0], size_x=L.size[0], size_y=L.size[1]))
+            next_cell=pr.transitions.next_cell.astype(np.int64), arc=arc, radius=radius,
+            clear=clear, speed=self.speed.astype(float), xi=self.xi.astype(float),
+            destination_xy=destination_xy, arc_xy=arc_xy, arc_ok=arc_ok, arrived=arrived,
+            scalars=scalars)
 
     def plan(
         self,
@@ -349,7 +362,8 @@ class MCTSPlanner:
             return Plan(self.behaviors[0], np.asarray(robot_xy, float), (),
                         np.zeros((0, 2)), np.zeros((0, 2)), math.nan, target, stats)
         seq = tuple(n.action for n in principal_variation(root))
-        pos, ok = model.action_targets(np.array([cells[-1]]), np.array([first.action]))
+        pos, ok = model.root_targets if model.root_targets is not None else \
+            model.action_targets(np.full(model.n_actions, cells[-1]), np.arange(model.n_actions))
         behaviors = self.behaviors
         n_off = model.n_offsets
         n = self.params.display_samples
@@ -362,7 +376,7 @@ class MCTSPlanner:
             visitor_path = np.nanmean(visitor_tr[:, keep], axis=0)
         return Plan(
             behavior=behaviors[first.action // n_off],
-            robot_xy=pos[0] if ok[0] else np.asarray(robot_xy, float),
+            robot_xy=pos[first.action] if ok[first.action] else np.asarray(robot_xy, float),
             behaviors=tuple(behaviors[a // n_off].name for a in seq[:len(robot_path)]),
             robot_path=robot_path,
             visitor_path=visitor_path,

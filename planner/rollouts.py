@@ -40,6 +40,7 @@ class RolloutModel:
         dirs: (n_a, 2) unit move directions; offsets: (n_a, 2) moves [m]; moving: (n_a,).
         blocked: (n_cells, n_a); next_cell: (n_cells, n_a).
         arc: (n_off,) arc offsets [rad]; radius, clear, speed, xi: (n_b,) per behavior.
+        arc_xy, arc_ok, arrived: :func:`spot_table` of the above.
         scalars: see :func:`pack_scalars`.
     """
 
@@ -63,13 +64,17 @@ class RolloutModel:
     speed: np.ndarray
     xi: np.ndarray
     destination_xy: np.ndarray
+    arc_xy: np.ndarray
+    arc_ok: np.ndarray
+    arrived: np.ndarray
     scalars: np.ndarray
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         return (self.centers, self.clearance, self.lookahead, self.avoid, self.steps_to_go,
                 self.V, self.reachable, self.E, self.adv, self.dirs, self.offsets, self.moving,
                 self.blocked, self.next_cell, self.arc, self.radius, self.clear, self.speed,
-                self.xi, self.destination_xy, self.scalars)
+                self.xi, self.destination_xy, self.arc_xy, self.arc_ok, self.arrived,
+                self.scalars)
 
 
 SCALARS = ("beta_g", "beta_a", "cos_half_fan", "keep_away", "d_social", "k_n", "lambda_",
@@ -201,19 +206,57 @@ def _draw(p, u):  # pragma: no cover
 
 
 @numba.njit(cache=True)
+def spot_table(centers, clearance, lookahead, arc, radius, clear, destination_xy, scalars
+               ):  # pragma: no cover
+    """Per cell and action (behavior * n_off + offset), the arc position (n_cells, n_act, 2)
+    the robot moves towards and whether it is usable (n_cells, n_act): inside the hall, clear
+    enough for the behavior and not too close to the destination's view point; and per cell
+    whether a visitor there has arrived (n_cells,). They depend on the layout only, so the
+    simulations read them instead of recomputing them every step."""
+    arrival, cell, nx, ny = scalars[8], scalars[16], int(scalars[17]), int(scalars[18])
+    size_x, size_y, keep_free = scalars[19], scalars[20], scalars[21]
+    n_cells, n_off, n_b = centers.shape[0], arc.shape[0], radius.shape[0]
+    arc_xy = np.zeros((n_cells, n_b * n_off, 2))
+    arc_ok = np.zeros((n_cells, n_b * n_off), np.bool_)
+    arrived = np.zeros(n_cells, np.bool_)
+    for cur in range(n_cells):
+        vx, vy = centers[cur, 0], centers[cur, 1]
+        arrived[cur] = math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= arrival
+        la = lookahead[cur]
+        ax, ay = centers[la, 0], centers[la, 1]
+        if math.hypot(ax - vx, ay - vy) < 1e-6:
+            ax, ay = destination_xy[0], destination_xy[1]
+            if math.hypot(ax - vx, ay - vy) < 1e-6:
+                ax, ay = vx + 1.0, vy
+        for beh in range(n_b):
+            for j in range(n_off):
+                ang = math.atan2(ay - vy, ax - vx) + arc[j]
+                px = vx + radius[beh] * math.cos(ang)
+                py = vy + radius[beh] * math.sin(ang)
+                ok = 0.0 < px < size_x and 0.0 < py < size_y
+                if ok:
+                    ix = min(max(int(px / cell), 0), nx - 1)
+                    iy = min(max(int(py / cell), 0), ny - 1)
+                    ok = clearance[iy * nx + ix] > clear[beh] and math.hypot(
+                        px - destination_xy[0], py - destination_xy[1]) >= keep_free
+                a = beh * n_off + j
+                arc_xy[cur, a, 0], arc_xy[cur, a, 1] = px, py
+                arc_ok[cur, a] = ok
+    return arc_xy, arc_ok, arrived
+
+
+@numba.njit(cache=True)
 def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target_points,
              centers, clearance, lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs,
              offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
-             destination_xy, scalars, cost, trace, robot_trace, visitor_trace
-             ):  # pragma: no cover
+             destination_xy, arc_xy, arc_ok, arrived, scalars, cost, trace, robot_trace,
+             visitor_trace):  # pragma: no cover
     """Run one simulation per row of ``paths`` (-1 padded action sequences): their actions,
     then the drawn rollout behaviors at the centre of their arcs; fill ``cost`` (B,) and, with
     ``trace``, the robot and visitor positions (B, max_depth, 2) per step (NaN after arrival).
     """
-    arrival, t_step, spacing = scalars[8], scalars[9], scalars[10]
+    t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
-    cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
-    size_x, size_y, keep_free = scalars[19], scalars[20], scalars[21]
     B, D = paths.shape[0], paths.shape[1]
     n_off = arc.shape[0]
     centre = n_off // 2
@@ -224,6 +267,9 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     kind = np.empty(offsets.shape[0], np.int64)
     pg = np.empty(V.shape[0])
     fan_w = np.empty(offsets.shape[0])
+    n_a = offsets.shape[0]
+    first = np.empty((arc_ok.shape[1], n_a))  # the first step's probabilities per action
+    first_done = np.zeros(arc_ok.shape[1], np.bool_)
     for b in range(B):
         for k in range(L):
             hist[k] = history[k]
@@ -232,33 +278,27 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
         active = True
         for i in range(D):
             a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
-            beh, j = a // n_off, a % n_off
+            beh = a // n_off
             cur = hist[L - 1]
-            vx, vy = centers[cur, 0], centers[cur, 1]
-            la = lookahead[cur]
-            ax, ay = centers[la, 0], centers[la, 1]
-            if math.hypot(ax - vx, ay - vy) < 1e-6:
-                ax, ay = destination_xy[0], destination_xy[1]
-                if math.hypot(ax - vx, ay - vy) < 1e-6:
-                    ax, ay = vx + 1.0, vy
-            ang = math.atan2(ay - vy, ax - vx) + arc[j]
-            px = vx + radius[beh] * math.cos(ang)
-            py = vy + radius[beh] * math.sin(ang)
-            ok = 0.0 < px < size_x and 0.0 < py < size_y
-            if ok:
-                ix = min(max(int(px / cell), 0), nx - 1)
-                iy = min(max(int(py / cell), 0), ny - 1)
-                ok = clearance[iy * nx + ix] > clear[beh] and math.hypot(
-                    px - destination_xy[0], py - destination_xy[1]) >= keep_free
-            if not ok:
+            if arc_ok[cur, a]:
+                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
+            else:
                 px, py = rx, ry
             dx, dy = px - rx, py - ry
             dn = math.sqrt(dx * dx + dy * dy)
             s = min(1.0, speed[beh] / max(dn, 1e-12))
             rx, ry = rx + dx * s, ry + dy * s
-            mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], centers, V,
-                    reachable, E, adv, dirs, offsets, moving, blocked, arc, destination_xy,
-                    scalars, kind, pg, fan_w, probs)
+            if i > 0 or not first_done[a]:
+                mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], centers, V,
+                        reachable, E, adv, dirs, offsets, moving, blocked, arc, destination_xy,
+                        scalars, kind, pg, fan_w, probs)
+                if i == 0:  # every simulation's first step starts from the same state
+                    first_done[a] = True
+                    for k in range(n_a):
+                        first[a, k] = probs[k]
+            else:
+                for k in range(n_a):
+                    probs[k] = first[a, k]
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
             tp = min(i + 1, n_g)
@@ -273,7 +313,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
             if trace:
                 robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
                 visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
-            if math.hypot(qx - destination_xy[0], qy - destination_xy[1]) <= arrival:
+            if arrived[nxt]:
                 active = False
                 break
         if active:
