@@ -102,8 +102,9 @@ class Layout:
         """Flat cell index of (..., 2) points [m], clipped to the grid."""
         ny, nx = self.shape
         p = np.asarray(points_xy, dtype=float)
-        ix = np.clip((p[..., 0] / self.cell).astype(int), 0, nx - 1)
-        iy = np.clip((p[..., 1] / self.cell).astype(int), 0, ny - 1)
+        # np.minimum(np.maximum(.)) is np.clip on integers, without its Python wrappers
+        ix = np.minimum(np.maximum((p[..., 0] / self.cell).astype(int), 0), nx - 1)
+        iy = np.minimum(np.maximum((p[..., 1] / self.cell).astype(int), 0), ny - 1)
         return iy * nx + ix
 
     def cell_index(self, x: float, y: float) -> int:

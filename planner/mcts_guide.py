@@ -88,6 +88,10 @@ class Plan:
                            self.stats.time_capped)
 
 
+_NO_TRACE = np.full((1, 1, 2), np.nan)
+"""The trace arrays of simulations without a trace (the kernel does not write them)."""
+
+
 class GuideSearchModel:
     """The SearchModel of one decision: root state, target path, shared predictor and fields."""
 
@@ -167,8 +171,11 @@ class GuideSearchModel:
         behaviors, uniforms = self.draws(B, max_depth, rng)
         paths = np.ascontiguousarray(np.asarray(paths, np.int64)[:, :max_depth])
         cost = np.zeros(B)
-        shape = (B, max_depth, 2) if trace else (1, 1, 2)
-        robot_tr, visitor_tr = np.full(shape, np.nan), np.full(shape, np.nan)
+        if trace:
+            shape = (B, max_depth, 2)
+            robot_tr, visitor_tr = np.full(shape, np.nan), np.full(shape, np.nan)
+        else:  # not written
+            robot_tr = visitor_tr = _NO_TRACE
         rollouts.simulate(paths, np.asarray(lengths, np.int64), behaviors, uniforms,
                           self.cells, self.robot_xy, self.target.points,
                           *self.p.rollout_model.arrays(), cost, trace, robot_tr, visitor_tr)

@@ -30,7 +30,8 @@ class DistanceField:
 
     def cells_from(self, start_xy: np.ndarray, *, max_cells: int = 10_000) -> np.ndarray:
         """Flat cells of the path from ``start_xy`` to the goal (start included)."""
-        c = int(self.layout.to_cell(np.asarray(start_xy, dtype=float)))
+        x, y = np.asarray(start_xy, dtype=float)
+        c = self.layout.cell_index(float(x), float(y))
         cells = [c]
         for _ in range(max_cells):
             n = int(self.next_hop[c])
@@ -43,7 +44,7 @@ class DistanceField:
     def path_from(self, start_xy: np.ndarray, goal_xy: np.ndarray, clear: np.ndarray
                   ) -> np.ndarray:
         """Smoothed waypoints (n, 2) [m] from start to goal; ``clear`` is the shortcut mask."""
-        ny, nx = self.layout.shape
+        nx = self.layout.shape[1]
         cells = self.cells_from(start_xy)
         # flat_centers()[cells] without building every cell's centre
         centers = np.stack([(cells % nx + 0.5) * self.layout.cell,
