@@ -93,8 +93,9 @@ def pack_scalars(**values: float) -> np.ndarray:
 
 @numba.njit(cache=True, fastmath=False, inline="always")
 def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_social, k_n,
-                lam):  # pragma: no cover
-    """kappa = max(xi (1 + share), 1) of planner.prediction.HumanMotionPredictor.legibility."""
+                lam, f_iso):  # pragma: no cover
+    """kappa = max(xi (1 + share), 1) of planner.prediction.HumanMotionPredictor.legibility;
+    ``f_iso`` is :func:`isotropic_sum` of ``radius``."""
     if xi <= 0.0:
         return 1.0
     dx, dy = rx - vx, ry - vy
@@ -102,7 +103,7 @@ def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_socia
     f_i = math.exp((d_social - d) / k_n)
     hn = math.sqrt(hx * hx + hy * hy)
     if lam == 1.0:
-        f_sum = arc.shape[0] * math.exp((d_social - radius) / k_n)
+        f_sum = f_iso
     else:
         cos_phi = (hx * dx + hy * dy) / max(hn * d, 1e-12) if hn > 1e-9 and d > 1e-9 else 1.0
         f_i *= lam + (1.0 - lam) * (1.0 + cos_phi) / 2.0
@@ -120,18 +121,27 @@ def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_socia
 
 
 @numba.njit(cache=True, inline="always")
-def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, dirs,
+def isotropic_sum(arc, radius, scalars):  # pragma: no cover
+    """The social forces' sum over the arc when they are isotropic (lambda = 1): every arc
+    position is ``radius`` away. A behavior's constant, computed once per call."""
+    return arc.shape[0] * math.exp((scalars[4] - radius) / scalars[5])
+
+
+@numba.njit(cache=True, inline="always")
+def mixture(cur, past, prev, rx, ry, xi, radius, f_iso, centers, V, reachable, E, adv, dirs,
             offsets, moving, blocked, arc, destination_xy, scalars, kind, pg, fan_w, out
             ):  # pragma: no cover
     """Next-action probabilities ``out`` (n_a,) of a visitor in ``cur`` (``past`` l steps ago,
-    ``prev`` one step ago) with the robot at (rx, ry) behaving with (xi, radius); ``kind`` is
+    ``prev`` one step ago) with the robot at (rx, ry) behaving with (xi, radius; ``f_iso`` its
+    :func:`isotropic_sum`); ``kind`` is
     (n_a,) int scratch. Returns kappa."""
     beta_g, beta_a, cos_half, keep = scalars[0], scalars[1], scalars[2], scalars[3]
     d_social, k_n, lam, dest = scalars[4], scalars[5], scalars[6], int(scalars[7])
     G, n_a = V.shape[0], offsets.shape[0]
     vx, vy = centers[cur, 0], centers[cur, 1]
     kappa = _legibility(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx, ry, xi,
-                        radius, arc, destination_xy[0], destination_xy[1], d_social, k_n, lam)
+                        radius, arc, destination_xy[0], destination_xy[1], d_social, k_n, lam,
+                        f_iso)
     log_kappa = math.log(kappa)
     # Each move once: 0 plain, 1 inside the modality-impact fan, 2 ending within the personal
     # distance of the robot (probability 0).
@@ -270,6 +280,9 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     n_a = offsets.shape[0]
     first = np.empty((arc_ok.shape[1], n_a))  # the first step's probabilities per action
     first_done = np.zeros(arc_ok.shape[1], np.bool_)
+    f_iso = np.empty(radius.shape[0])
+    for beh in range(radius.shape[0]):
+        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
     for b in range(B):
         for k in range(L):
             hist[k] = history[k]
@@ -289,9 +302,9 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
             s = min(1.0, speed[beh] / max(dn, 1e-12))
             rx, ry = rx + dx * s, ry + dy * s
             if i > 0 or not first_done[a]:
-                mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], centers, V,
-                        reachable, E, adv, dirs, offsets, moving, blocked, arc, destination_xy,
-                        scalars, kind, pg, fan_w, probs)
+                mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], f_iso[beh],
+                        centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,
+                        destination_xy, scalars, kind, pg, fan_w, probs)
                 if i == 0:  # every simulation's first step starts from the same state
                     first_done[a] = True
                     for k in range(n_a):

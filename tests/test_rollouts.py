@@ -59,10 +59,11 @@ def test_compiled_mixture_equals_the_prediction_model(scene1, lambda_):
         _, _, mix = pr.next_action_mixture(np.array([cur]), np.array([past]), np.array([prev]),
                                            robot[None], planner.xi[b:b + 1],
                                            planner.radius[b:b + 1])
+        f_iso = rollouts.isotropic_sum(rm.arc, planner.radius[b], rm.scalars)
         rollouts.mixture(cur, past, prev, robot[0], robot[1], planner.xi[b], planner.radius[b],
-                         rm.centers, rm.V, rm.reachable, rm.E, rm.adv, rm.dirs, rm.offsets,
-                         rm.moving, rm.blocked, rm.arc, rm.destination_xy, rm.scalars, kind, pg,
-                         fan_w, out)
+                         f_iso, rm.centers, rm.V, rm.reachable, rm.E, rm.adv, rm.dirs,
+                         rm.offsets, rm.moving, rm.blocked, rm.arc, rm.destination_xy, rm.scalars,
+                         kind, pg, fan_w, out)
         np.testing.assert_allclose(out, mix[0], rtol=0, atol=1e-12)
         assert out.sum() == pytest.approx(1.0)
 
