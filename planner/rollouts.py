@@ -40,6 +40,7 @@ class RolloutModel:
         dirs: (n_a, 2) unit move directions; offsets: (n_a, 2) moves [m]; moving: (n_a,).
         blocked: (n_cells, n_a); next_cell: (n_cells, n_a).
         arc: (n_off,) arc offsets [rad]; radius, clear, speed, xi: (n_b,) per behavior.
+        arc_xy, arc_ok, arrived: :func:`spot_table` of the above.
         scalars: see :func:`pack_scalars`.
     """
 
@@ -63,13 +64,17 @@ class RolloutModel:
     speed: np.ndarray
     xi: np.ndarray
     destination_xy: np.ndarray
+    arc_xy: np.ndarray
+    arc_ok: np.ndarray
+    arrived: np.ndarray
     scalars: np.ndarray
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         return (self.centers, self.clearance, self.lookahead, self.avoid, self.steps_to_go,
                 self.V, self.reachable, self.E, self.adv, self.dirs, self.offsets, self.moving,
                 self.blocked, self.next_cell, self.arc, self.radius, self.clear, self.speed,
-                self.xi, self.destination_xy, self.scalars)
+                self.xi, self.destination_xy, self.arc_xy, self.arc_ok, self.arrived,
+                self.scalars)
 
 
 SCALARS = ("beta_g", "beta_a", "cos_half_fan", "keep_away", "d_social", "k_n", "lambda_",
@@ -86,10 +91,11 @@ def pack_scalars(**values: float) -> np.ndarray:
     return np.array([float(values[k]) for k in SCALARS])
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False, inline="always")
 def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_social, k_n,
-                lam):  # pragma: no cover
-    """kappa = max(xi (1 + share), 1) of planner.prediction.HumanMotionPredictor.legibility."""
+                lam, f_iso):  # pragma: no cover
+    """kappa = max(xi (1 + share), 1) of planner.prediction.HumanMotionPredictor.legibility;
+    ``f_iso`` is :func:`isotropic_sum` of ``radius``."""
     if xi <= 0.0:
         return 1.0
     dx, dy = rx - vx, ry - vy
@@ -97,7 +103,7 @@ def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_socia
     f_i = math.exp((d_social - d) / k_n)
     hn = math.sqrt(hx * hx + hy * hy)
     if lam == 1.0:
-        f_sum = arc.shape[0] * math.exp((d_social - radius) / k_n)
+        f_sum = f_iso
     else:
         cos_phi = (hx * dx + hy * dy) / max(hn * d, 1e-12) if hn > 1e-9 and d > 1e-9 else 1.0
         f_i *= lam + (1.0 - lam) * (1.0 + cos_phi) / 2.0
@@ -114,19 +120,28 @@ def _legibility(vx, vy, hx, hy, rx, ry, xi, radius, arc, dest_x, dest_y, d_socia
     return max(xi * (1.0 + share), 1.0)
 
 
-@numba.njit(cache=True)
-def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, dirs,
-            offsets, moving, blocked, arc, destination_xy, scalars, kind, out
+@numba.njit(cache=True, inline="always")
+def isotropic_sum(arc, radius, scalars):  # pragma: no cover
+    """The social forces' sum over the arc when they are isotropic (lambda = 1): every arc
+    position is ``radius`` away. A behavior's constant, computed once per call."""
+    return arc.shape[0] * math.exp((scalars[4] - radius) / scalars[5])
+
+
+@numba.njit(cache=True, inline="always")
+def mixture(cur, past, prev, rx, ry, xi, radius, f_iso, centers, V, reachable, E, adv, dirs,
+            offsets, moving, blocked, arc, destination_xy, scalars, kind, pg, fan_w, out
             ):  # pragma: no cover
     """Next-action probabilities ``out`` (n_a,) of a visitor in ``cur`` (``past`` l steps ago,
-    ``prev`` one step ago) with the robot at (rx, ry) behaving with (xi, radius); ``kind`` is
+    ``prev`` one step ago) with the robot at (rx, ry) behaving with (xi, radius; ``f_iso`` its
+    :func:`isotropic_sum`); ``kind`` is
     (n_a,) int scratch. Returns kappa."""
     beta_g, beta_a, cos_half, keep = scalars[0], scalars[1], scalars[2], scalars[3]
     d_social, k_n, lam, dest = scalars[4], scalars[5], scalars[6], int(scalars[7])
     G, n_a = V.shape[0], offsets.shape[0]
     vx, vy = centers[cur, 0], centers[cur, 1]
     kappa = _legibility(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx, ry, xi,
-                        radius, arc, destination_xy[0], destination_xy[1], d_social, k_n, lam)
+                        radius, arc, destination_xy[0], destination_xy[1], d_social, k_n, lam,
+                        f_iso)
     log_kappa = math.log(kappa)
     # Each move once: 0 plain, 1 inside the modality-impact fan, 2 ending within the personal
     # distance of the robot (probability 0).
@@ -152,8 +167,6 @@ def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, 
         if reachable[g, cur]:
             lg = beta_g * (V[g, cur] - V[g, past]) + (log_kappa if g == dest else 0.0)
             top = max(top, lg)
-    pg = np.empty(G)
-    fan_w = np.empty(n_a)
     pg_sum = 0.0
     for g in range(G):
         pg[g] = 0.0
@@ -185,7 +198,7 @@ def mixture(cur, past, prev, rx, ry, xi, radius, centers, V, reachable, E, adv, 
     return kappa
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _draw(p, u):  # pragma: no cover
     """Inverse-CDF draw of one index from probabilities ``p`` with the uniform ``u`` in [0, 1)
     (planner.prediction.categorical's rule)."""
@@ -203,19 +216,57 @@ def _draw(p, u):  # pragma: no cover
 
 
 @numba.njit(cache=True)
+def spot_table(centers, clearance, lookahead, arc, radius, clear, destination_xy, scalars
+               ):  # pragma: no cover
+    """Per cell and action (behavior * n_off + offset), the arc position (n_cells, n_act, 2)
+    the robot moves towards and whether it is usable (n_cells, n_act): inside the hall, clear
+    enough for the behavior and not too close to the destination's view point; and per cell
+    whether a visitor there has arrived (n_cells,). They depend on the layout only, so the
+    simulations read them instead of recomputing them every step."""
+    arrival, cell, nx, ny = scalars[8], scalars[16], int(scalars[17]), int(scalars[18])
+    size_x, size_y, keep_free = scalars[19], scalars[20], scalars[21]
+    n_cells, n_off, n_b = centers.shape[0], arc.shape[0], radius.shape[0]
+    arc_xy = np.zeros((n_cells, n_b * n_off, 2))
+    arc_ok = np.zeros((n_cells, n_b * n_off), np.bool_)
+    arrived = np.zeros(n_cells, np.bool_)
+    for cur in range(n_cells):
+        vx, vy = centers[cur, 0], centers[cur, 1]
+        arrived[cur] = math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= arrival
+        la = lookahead[cur]
+        ax, ay = centers[la, 0], centers[la, 1]
+        if math.hypot(ax - vx, ay - vy) < 1e-6:
+            ax, ay = destination_xy[0], destination_xy[1]
+            if math.hypot(ax - vx, ay - vy) < 1e-6:
+                ax, ay = vx + 1.0, vy
+        for beh in range(n_b):
+            for j in range(n_off):
+                ang = math.atan2(ay - vy, ax - vx) + arc[j]
+                px = vx + radius[beh] * math.cos(ang)
+                py = vy + radius[beh] * math.sin(ang)
+                ok = 0.0 < px < size_x and 0.0 < py < size_y
+                if ok:
+                    ix = min(max(int(px / cell), 0), nx - 1)
+                    iy = min(max(int(py / cell), 0), ny - 1)
+                    ok = clearance[iy * nx + ix] > clear[beh] and math.hypot(
+                        px - destination_xy[0], py - destination_xy[1]) >= keep_free
+                a = beh * n_off + j
+                arc_xy[cur, a, 0], arc_xy[cur, a, 1] = px, py
+                arc_ok[cur, a] = ok
+    return arc_xy, arc_ok, arrived
+
+
+@numba.njit(cache=True)
 def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target_points,
              centers, clearance, lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs,
              offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
-             destination_xy, scalars, cost, trace, robot_trace, visitor_trace
-             ):  # pragma: no cover
+             destination_xy, arc_xy, arc_ok, arrived, scalars, cost, trace, robot_trace,
+             visitor_trace):  # pragma: no cover
     """Run one simulation per row of ``paths`` (-1 padded action sequences): their actions,
     then the drawn rollout behaviors at the centre of their arcs; fill ``cost`` (B,) and, with
     ``trace``, the robot and visitor positions (B, max_depth, 2) per step (NaN after arrival).
     """
-    arrival, t_step, spacing = scalars[8], scalars[9], scalars[10]
+    t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
-    cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
-    size_x, size_y, keep_free = scalars[19], scalars[20], scalars[21]
     B, D = paths.shape[0], paths.shape[1]
     n_off = arc.shape[0]
     centre = n_off // 2
@@ -224,6 +275,14 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     hist = np.empty(L, np.int64)
     probs = np.empty(offsets.shape[0])
     kind = np.empty(offsets.shape[0], np.int64)
+    pg = np.empty(V.shape[0])
+    fan_w = np.empty(offsets.shape[0])
+    n_a = offsets.shape[0]
+    first = np.empty((arc_ok.shape[1], n_a))  # the first step's probabilities per action
+    first_done = np.zeros(arc_ok.shape[1], np.bool_)
+    f_iso = np.empty(radius.shape[0])
+    for beh in range(radius.shape[0]):
+        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
     for b in range(B):
         for k in range(L):
             hist[k] = history[k]
@@ -232,33 +291,27 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
         active = True
         for i in range(D):
             a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
-            beh, j = a // n_off, a % n_off
+            beh = a // n_off
             cur = hist[L - 1]
-            vx, vy = centers[cur, 0], centers[cur, 1]
-            la = lookahead[cur]
-            ax, ay = centers[la, 0], centers[la, 1]
-            if math.hypot(ax - vx, ay - vy) < 1e-6:
-                ax, ay = destination_xy[0], destination_xy[1]
-                if math.hypot(ax - vx, ay - vy) < 1e-6:
-                    ax, ay = vx + 1.0, vy
-            ang = math.atan2(ay - vy, ax - vx) + arc[j]
-            px = vx + radius[beh] * math.cos(ang)
-            py = vy + radius[beh] * math.sin(ang)
-            ok = 0.0 < px < size_x and 0.0 < py < size_y
-            if ok:
-                ix = min(max(int(px / cell), 0), nx - 1)
-                iy = min(max(int(py / cell), 0), ny - 1)
-                ok = clearance[iy * nx + ix] > clear[beh] and math.hypot(
-                    px - destination_xy[0], py - destination_xy[1]) >= keep_free
-            if not ok:
+            if arc_ok[cur, a]:
+                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
+            else:
                 px, py = rx, ry
             dx, dy = px - rx, py - ry
             dn = math.sqrt(dx * dx + dy * dy)
             s = min(1.0, speed[beh] / max(dn, 1e-12))
             rx, ry = rx + dx * s, ry + dy * s
-            mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], centers, V,
-                    reachable, E, adv, dirs, offsets, moving, blocked, arc, destination_xy,
-                    scalars, kind, probs)
+            if i > 0 or not first_done[a]:
+                mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], f_iso[beh],
+                        centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,
+                        destination_xy, scalars, kind, pg, fan_w, probs)
+                if i == 0:  # every simulation's first step starts from the same state
+                    first_done[a] = True
+                    for k in range(n_a):
+                        first[a, k] = probs[k]
+            else:
+                for k in range(n_a):
+                    probs[k] = first[a, k]
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
             tp = min(i + 1, n_g)
@@ -273,7 +326,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
             if trace:
                 robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
                 visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
-            if math.hypot(qx - destination_xy[0], qy - destination_xy[1]) <= arrival:
+            if arrived[nxt]:
                 active = False
                 break
         if active:
