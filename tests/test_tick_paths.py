@@ -233,3 +233,16 @@ def test_the_compiled_visitor_command_is_the_tracker_then_yield_to():
         t += float(rng.choice([0.02, 0.1]))
     assert a.errors == b.errors and a.errors
     assert hits > 100  # the yielding changed many commands
+
+
+def test_the_observation_hands_the_guide_arrays_of_its_own(scene1):
+    """The plant hands out read-only arrays (read once per state); a guide's observation gets
+    writable copies: compiled code types read-only arrays apart, and compiling the planner's
+    kernels again inside a decision would eat its time budget."""
+    from guide_sim.trial.loop import ClosedLoop
+
+    loop = ClosedLoop(scene1, 0)
+    obs = loop.observe()
+    assert not loop.plant.robot_xy().flags.writeable
+    assert obs.robot_xy.flags.writeable and obs.visitor_history_xy.flags.writeable
+    assert obs.robot_xy.tolist() == loop.plant.robot_xy().tolist()

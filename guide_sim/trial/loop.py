@@ -184,8 +184,10 @@ class ClosedLoop:
         return self.arrived or self.tick >= self.max_ticks or self.invalid_reason is not None
 
     def observe(self) -> Observation:
-        """The measured state for the next decision."""
-        return Observation(self.plant.sim_time, np.array(self.history), self.plant.robot_xy(),
+        """The measured state for the next decision (arrays of the guide's own: a plant hands
+        out read-only ones, which compiled code would type apart)."""
+        return Observation(self.plant.sim_time, np.array(self.history),
+                           np.array(self.plant.robot_xy()),
                            decision_seed(self.seed, self.decisions))
 
     def step(self, cmd: Command, latency_ms: float = 0.0) -> None:
