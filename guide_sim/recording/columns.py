@@ -4,9 +4,11 @@ One ``rr.log`` costs 30-160 us (the archetype's conversion to Arrow and one mess
 stream), one ``send_columns`` ~60 us however many rows it carries. A trial logs rows every
 control period (body poses, per-tick metrics) and a few per decision (plan, fan, trail,
 target path, metrics); they are therefore buffered and sent, one column chunk per entity,
-when the body-pose buffer fills (guide_sim.recording.bodies.STATE_FLUSH_TICKS), before a
-``Clear`` of the entity or one above it, and at close. A row sent as a column holds exactly
-what ``rr.log`` of the same archetype would have logged at its time.
+when the body-pose buffer fills (guide_sim.recording.bodies.STATE_FLUSH_TICKS) and at close.
+A ``Clear`` of an entity or one above it sets the rows so far aside (nothing is converted
+while the trial runs); they and the clear are sent in that order, so that the stream holds
+what sending them at the clear would have. A row sent as a column holds exactly what
+``rr.log`` of the same archetype would have logged at its time.
 
 Adding a quantity to a recording (guide_sim.recording.writer.Recorder):
 
@@ -78,6 +80,9 @@ class ColumnRows:
         self._rec = rec
         self._pending: dict[str, _Rows] = {}
         self._scalars: dict[str, tuple[list[float], list[float]]] = {}
+        self._sealed: list[tuple[str, Any]] = []
+        """What :meth:`clear` set aside, in order: ("rows", entity, rows), ("scalars", entity,
+        (times, values)) and ("clear", entity, (time, recursive)), sent at :meth:`flush`."""
 
     def scalar(self, entity: str, sim_time: float, value: float) -> None:
         """One ``rr.Scalars`` row (a single value): :meth:`add` for the metrics sampled every
@@ -103,22 +108,47 @@ class ColumnRows:
 
     def clear(self, entity: str, sim_time: float, *, recursive: bool = False) -> None:
         """Clear ``entity`` (and, ``recursive``, what is below it) from ``sim_time`` on, after
-        its rows so far."""
-        self.flush(under=entity)
-        self._rec.set_time(SIM_TIME, duration=float(sim_time))
-        self._rec.log(entity, rr.Clear(recursive=recursive))
+        its rows so far: those rows and the clear are set aside in order (no conversion while
+        the trial runs) and sent at :meth:`flush` in that order, as if sent now."""
+        for entity_, rows in self._take(entity):
+            self._sealed.append(("rows", entity_, rows))
+        for entity_, scalars in self._take_scalars(entity):
+            self._sealed.append(("scalars", entity_, scalars))
+        self._sealed.append(("clear", entity, (float(sim_time), recursive)))
 
-    def flush(self, under: str | None = None) -> None:
-        """Send the buffered rows (only of ``under`` and the entities below it, if given)."""
+    def _take(self, under: str | None) -> list[tuple[str, _Rows]]:
+        return [(e, self._pending.pop(e)) for e in [e for e in self._pending if _below(e, under)]]
 
-        def chosen(entity: str) -> bool:
-            return under is None or entity == under or entity.startswith(under + "/")
+    def _take_scalars(self, under: str | None
+                      ) -> list[tuple[str, tuple[list[float], list[float]]]]:
+        return [(e, self._scalars.pop(e)) for e in [e for e in self._scalars if _below(e, under)]]
 
-        for entity in [e for e in self._pending if chosen(e)]:
-            rows = self._pending.pop(entity)
-            self._rec.send_columns(entity, indexes=[sim_time_column(rows.times)],
-                                   columns=rows.columns())
-        for entity in [e for e in self._scalars if chosen(e)]:
-            times, values = self._scalars.pop(entity)
-            self._rec.send_columns(entity, indexes=[sim_time_column(times)],
-                                   columns=rr.Scalars.columns(scalars=np.array(values, float)))
+    def flush(self) -> None:
+        """Send the buffered rows: what :meth:`clear` set aside first, in order, then the rest."""
+        sealed, self._sealed = self._sealed, []
+        for kind, entity, what in sealed:
+            if kind == "rows":
+                self._send_rows(entity, what)
+            elif kind == "scalars":
+                self._send_scalars(entity, what)
+            else:
+                self._rec.set_time(SIM_TIME, duration=what[0])
+                self._rec.log(entity, rr.Clear(recursive=what[1]))
+        for entity, rows in self._take(None):
+            self._send_rows(entity, rows)
+        for entity, scalars in self._take_scalars(None):
+            self._send_scalars(entity, scalars)
+
+    def _send_rows(self, entity: str, rows: _Rows) -> None:
+        self._rec.send_columns(entity, indexes=[sim_time_column(rows.times)],
+                               columns=rows.columns())
+
+    def _send_scalars(self, entity: str, scalars: tuple[list[float], list[float]]) -> None:
+        times, values = scalars
+        self._rec.send_columns(entity, indexes=[sim_time_column(times)],
+                               columns=rr.Scalars.columns(scalars=np.array(values, float)))
+
+
+def _below(entity: str, under: str | None) -> bool:
+    """Whether ``entity`` is ``under`` or below it (every entity for None)."""
+    return under is None or entity == under or entity.startswith(under + "/")
