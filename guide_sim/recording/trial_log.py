@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from guide_sim.common.planar import norm
-from guide_sim.perception.pointing import Hit, ray_hit
+from guide_sim.perception.percept import Perceiver
+from guide_sim.perception.pointing import ray_hit
 from guide_sim.recording.video import DEFAULT_VIDEO, SimVideo, VideoParams, open_video
 from guide_sim.recording.writer import Recorder
 from guide_sim.scene import Scene
@@ -61,12 +62,14 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
     def on_utterance(t: float, text: str) -> None:
         recorder.log_utterance(t, text, plant.robot.speaker_position(plant.data))
 
-    def on_pointing(t: float, sample: PointingSample | None, perceived: Hit | None) -> None:
+    def on_pointing(t: float, sample: PointingSample | None,
+                    perceiver: Perceiver | None) -> None:
         if sample is None:  # the gesture ended: clear it, and break the error's line
             recorder.log_pointing(t)
             recorder.log_tick_scalars(t, {"pointing_error_deg": math.nan})
             return
         recorder.log_tick_scalars(t, {"pointing_error_deg": sample.error_deg})
+        perceived = None if perceiver is None else perceiver.reading(sample.ray, noise=False)
         recorder.log_pointing(t, sample.ray.origin, ray_hit(sample.ray, plant.scene).xyz,
                               sample.aim_xyz, None if perceived is None else perceived.xyz)
 

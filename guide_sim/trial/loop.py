@@ -23,7 +23,7 @@ import numpy as np
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import norm
 from guide_sim.common.provenance import file_sha256, package_version, source_hash
-from guide_sim.perception.pointing import Hit
+from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Scene
 from guide_sim.sim.kinematic_plant import KinematicPlant
 from guide_sim.sim.plant import Plant
@@ -77,9 +77,10 @@ class TrialHooks:
     on_tick: Callable[[Plant], None] | None = None
     on_decision: Callable[[Plant, Command, np.ndarray, float], None] | None = None
     on_utterance: Callable[[float, str], None] | None = None
-    on_pointing: Callable[[float, PointingSample | None, Hit | None], None] | None = None
-    """Every control period of a gesture step: (time, the executed ray and its error, where
-    the visitor reads it to land with its own bias); once with None when the gesture ends."""
+    on_pointing: Callable[[float, PointingSample | None, Perceiver | None], None] | None = None
+    """Every control period of a gesture step: (time, the executed ray and its error, the
+    visitor's perceiver, to read where the ray lands with its own bias, ``reading(ray,
+    noise=False)``, when the hook likes); once with None when the gesture ends."""
 
 
 class Speech:
@@ -273,9 +274,7 @@ class ClosedLoop:
         sample = self.pointing.tick(self.plant.posed_bodies())
         if sample is None or self.hooks.on_pointing is None:
             return
-        perceiver = getattr(self.person, "perceiver", None)
-        hit = None if perceiver is None else perceiver.reading(sample.ray, noise=False)
-        self.hooks.on_pointing(sample.time, sample, hit)
+        self.hooks.on_pointing(sample.time, sample, getattr(self.person, "perceiver", None))
         self._pointing_shown = True
 
     def _note_contacts(self) -> None:
