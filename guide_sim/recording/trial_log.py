@@ -5,6 +5,7 @@ a video (frames at the video's rate, captioned)."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -14,7 +15,7 @@ import numpy as np
 
 from guide_sim.common.planar import norm
 from guide_sim.perception.percept import Perceiver
-from guide_sim.perception.pointing import ray_hit
+from guide_sim.perception.pointing import Hit, Ray
 from guide_sim.recording.video import DEFAULT_VIDEO, SimVideo, VideoParams, open_video
 from guide_sim.recording.writer import Recorder
 from guide_sim.scene import Scene
@@ -25,6 +26,12 @@ from guide_sim.trial.pointing import PointingSample
 from guide_sim.trial.results import TrialResult
 from planner.guide import Command
 from planner.prediction import Guidance, HumanMotionPredictor
+
+
+def _reader(perceiver: Perceiver) -> Callable[[Ray], Hit]:
+    """Where ``perceiver``'s visitor reads a ray to land with its own bias alone (no fresh
+    noise: nothing is drawn, so the recording reads it when it sends its rows)."""
+    return functools.partial(perceiver.reading, noise=False)
 
 
 def recording_hooks(recorder: Recorder, plant: MujocoPlant,
@@ -69,9 +76,8 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
             recorder.log_tick_scalars(t, {"pointing_error_deg": math.nan})
             return
         recorder.log_tick_scalars(t, {"pointing_error_deg": sample.error_deg})
-        perceived = None if perceiver is None else perceiver.reading(sample.ray, noise=False)
-        recorder.log_pointing(t, sample.ray.origin, ray_hit(sample.ray, plant.scene).xyz,
-                              sample.aim_xyz, None if perceived is None else perceived.xyz)
+        recorder.log_pointing(t, sample.ray, sample.aim_xyz,
+                              None if perceiver is None else _reader(perceiver))
 
     return TrialHooks(on_tick=on_tick, on_decision=on_decision, on_utterance=on_utterance,
                       on_pointing=on_pointing)

@@ -53,14 +53,15 @@ import mujoco
 import numpy as np
 import rerun as rr
 
-from guide_sim.common import palette
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_bytes, check_output, temp_path
+from guide_sim.perception.pointing import Ray
 from guide_sim.recording import planner_drawing
 from guide_sim.recording.blueprint import default_blueprint
 from guide_sim.recording.bodies import BodyPoses
 from guide_sim.recording.columns import ColumnRows
 from guide_sim.recording.entities import SIM_TIME
+from guide_sim.recording.pointing_drawing import PointingRows, Reader
 from guide_sim.recording.static_scene import log_static_scene, scene_body_names
 from guide_sim.scene import Scene
 
@@ -117,6 +118,7 @@ class Recorder:
             log_static_scene(rec, scene)
             self._bodies = BodyPoses(rec, model, skip=scene_body_names(scene))
             self.rows = ColumnRows(rec)
+            self._pointing = PointingRows(scene)
             """Rows sent as columns: what a trial logs while it runs (see its module for
             how to add a quantity)."""
             self._metric_entities: dict[str, str] = {}
@@ -143,6 +145,7 @@ class Recorder:
 
     def _flush_states(self) -> None:
         self.rows.flush()
+        self._pointing.send(self._rec)
         self._bodies.flush()
 
     def _at(self, sim_time: float) -> None:
@@ -200,27 +203,18 @@ class Recorder:
         self._rec.log("log/validity", rr.TextLog(f"INVALID: {reason}",
                                                  level=rr.TextLogLevel.ERROR))
 
-    def log_pointing(self, sim_time: float, ray_from: np.ndarray | None = None,
-                     ray_to: np.ndarray | None = None, aim: np.ndarray | None = None,
-                     perceived: np.ndarray | None = None) -> None:
-        """A gesture's executed ray from ``ray_from`` to where it lands ``ray_to``, the point
-        it is meant for and where the visitor reads it to land [m] (3,) each, as buffered rows
-        (one per control period of a gesture); all None clears them (the gesture ended)."""
+    def log_pointing(self, sim_time: float, ray: Ray | None = None,
+                     aim: np.ndarray | None = None, reader: Reader | None = None) -> None:
+        """A gesture's executed ``ray``, drawn from the fingertip to where it lands in the
+        scene, the point ``aim`` (3,) [m] it is meant for and, given the visitor's ``reader``
+        (a ray -> where it reads it to land, drawing nothing), that point; one row per
+        control period of a gesture, buffered (guide_sim.recording.pointing_drawing). No ray:
+        the gesture ended, its rows are cleared."""
         self._check_open()
-        rows = self.rows
-        if ray_from is None or ray_to is None:
-            rows.clear("world/pointing", sim_time, recursive=True)
-            return
-        rows.add("world/pointing/ray", sim_time, rr.Arrows3D, origins=[ray_from],
-                 vectors=[np.asarray(ray_to, float) - np.asarray(ray_from, float)],
-                 radii=[0.01], colors=[palette.rgba8(palette.POINTING_RAY)])
-        if aim is not None:
-            rows.add("world/pointing/aim", sim_time, rr.Points3D, positions=[aim],
-                     radii=[0.06], colors=[palette.rgba8(palette.POINTING_AIM)])
-        if perceived is not None:
-            rows.add("world/pointing/perceived", sim_time, rr.Points3D, positions=[perceived],
-                     radii=[0.08], colors=[palette.rgba8(palette.PERCEIVED_TARGET)],
-                     labels=["perceived"])
+        if ray is None:
+            self._pointing.end(sim_time)
+        else:
+            self._pointing.add(sim_time, ray, aim, reader)
 
     def log_scalars(self, sim_time: float, values: Mapping[str, float]) -> None:
         """One sample per named metric at ``metrics/<name>`` (distance, plan_cost, ...),
