@@ -8,6 +8,8 @@ pose of every moving body at each tick (buffered, sent as columns).
 
 from __future__ import annotations
 
+import hashlib
+
 import mujoco
 import numba
 import numpy as np
@@ -16,6 +18,7 @@ import rerun as rr
 from guide_sim.common.rotations import xyzw_from_wxyz
 from guide_sim.recording.entities import body_entity, geom_entity, sim_time_column
 from guide_sim.recording.shapes import geom_shape
+from guide_sim.recording.static_chunks import StaticLog, cached_chunks
 
 STATE_FLUSH_TICKS = 3000
 """Body poses are buffered and sent as one column chunk per body every this many ticks
@@ -38,9 +41,43 @@ def _gather(xpos: np.ndarray, xquat: np.ndarray, ids: np.ndarray, pos: np.ndarra
             quat[row, j, k] = xquat[b, k]
 
 
+def geometry_key(model: mujoco.MjModel) -> bytes:
+    """A digest of what :func:`_draw_geoms` draws of ``model`` (names, geoms, materials,
+    meshes, which bodies move): equal for models drawn alike."""
+    h = hashlib.blake2b(digest_size=20)
+    for a in (model.names, model.name_bodyadr, model.name_geomadr, model.geom_type,
+              model.geom_size, model.geom_rgba, model.geom_matid, model.geom_group,
+              model.geom_pos, model.geom_quat, model.geom_bodyid, model.geom_dataid,
+              model.mat_rgba, model.mesh_vertadr, model.mesh_vertnum, model.mesh_faceadr,
+              model.mesh_facenum, model.mesh_vert, model.mesh_face, model.body_weldid,
+              model.body_mocapid):
+        arr = np.ascontiguousarray(a)
+        h.update(str((arr.dtype, arr.shape)).encode())
+        h.update(arr.tobytes())
+    return h.digest()
+
+
+def _draw_geoms(log: StaticLog, model: mujoco.MjModel, bodies: list[int],
+                names: dict[int, str], raw: dict[int, str]) -> None:
+    """Every drawn geom of ``bodies``, static, in its body's frame."""
+    drawn = set(bodies)
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        if b not in drawn:
+            continue
+        shape = geom_shape(model, g)
+        if shape is None:
+            continue
+        ent = geom_entity(names[b], raw[b], model.geom(g).name or f"geom{g}")
+        log.log(ent, rr.Transform3D(translation=model.geom_pos[g],
+                                    quaternion=xyzw_from_wxyz(model.geom_quat[g])),
+                shape, static=True)
+
+
 class BodyPoses:
-    """The bodies of ``model`` in ``rec``: draws every drawn geom once, in its body's frame,
-    and precomputes which bodies move (their pose is buffered per tick) and which are welded
+    """The bodies of ``model`` in ``rec``: draws every drawn geom once, in its body's frame
+    (static chunks built once per model geometry, guide_sim.recording.static_chunks), and
+    precomputes which bodies move (their pose is buffered per tick) and which are welded
     to the world (logged once). Bodies of the world itself and those named in ``skip`` are
     not drawn."""
 
@@ -51,18 +88,8 @@ class BodyPoses:
         raw = {b: model.body(b).name or f"body{b}" for b in range(model.nbody)}
         bodies = sorted({int(b) for b in model.geom_bodyid if b != 0 and raw[int(b)] not in skip})
         names = {b: body_entity(raw[b]) for b in bodies}
-        drawn = set(bodies)
-        for g in range(model.ngeom):
-            b = int(model.geom_bodyid[g])
-            if b not in drawn:
-                continue
-            shape = geom_shape(model, g)
-            if shape is None:
-                continue
-            ent = geom_entity(names[b], raw[b], model.geom(g).name or f"geom{g}")
-            rec.log(ent, rr.Transform3D(translation=model.geom_pos[g],
-                                        quaternion=xyzw_from_wxyz(model.geom_quat[g])),
-                    shape, static=True)
+        rec.send_chunks(cached_chunks(("geoms", geometry_key(model), skip),
+                                      lambda log: _draw_geoms(log, model, bodies, names, raw)))
         # A body welded to the world (no joint on its chain, not mocap) never moves.
         moving = [b for b in bodies
                   if model.body_weldid[b] != 0 or model.body_mocapid[b] >= 0]

@@ -9,9 +9,11 @@ from typing import Any
 
 import numpy as np
 import rerun as rr
+from rerun.chunk import Chunk
 
 from guide_sim.common import palette
 from guide_sim.recording.shapes import at_height, yaw_quat
+from guide_sim.recording.static_chunks import StaticLog, cached_chunks
 from guide_sim.scene import Scene
 from guide_sim.sim import names as mj_names
 from planner.geometry import triangulate_polygon
@@ -26,7 +28,13 @@ def scene_body_names(scene: Scene) -> frozenset[str]:
         scene.obstacles))), *(mj_names.board(b.name) for b in scene.boards)])
 
 
-def log_static_scene(rec: rr.RecordingStream, scene: Scene) -> None:
+def static_scene_chunks(scene: Scene) -> tuple[Chunk, ...]:
+    """The hall of ``scene`` as static chunks, built once per scene in a process
+    (guide_sim.recording.static_chunks)."""
+    return cached_chunks(("hall", scene), lambda log: log_static_scene(log, scene))
+
+
+def log_static_scene(rec: StaticLog, scene: Scene) -> None:
     """Log the hall of ``scene`` to ``rec``, static, in the world frame (z up)."""
     log = rec.log
     log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)  # the 3D view sits at "/"

@@ -62,7 +62,7 @@ from guide_sim.recording.bodies import BodyPoses
 from guide_sim.recording.columns import ColumnRows
 from guide_sim.recording.entities import SIM_TIME
 from guide_sim.recording.pointing_drawing import PointingRows, Reader
-from guide_sim.recording.static_scene import log_static_scene, scene_body_names
+from guide_sim.recording.static_scene import scene_body_names, static_scene_chunks
 from guide_sim.scene import Scene
 
 
@@ -115,7 +115,7 @@ class Recorder:
             # As rec.save(path, default_blueprint=...) does: the default layout, not forced.
             rec.send_blueprint(default_blueprint(scene), make_active=False, make_default=True)
             rec.send_recording_name(f"{scene.name}")
-            log_static_scene(rec, scene)
+            rec.send_chunks(static_scene_chunks(scene))
             self._bodies = BodyPoses(rec, model, skip=scene_body_names(scene))
             self.rows = ColumnRows(rec)
             self._pointing = PointingRows(scene)
