@@ -3,22 +3,23 @@ fingertip to where it lands), ``.../aim`` (the point it is meant for) and ``.../
 (where the visitor reads it to land), one row per control period of a gesture, all cleared
 when the gesture ends.
 
-While the trial runs a row is only its time, the ray and the aim, copied: where the ray
-lands (guide_sim.perception.pointing.ray_hit, ~40 us) and where the visitor reads it to land
-are worked out, and the rows converted, when they are sent (:meth:`PointingRows.send`): the
-same values at the same times, each gesture's rows sent before its clear, as sending them
-at the clear would have.
+While the trial runs a row is only its time, the ray, the aim and the visitor's reader:
+where the ray lands and where the visitor reads it to land are worked out, for all rows at
+once (:func:`ray_hits`), and the rows converted, when they are sent
+(:meth:`PointingRows.send`): the same values at the same times, each gesture's rows sent
+before its clear, as sending them at the clear would have.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 import rerun as rr
 
 from guide_sim.common import palette
-from guide_sim.perception.pointing import Hit, Ray, ray_hit
+from guide_sim.perception.pointing import Ray
 from guide_sim.recording.entities import SIM_TIME, sim_time_column
 from guide_sim.scene import Scene
 
@@ -27,8 +28,9 @@ RAY_RADIUS = 0.01
 AIM_RADIUS = 0.06
 PERCEIVED_RADIUS = 0.08
 
-Reader = Callable[[Ray], Hit]
-"""Where an observer reads a ray to land (drawing nothing: the same answer whenever asked)."""
+Reader = Callable[[Ray], Ray]
+"""The ray as an observer reads it (drawing nothing: the same answer whenever asked); where
+it lands in the recording's scene is where the observer reads the ray to land."""
 
 _Row = tuple[float, np.ndarray, np.ndarray, "np.ndarray | None", "Reader | None"]
 
@@ -72,7 +74,7 @@ class PointingRows:
         n = len(rows)
         times = [r[0] for r in rows]
         origins = np.array([r[1] for r in rows])
-        lands = np.array([ray_hit(Ray(r[1], r[2]), self._scene).xyz for r in rows])
+        lands = ray_hits(origins, np.array([r[2] for r in rows]), self._scene)
         rec.send_columns(f"{POINTING}/ray", indexes=[sim_time_column(times)],
                          columns=rr.Arrows3D.columns(
                              origins=origins, vectors=lands - origins,
@@ -86,12 +88,67 @@ class PointingRows:
                                  positions=np.array([r[3] for r in aimed]),
                                  radii=np.full(m, AIM_RADIUS),
                                  colors=np.tile(palette.rgba8(palette.POINTING_AIM), (m, 1))))
-        read = [(r[0], r[4](Ray(r[1], r[2])).xyz) for r in rows if r[4] is not None]
+        read = [(r[0], r[4](Ray(r[1], r[2]))) for r in rows if r[4] is not None]
         if read:
             k = len(read)
+            seen = ray_hits(np.array([np.asarray(ray.origin, float) for _, ray in read]),
+                            np.array([np.asarray(ray.direction, float) for _, ray in read]),
+                            self._scene)
             rec.send_columns(
                 f"{POINTING}/perceived", indexes=[sim_time_column([t for t, _ in read])],
                 columns=rr.Points3D.columns(
-                    positions=np.array([p for _, p in read]), radii=np.full(k, PERCEIVED_RADIUS),
+                    positions=seen, radii=np.full(k, PERCEIVED_RADIUS),
                     colors=np.tile(palette.rgba8(palette.PERCEIVED_TARGET), (k, 1)),
                     labels=["perceived"] * k))
+
+
+def ray_hits(origins: np.ndarray, directions: np.ndarray, scene: Scene) -> np.ndarray:
+    """Where each ray lands, (n, 3) [m]: guide_sim.perception.pointing.ray_hit's point, for
+    n rays at once (origins, unit directions (n, 3)).
+
+    The same operations in the same order, row by row; its 3-vector dot products (numpy's
+    BLAS ``ddot``) are written as products summed left to right, which is what ``ddot``
+    computes on this project's machines (a BLAS that fuses them would differ in the last bit
+    of a float64, not in the float32 a recording holds; tests/test_recording.py compares).
+    """
+    o, d = np.asarray(origins, float), np.asarray(directions, float)
+    n = len(o)
+    with np.errstate(all="ignore"):
+        t_floor = np.where(d[:, 2] < -1e-12, -o[:, 2] / d[:, 2], math.inf)
+        t_wall = np.full(n, math.inf)
+        for axis, extent in enumerate(scene.hall_size):
+            da, oa = d[:, axis], o[:, axis]
+            t_wall = np.where(da > 1e-12, np.minimum(t_wall, (extent - oa) / da), t_wall)
+            t_wall = np.where(da < -1e-12, np.minimum(t_wall, -oa / da), t_wall)
+        t_wall = np.maximum(t_wall, 0.0)
+        t_board = _board_distances(o, d, scene)
+        board = np.isfinite(t_board) & (t_board <= np.minimum(t_floor, t_wall))
+        floor = ~board & (t_floor <= t_wall)
+        t = np.where(board, t_board, np.where(floor, t_floor, t_wall))
+        xyz = o + t[:, None] * d
+    xyz[floor, 2] = 0.0
+    up = ~board & ~floor & np.isinf(t_wall)  # straight up inside the hall: where it stands
+    xyz[up] = np.column_stack([o[up, :2], np.zeros(int(up.sum()))])
+    return xyz
+
+
+def _board_distances(o: np.ndarray, d: np.ndarray, scene: Scene) -> np.ndarray:
+    """Distance along each ray to the nearest board panel it crosses (inf: none), as
+    guide_sim.perception.pointing's ``_board_hit`` for each row."""
+    hall = scene.hall
+    best = np.full(len(o), math.inf)
+    for b in scene.boards:
+        yaw = b.facing_yaw
+        nx, ny, nz = math.cos(yaw), math.sin(yaw), 0.0
+        denom = d[:, 0] * nx + d[:, 1] * ny + d[:, 2] * nz
+        centre = np.asarray(b.panel_center(hall), float)
+        c = centre - o
+        t = (c[:, 0] * nx + c[:, 1] * ny + c[:, 2] * nz) / denom
+        p = o + t[:, None] * d
+        q = p - centre
+        ax, ay, az = -math.sin(yaw), math.cos(yaw), 0.0
+        crossed = ((np.abs(denom) >= 1e-9) & (t > 0.0)
+                   & (np.abs(q[:, 0] * ax + q[:, 1] * ay + q[:, 2] * az) <= hall.board_width / 2)
+                   & (np.abs(p[:, 2] - centre[2]) <= hall.board_height / 2) & (t < best))
+        best = np.where(crossed, t, best)
+    return best

@@ -15,7 +15,7 @@ import numpy as np
 
 from guide_sim.common.planar import norm
 from guide_sim.perception.percept import Perceiver
-from guide_sim.perception.pointing import Hit, Ray
+from guide_sim.perception.pointing import Ray
 from guide_sim.recording.video import DEFAULT_VIDEO, SimVideo, VideoParams, open_video
 from guide_sim.recording.writer import Recorder
 from guide_sim.scene import Scene
@@ -28,10 +28,11 @@ from planner.guide import Command
 from planner.prediction import Guidance, HumanMotionPredictor
 
 
-def _reader(perceiver: Perceiver) -> Callable[[Ray], Hit]:
-    """Where ``perceiver``'s visitor reads a ray to land with its own bias alone (no fresh
-    noise: nothing is drawn, so the recording reads it when it sends its rows)."""
-    return functools.partial(perceiver.reading, noise=False)
+def _reader(perceiver: Perceiver) -> Callable[[Ray], Ray]:
+    """The ray as ``perceiver``'s visitor reads it, with its own bias alone (no fresh noise:
+    nothing is drawn, so the recording reads it when it sends its rows); where that ray
+    lands in the trial's scene is ``perceiver.reading(ray, noise=False)``."""
+    return functools.partial(perceiver.observer.read, noise=False)
 
 
 def recording_hooks(recorder: Recorder, plant: MujocoPlant,
