@@ -108,16 +108,20 @@ class BodyPoses:
         self._pos = np.zeros((STATE_FLUSH_TICKS, nb, 3))
         self._quat_wxyz = np.zeros((STATE_FLUSH_TICKS, nb, 4))
         self._n_buffered = 0
+        self._data: mujoco.MjData | None = None
+        self._xpos = self._xquat = np.zeros((0, 0))
 
     def add(self, sim_time: float, data: mujoco.MjData) -> bool:
         """Buffer the pose of every moving body at ``sim_time`` [s] (one compiled gather into
         preallocated arrays); True once the buffer is full (then :meth:`flush`)."""
-        xpos = data.xpos
-        if xpos.shape[0] != self.nbody:
-            raise ValueError(f"data has {xpos.shape[0]} bodies, the model {self.nbody}")
+        if data is not self._data:  # MjData's arrays are views of its buffer: taken once
+            xpos = data.xpos
+            if xpos.shape[0] != self.nbody:
+                raise ValueError(f"data has {xpos.shape[0]} bodies, the model {self.nbody}")
+            self._data, self._xpos, self._xquat = data, xpos, data.xquat
         i = self._n_buffered
         self._times[i] = sim_time
-        _gather(xpos, data.xquat, self._moving_ids, self._pos, self._quat_wxyz, i)
+        _gather(self._xpos, self._xquat, self._moving_ids, self._pos, self._quat_wxyz, i)
         self._n_buffered = i + 1
         return self._n_buffered == STATE_FLUSH_TICKS
 

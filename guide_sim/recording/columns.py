@@ -95,6 +95,12 @@ class ColumnRows:
         rows[0].append(sim_time)
         rows[1].append(value)
 
+    def scalar_rows(self, entity: str, times: Any, values: Any) -> None:
+        """Many :meth:`scalar` rows at once: ``values`` (n,) at ``times`` (n,) [s]."""
+        for t, v in zip(np.asarray(times, float).tolist(), np.asarray(values, float).tolist(),
+                        strict=True):
+            self.scalar(entity, t, v)
+
     def add(self, entity: str, sim_time: float, archetype: type, **fields: Any) -> None:
         """One row of ``entity`` at ``sim_time`` [s]: ``archetype``'s ``fields``, each the
         batch of instances (as the archetype's constructor takes them). A second call at the

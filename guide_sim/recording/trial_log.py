@@ -11,6 +11,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from guide_sim.common.planar import norm
@@ -25,7 +26,8 @@ from guide_sim.trial.loop import TrialHooks, make_plant, run_trial
 from guide_sim.trial.pointing import PointingSample
 from guide_sim.trial.results import TrialResult
 from planner.guide import Command
-from planner.prediction import Guidance, HumanMotionPredictor
+from planner.layout import Layout
+from planner.prediction import Guidance, HumanMotionPredictor, PredictionParams
 
 
 def _reader(perceiver: Perceiver) -> Callable[[Ray], Ray]:
@@ -35,29 +37,53 @@ def _reader(perceiver: Perceiver) -> Callable[[Ray], Ray]:
     return functools.partial(perceiver.observer.read, noise=False)
 
 
+_PREDICTORS: dict[int, tuple[Layout, PredictionParams, HumanMotionPredictor]] = {}
+
+
+def _predictor(layout: Layout, params: PredictionParams) -> HumanMotionPredictor:
+    """The prediction model of ``layout`` (a few ms to build; it holds no state between
+    calls), one per layout object and parameters in a process."""
+    hit = _PREDICTORS.get(id(layout))
+    if hit is None or hit[0] is not layout or hit[1] != params:
+        if len(_PREDICTORS) >= 8:
+            _PREDICTORS.clear()
+        hit = _PREDICTORS[id(layout)] = (layout, params, HumanMotionPredictor(layout, params))
+    return hit[2]
+
+
+@numba.njit(numba.float64[::1](numba.float64[:, ::1], numba.float64[:, ::1]), cache=True)
+def _distances(visitor_xy: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
+    """norm(visitor - robot) of each row, (n, 2) each [m] (the per-tick distance)."""
+    out = np.empty(visitor_xy.shape[0])
+    for i in range(out.size):
+        out[i] = norm(visitor_xy[i, 0] - robot_xy[i, 0], visitor_xy[i, 1] - robot_xy[i, 1])
+    return out
+
+
 def recording_hooks(recorder: Recorder, plant: MujocoPlant,
-                    config: TrialConfig = DEFAULT_CONFIG) -> TrialHooks:
-    """Hooks that log a running trial into ``recorder``."""
-    predictor = HumanMotionPredictor(plant.scene.layout, config.prediction)
+                    config: TrialConfig = DEFAULT_CONFIG
+                    ) -> tuple[TrialHooks, Callable[[TrialResult], None]]:
+    """Hooks that log a running trial into ``recorder``, and what logs the rest from its
+    result once it ran: the visitor-robot distance of every tick, from the trajectory (the
+    same positions at the same times the hooks saw; not read every tick)."""
+    predictor = _predictor(plant.scene.layout, config.prediction)
     dest = plant.scene.layout.destination
+    theta_m = config.prediction.theta_m
     trail: list[np.ndarray] = []
+    ticks: list[float] = []
 
     def on_tick(p: MujocoPlant) -> None:
         t = p.sim_time
+        ticks.append(t)
         recorder.log_state(t, p.data)
-        (rx, ry, _), (hx, hy) = p.robot_pose(), p.visitor.position_xy(p.data)
-        recorder.log_tick_scalars(t, {"distance": norm(hx - rx, hy - ry)})
 
-    def on_decision(p: MujocoPlant, cmd: Command, history: np.ndarray, latency_ms: float
-                    ) -> None:
-        t = p.sim_time
-        trail.append(history[-1])
-        recorder.log_trail(t, np.array(trail))
-        guidance = Guidance(cmd.behavior, (float(p.robot_xy()[0]), float(p.robot_xy()[1])))
+    def draw_decision(t: float, cmd: Command, history: np.ndarray, latency_ms: float,
+                      n_trail: int, visitor_xy: np.ndarray, robot_xy: np.ndarray) -> None:
+        recorder.log_trail(t, np.array(trail[:n_trail]))
+        guidance = Guidance(cmd.behavior, (float(robot_xy[0]), float(robot_xy[1])))
         p_dest = float(predictor.goal_probabilities(history, guidance)[dest])
         scalars = {"p_destination": p_dest, "plan_latency_ms": latency_ms}
-        recorder.log_fan(t, visitor_xy=p.visitor_xy(), robot_xy=p.robot_xy(),
-                         theta_m=config.prediction.theta_m,
+        recorder.log_fan(t, visitor_xy=visitor_xy, robot_xy=robot_xy, theta_m=theta_m,
                          behavior=cmd.behavior.name if cmd.behavior is not None else None)
         plan = cmd.plan
         if plan is not None and len(plan.behaviors):
@@ -66,6 +92,22 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
             recorder.log_target_path(t, plan.target_path)
             scalars["plan_cost"] = float(plan.expected_cost)
         recorder.log_scalars(t, scalars)
+
+    def on_decision(p: MujocoPlant, cmd: Command, history: np.ndarray, latency_ms: float
+                    ) -> None:
+        # Drawn when the rows are next sent (Recorder.later): what the decision saw, kept.
+        trail.append(history[-1])
+        recorder.later(functools.partial(draw_decision, p.sim_time, cmd, history, latency_ms,
+                                         len(trail), p.visitor_xy(), p.robot_xy()))
+
+    def finish(result: TrialResult) -> None:
+        traj = result.trajectory
+        if not np.array_equal(np.asarray(ticks), traj.t):
+            raise RuntimeError(f"{recorder.path}: the trajectory's {len(traj.t)} samples are "
+                               f"not the {len(ticks)} ticks recorded")
+        recorder.log_scalar_rows("distance", traj.t, _distances(
+            np.ascontiguousarray(traj.visitor_xy, float),
+            np.ascontiguousarray(traj.robot_xy, float)))
 
     def on_utterance(t: float, text: str) -> None:
         recorder.log_utterance(t, text, plant.robot.speaker_position(plant.data))
@@ -81,7 +123,7 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
                               None if perceiver is None else _reader(perceiver))
 
     return TrialHooks(on_tick=on_tick, on_decision=on_decision, on_utterance=on_utterance,
-                      on_pointing=on_pointing)
+                      on_pointing=on_pointing), finish
 
 
 def video_hooks(video: SimVideo) -> TrialHooks:
@@ -106,8 +148,8 @@ def combine_hooks(*hooks: TrialHooks) -> TrialHooks:
 
     def chain(name: str) -> Callable[..., None] | None:
         calls = [getattr(h, name) for h in hooks if getattr(h, name) is not None]
-        if not calls:
-            return None
+        if len(calls) <= 1:
+            return calls[0] if calls else None
 
         def call(*args: Any) -> None:
             for c in calls:
@@ -135,11 +177,16 @@ def observed_trial(scene: Scene, planner: str, seed: int, *, record: str | Path 
             film = stack.enter_context(open_video(plant.model, video, stills, video_params))
             film.caption.title = f"{scene.name} | {planner} | seed {seed}"
             hooks.append(video_hooks(film))
+        finish = None
         if record is not None:
             recorder = stack.enter_context(Recorder(record, plant.model, plant.scene))
-            hooks.append(recording_hooks(recorder, plant, config))
-        return run_trial(scene, planner, seed, visitor=visitor, config=config, plant=plant,
-                         hooks=combine_hooks(*hooks))
+            recording, finish = recording_hooks(recorder, plant, config)
+            hooks.append(recording)
+        result = run_trial(scene, planner, seed, visitor=visitor, config=config, plant=plant,
+                           hooks=combine_hooks(*hooks))
+        if finish is not None:
+            finish(result)
+        return result
 
 
 def record_trial(scene: Scene, planner: str, seed: int, path: str | Path, *,

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import os
 import weakref
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -122,6 +122,7 @@ class Recorder:
             """Rows sent as columns: what a trial logs while it runs (see its module for
             how to add a quantity)."""
             self._metric_entities: dict[str, str] = {}
+            self._later: list[Callable[[], None]] = []
         except BaseException:
             self._finalizer()
             raise
@@ -144,9 +145,15 @@ class Recorder:
             self._flush_states()
 
     def _flush_states(self) -> None:
+        self._draw_later()
         self.rows.flush()
         self._pointing.send(self._rec)
         self._bodies.flush()
+
+    def _draw_later(self) -> None:
+        later, self._later = self._later, []
+        for draw in later:
+            draw()
 
     def _at(self, sim_time: float) -> None:
         self._check_open()
@@ -220,12 +227,27 @@ class Recorder:
         """One sample per named metric at ``metrics/<name>`` (distance, plan_cost, ...),
         buffered and sent as columns (guide_sim.recording.columns)."""
         self._check_open()
-        entities = self._metric_entities
         for name, value in values.items():
-            entity = entities.get(name)
-            if entity is None:
-                entity = entities[name] = f"metrics/{rr.escape_entity_path_part(name)}"
-            self.rows.scalar(entity, sim_time, float(value))
+            self.rows.scalar(self._metric_entity(name), sim_time, float(value))
+
+    def _metric_entity(self, name: str) -> str:
+        entity = self._metric_entities.get(name)
+        if entity is None:
+            entity = self._metric_entities[name] = f"metrics/{rr.escape_entity_path_part(name)}"
+        return entity
+
+    def log_scalar_rows(self, name: str, times: np.ndarray, values: np.ndarray) -> None:
+        """Many samples of one metric ``metrics/<name>`` at once: ``values`` (n,) at
+        ``times`` (n,) [s] (what :meth:`log_scalars` of each would log)."""
+        self._check_open()
+        self.rows.scalar_rows(self._metric_entity(name), times, values)
+
+    def later(self, draw: Callable[[], None]) -> None:
+        """Run ``draw`` (calls of this recorder) when the buffered rows are next sent, in the
+        order given: what a trial logs per decision is worked out there, not in the loop
+        (``draw`` must hold what it draws: copies of anything that changes meanwhile)."""
+        self._check_open()
+        self._later.append(draw)
 
     def log_tick_scalars(self, sim_time: float, values: Mapping[str, float]) -> None:
         """:meth:`log_scalars` for metrics sampled every tick (the same buffered rows: one
@@ -241,6 +263,11 @@ class Recorder:
         """
         if self._closed:
             return
+        try:
+            self._draw_later()  # while still open: they log
+        except BaseException:
+            self._discard()
+            raise
         self._closed = True
         try:
             self._flush_states()
