@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from guide_sim.recording.entities import SIM_TIME, sim_time_column
+from guide_sim.recording.entities import sim_time_column
 
 
 class _Rows:
@@ -137,9 +137,10 @@ class ColumnRows:
                 self._send_rows(entity, what)
             elif kind == "scalars":
                 self._send_scalars(entity, what)
-            else:
-                self._rec.set_time(SIM_TIME, duration=what[0])
-                self._rec.log(entity, rr.Clear(recursive=what[1]))
+            else:  # as rr.log(Clear) at its time, sent as the rows are (an rr.log between
+                # two sends makes the second wait for the stream's batcher: ~0.4 ms)
+                self._rec.send_columns(entity, indexes=[sim_time_column([what[0]])],
+                                       columns=rr.Clear.columns(is_recursive=[what[1]]))
         for entity, rows in self._take(None):
             self._send_rows(entity, rows)
         for entity, scalars in self._take_scalars(None):

@@ -92,8 +92,9 @@ def log_plan(rows: ColumnRows, sim_time: float, robot_xy: np.ndarray, visitor_xy
     for ent, xy, radius in (("planner/plan/robot", robot_xy, 0.12),
                             ("planner/plan/visitor", visitor_xy, 0.08)):
         p = at_height(xy, PLAN_Z)
-        # Segment i runs from step i-1 to step i and takes step i's behavior and depth.
-        segments = [p[i - 1:i + 1] for i in range(1, k)]
+        # Segment i runs from step i-1 to step i and takes step i's behavior and depth; as one
+        # (k - 1, 2, 3) array, which rerun converts at once (a list, strip by strip).
+        segments = np.stack([p[:-1], p[1:]], axis=1)
         rows.add(ent, sim_time, rr.Points3D, positions=p, colors=colors, radii=[radius])
         rows.add(ent, sim_time, rr.LineStrips3D, strips=segments, colors=colors[1:],
                  radii=[0.025])

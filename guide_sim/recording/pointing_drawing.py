@@ -20,7 +20,7 @@ import rerun as rr
 
 from guide_sim.common import palette
 from guide_sim.perception.pointing import Ray
-from guide_sim.recording.entities import SIM_TIME, sim_time_column
+from guide_sim.recording.entities import sim_time_column
 from guide_sim.scene import Scene
 
 POINTING = "world/pointing"
@@ -66,9 +66,9 @@ class PointingRows:
         for rows, end in gestures:
             if rows:
                 self._send_rows(rec, rows)
-            if end is not None:
-                rec.set_time(SIM_TIME, duration=end)
-                rec.log(POINTING, rr.Clear(recursive=True))
+            if end is not None:  # as rr.log(Clear) at ``end``, sent the same way as the rows
+                rec.send_columns(POINTING, indexes=[sim_time_column([end])],
+                                 columns=rr.Clear.columns(is_recursive=[True]))
 
     def _send_rows(self, rec: rr.RecordingStream, rows: list[_Row]) -> None:
         n = len(rows)
