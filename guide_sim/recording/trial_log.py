@@ -1,6 +1,8 @@
 """What a physics trial logs: to rerun (body poses every tick, each decision's plan and
-modality-impact fan, speech; buffered and sent as columns, guide_sim.recording.columns) and to
-a video (frames at the video's rate, captioned)."""
+modality-impact fan, speech; buffered and sent as columns, guide_sim.recording.columns; what a
+decision draws is worked out when the rows are sent, the per-tick distance from the finished
+trial's trajectory, so that the loop itself does little more than copy) and to a video
+(frames at the video's rate, captioned)."""
 
 from __future__ import annotations
 

@@ -31,8 +31,10 @@ Layout of a recording (a tree of entity paths, one ``sim_time`` timeline in seco
   reads it to land; cleared when the gesture ends (``metrics/pointing_error_deg`` beside).
 
 Everything logged while the trial runs is buffered and sent as columns
-(guide_sim.recording.columns, whose docstring says how to add a quantity); only the static
-scene is logged row by row, once.
+(guide_sim.recording.columns, whose docstring says how to add a quantity; the pointing rows,
+guide_sim.recording.pointing_drawing); what is worked out per decision can wait for the send
+too (:meth:`Recorder.later`). The static scene and the bodies' geoms are static chunks built
+once per scene and model in a process and sent whole (guide_sim.recording.static_chunks).
 
 The default blueprint (guide_sim.recording.blueprint) shows the hall in 3D, the same entities
 seen straight from above, the metrics over time and the speech log.
