@@ -32,70 +32,74 @@ Reader = Callable[[Ray], Ray]
 """The ray as an observer reads it (drawing nothing: the same answer whenever asked); where
 it lands in the recording's scene is where the observer reads the ray to land."""
 
-_Row = tuple[float, np.ndarray, np.ndarray, "np.ndarray | None", "Reader | None"]
+_Row = tuple[float, ...]
+"""(time, origin x y z, direction x y z, aim x y z or nan): one control period, as floats."""
+_NO_AIM = (math.nan,) * 3
 
 
 class PointingRows:
-    """The pointing rows of one recording, buffered as gestures (each a list of rows and
-    the time it ended, None while under way)."""
+    """The pointing rows of one recording, buffered as gestures (each its rows, their
+    readers and the time it ended, None while under way)."""
 
     def __init__(self, scene: Scene) -> None:
         self._scene = scene
-        self._gestures: list[tuple[list[_Row], float | None]] = []
+        self._gestures: list[tuple[list[_Row], list[Reader | None], float | None]] = []
         self._rows: list[_Row] = []
+        self._readers: list[Reader | None] = []
 
     def add(self, sim_time: float, ray: Ray, aim: np.ndarray | None,
             reader: Reader | None) -> None:
         """One control period of a gesture: its ``ray``, the point ``aim`` (3,) [m] it is
         meant for, and who reads it (``reader``); each may be None but the ray."""
-        self._rows.append((float(sim_time), np.array(ray.origin, float),
-                           np.array(ray.direction, float),
-                           None if aim is None else np.array(aim, float), reader))
+        self._rows.append((float(sim_time), *np.asarray(ray.origin, float).tolist(),
+                           *np.asarray(ray.direction, float).tolist(),
+                           *(_NO_AIM if aim is None else np.asarray(aim, float).tolist())))
+        self._readers.append(reader)
 
     def end(self, sim_time: float) -> None:
         """The gesture ended at ``sim_time`` [s]: its rows are cleared from then on."""
-        self._gestures.append((self._rows, float(sim_time)))
-        self._rows = []
+        self._gestures.append((self._rows, self._readers, float(sim_time)))
+        self._rows, self._readers = [], []
 
     def send(self, rec: rr.RecordingStream) -> None:
         """Send the buffered rows, gesture by gesture, each followed by its clear."""
         gestures, self._gestures = self._gestures, []
         if self._rows:
-            gestures.append((self._rows, None))
-            self._rows = []
-        for rows, end in gestures:
+            gestures.append((self._rows, self._readers, None))
+            self._rows, self._readers = [], []
+        for rows, readers, end in gestures:
             if rows:
-                self._send_rows(rec, rows)
+                self._send_rows(rec, np.array(rows, float), readers)
             if end is not None:  # as rr.log(Clear) at ``end``, sent the same way as the rows
                 rec.send_columns(POINTING, indexes=[sim_time_column([end])],
                                  columns=rr.Clear.columns(is_recursive=[True]))
 
-    def _send_rows(self, rec: rr.RecordingStream, rows: list[_Row]) -> None:
+    def _send_rows(self, rec: rr.RecordingStream, rows: np.ndarray,
+                   readers: list[Reader | None]) -> None:
         n = len(rows)
-        times = [r[0] for r in rows]
-        origins = np.array([r[1] for r in rows])
-        lands = ray_hits(origins, np.array([r[2] for r in rows]), self._scene)
+        times, origins, directions, aims = rows[:, 0], rows[:, 1:4], rows[:, 4:7], rows[:, 7:10]
+        lands = ray_hits(origins, directions, self._scene)
         rec.send_columns(f"{POINTING}/ray", indexes=[sim_time_column(times)],
                          columns=rr.Arrows3D.columns(
                              origins=origins, vectors=lands - origins,
                              radii=np.full(n, RAY_RADIUS),
                              colors=np.tile(palette.rgba8(palette.POINTING_RAY), (n, 1))))
-        aimed = [r for r in rows if r[3] is not None]
-        if aimed:
-            m = len(aimed)
-            rec.send_columns(f"{POINTING}/aim", indexes=[sim_time_column([r[0] for r in aimed])],
+        aimed = ~np.isnan(aims[:, 0])
+        if aimed.any():
+            m = int(aimed.sum())
+            rec.send_columns(f"{POINTING}/aim", indexes=[sim_time_column(times[aimed])],
                              columns=rr.Points3D.columns(
-                                 positions=np.array([r[3] for r in aimed]),
-                                 radii=np.full(m, AIM_RADIUS),
+                                 positions=aims[aimed], radii=np.full(m, AIM_RADIUS),
                                  colors=np.tile(palette.rgba8(palette.POINTING_AIM), (m, 1))))
-        read = [(r[0], r[4](Ray(r[1], r[2]))) for r in rows if r[4] is not None]
+        read = [i for i, r in enumerate(readers) if r is not None]
         if read:
             k = len(read)
-            seen = ray_hits(np.array([np.asarray(ray.origin, float) for _, ray in read]),
-                            np.array([np.asarray(ray.direction, float) for _, ray in read]),
+            rays = [readers[i](Ray(origins[i], directions[i])) for i in read]  # type: ignore[misc]
+            seen = ray_hits(np.array([np.asarray(r.origin, float) for r in rays]),
+                            np.array([np.asarray(r.direction, float) for r in rays]),
                             self._scene)
             rec.send_columns(
-                f"{POINTING}/perceived", indexes=[sim_time_column([t for t, _ in read])],
+                f"{POINTING}/perceived", indexes=[sim_time_column(times[read])],
                 columns=rr.Points3D.columns(
                     positions=seen, radii=np.full(k, PERCEIVED_RADIUS),
                     colors=np.tile(palette.rgba8(palette.PERCEIVED_TARGET), (k, 1)),
