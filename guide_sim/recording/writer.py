@@ -31,8 +31,10 @@ Layout of a recording (a tree of entity paths, one ``sim_time`` timeline in seco
   reads it to land; cleared when the gesture ends (``metrics/pointing_error_deg`` beside).
 
 Everything logged while the trial runs is buffered and sent as columns
-(guide_sim.recording.columns, whose docstring says how to add a quantity); only the static
-scene is logged row by row, once.
+(guide_sim.recording.columns, whose docstring says how to add a quantity; the pointing rows,
+guide_sim.recording.pointing_drawing); what is worked out per decision can wait for the send
+too (:meth:`Recorder.later`). The static scene and the bodies' geoms are static chunks built
+once per scene and model in a process and sent whole (guide_sim.recording.static_chunks).
 
 The default blueprint (guide_sim.recording.blueprint) shows the hall in 3D, the same entities
 seen straight from above, the metrics over time and the speech log.
@@ -44,7 +46,7 @@ from __future__ import annotations
 
 import os
 import weakref
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -53,15 +55,16 @@ import mujoco
 import numpy as np
 import rerun as rr
 
-from guide_sim.common import palette
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_bytes, check_output, temp_path
+from guide_sim.perception.pointing import Ray
 from guide_sim.recording import planner_drawing
 from guide_sim.recording.blueprint import default_blueprint
 from guide_sim.recording.bodies import BodyPoses
 from guide_sim.recording.columns import ColumnRows
 from guide_sim.recording.entities import SIM_TIME
-from guide_sim.recording.static_scene import log_static_scene, scene_body_names
+from guide_sim.recording.pointing_drawing import PointingRows, Reader
+from guide_sim.recording.static_scene import scene_body_names, static_scene_chunks
 from guide_sim.scene import Scene
 
 
@@ -114,12 +117,14 @@ class Recorder:
             # As rec.save(path, default_blueprint=...) does: the default layout, not forced.
             rec.send_blueprint(default_blueprint(scene), make_active=False, make_default=True)
             rec.send_recording_name(f"{scene.name}")
-            log_static_scene(rec, scene)
+            rec.send_chunks(static_scene_chunks(scene))
             self._bodies = BodyPoses(rec, model, skip=scene_body_names(scene))
             self.rows = ColumnRows(rec)
+            self._pointing = PointingRows(scene)
             """Rows sent as columns: what a trial logs while it runs (see its module for
             how to add a quantity)."""
             self._metric_entities: dict[str, str] = {}
+            self._later: list[Callable[[], None]] = []
         except BaseException:
             self._finalizer()
             raise
@@ -142,8 +147,15 @@ class Recorder:
             self._flush_states()
 
     def _flush_states(self) -> None:
+        self._draw_later()
         self.rows.flush()
+        self._pointing.send(self._rec)
         self._bodies.flush()
+
+    def _draw_later(self) -> None:
+        later, self._later = self._later, []
+        for draw in later:
+            draw()
 
     def _at(self, sim_time: float) -> None:
         self._check_open()
@@ -200,38 +212,44 @@ class Recorder:
         self._rec.log("log/validity", rr.TextLog(f"INVALID: {reason}",
                                                  level=rr.TextLogLevel.ERROR))
 
-    def log_pointing(self, sim_time: float, ray_from: np.ndarray | None = None,
-                     ray_to: np.ndarray | None = None, aim: np.ndarray | None = None,
-                     perceived: np.ndarray | None = None) -> None:
-        """A gesture's executed ray from ``ray_from`` to where it lands ``ray_to``, the point
-        it is meant for and where the visitor reads it to land [m] (3,) each, as buffered rows
-        (one per control period of a gesture); all None clears them (the gesture ended)."""
+    def log_pointing(self, sim_time: float, ray: Ray | None = None,
+                     aim: np.ndarray | None = None, reader: Reader | None = None) -> None:
+        """A gesture's executed ``ray``, drawn from the fingertip to where it lands in the
+        scene, the point ``aim`` (3,) [m] it is meant for and, given the visitor's ``reader``
+        (a ray -> where it reads it to land, drawing nothing), that point; one row per
+        control period of a gesture, buffered (guide_sim.recording.pointing_drawing). No ray:
+        the gesture ended, its rows are cleared."""
         self._check_open()
-        rows = self.rows
-        if ray_from is None or ray_to is None:
-            rows.clear("world/pointing", sim_time, recursive=True)
-            return
-        rows.add("world/pointing/ray", sim_time, rr.Arrows3D, origins=[ray_from],
-                 vectors=[np.asarray(ray_to, float) - np.asarray(ray_from, float)],
-                 radii=[0.01], colors=[palette.rgba8(palette.POINTING_RAY)])
-        if aim is not None:
-            rows.add("world/pointing/aim", sim_time, rr.Points3D, positions=[aim],
-                     radii=[0.06], colors=[palette.rgba8(palette.POINTING_AIM)])
-        if perceived is not None:
-            rows.add("world/pointing/perceived", sim_time, rr.Points3D, positions=[perceived],
-                     radii=[0.08], colors=[palette.rgba8(palette.PERCEIVED_TARGET)],
-                     labels=["perceived"])
+        if ray is None:
+            self._pointing.end(sim_time)
+        else:
+            self._pointing.add(sim_time, ray, aim, reader)
 
     def log_scalars(self, sim_time: float, values: Mapping[str, float]) -> None:
         """One sample per named metric at ``metrics/<name>`` (distance, plan_cost, ...),
         buffered and sent as columns (guide_sim.recording.columns)."""
         self._check_open()
-        entities = self._metric_entities
         for name, value in values.items():
-            entity = entities.get(name)
-            if entity is None:
-                entity = entities[name] = f"metrics/{rr.escape_entity_path_part(name)}"
-            self.rows.scalar(entity, sim_time, float(value))
+            self.rows.scalar(self._metric_entity(name), sim_time, float(value))
+
+    def _metric_entity(self, name: str) -> str:
+        entity = self._metric_entities.get(name)
+        if entity is None:
+            entity = self._metric_entities[name] = f"metrics/{rr.escape_entity_path_part(name)}"
+        return entity
+
+    def log_scalar_rows(self, name: str, times: np.ndarray, values: np.ndarray) -> None:
+        """Many samples of one metric ``metrics/<name>`` at once: ``values`` (n,) at
+        ``times`` (n,) [s] (what :meth:`log_scalars` of each would log)."""
+        self._check_open()
+        self.rows.scalar_rows(self._metric_entity(name), times, values)
+
+    def later(self, draw: Callable[[], None]) -> None:
+        """Run ``draw`` (calls of this recorder) when the buffered rows are next sent, in the
+        order given: what a trial logs per decision is worked out there, not in the loop
+        (``draw`` must hold what it draws: copies of anything that changes meanwhile)."""
+        self._check_open()
+        self._later.append(draw)
 
     def log_tick_scalars(self, sim_time: float, values: Mapping[str, float]) -> None:
         """:meth:`log_scalars` for metrics sampled every tick (the same buffered rows: one
@@ -247,6 +265,11 @@ class Recorder:
         """
         if self._closed:
             return
+        try:
+            self._draw_later()  # while still open: they log
+        except BaseException:
+            self._discard()
+            raise
         self._closed = True
         try:
             self._flush_states()
