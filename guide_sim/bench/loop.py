@@ -15,6 +15,10 @@ wall clock also counts the time other processes held the cores, the CPU time muc
 with the static hall, trial, file written) against the whole unrecorded one, the best of
 :data:`RECORD_PAIRS` alternating pairs; ``recording_overhead_loop`` only the trial loop's wall
 time (the summary's ``wall_time``).
+
+``time_shares`` says where each planner's trial spends its loop in each scene, once after the
+repeats: physics (mj_step), the guide's decisions and the rest, as fractions of its wall time
+(load-proof where the ratios are not: other processes slow all three alike).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from guide_sim.bench.timing import timed_trial
+from guide_sim.bench.timing import time_shares, timed_trial
 from guide_sim.bench.world import physics_rtf
 from guide_sim.recording.trial_log import record_trial
 from guide_sim.scene import Scene, load_scene
@@ -92,6 +96,8 @@ def run(repeats: int = REPEATS, seed: int = 0) -> dict[str, Any]:
                 run_trial(scene, planner, seed + 1)
         record_trial(scenes[SCENES[0]], "mcts", seed + 1, record_to)
         runs = [_repeat(scenes, record_to, seed) for _ in range(repeats)]
+        shares = {name: {p: time_shares(scene, p, seed) for p in PLANNERS}
+                  for name, scene in scenes.items()}
 
     def median(*path: str) -> float:
         values = []
@@ -114,6 +120,7 @@ def run(repeats: int = REPEATS, seed: int = 0) -> dict[str, Any]:
         "recording_overhead": median("recording_overhead"),
         "recording_overhead_cpu": median("recording_overhead_cpu"),
         "recording_overhead_loop": median("recording_overhead_loop"),
+        "time_shares": shares,
         "repeats": repeats,
         "load_average": [load_before, os.getloadavg()[0]],
         "runs": runs,
