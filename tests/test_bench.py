@@ -32,3 +32,23 @@ def test_the_command_line_names_every_group():
     from guide_sim.cli.bench import GROUP_NAMES
 
     assert tuple(GROUPS) == GROUP_NAMES
+
+
+def test_the_physics_timer_sees_every_step_and_puts_mj_step_back():
+    import mujoco
+
+    from guide_sim.bench.timing import physics_timer
+    from guide_sim.sim.mujoco_plant import MujocoPlant
+
+    plant = MujocoPlant(load_scene("scene1"))
+    step = mujoco.mj_step
+    with physics_timer() as spent:
+        t0 = plant.sim_time
+        for _ in range(10):
+            plant.advance()
+    assert mujoco.mj_step is step
+    assert plant.sim_time - t0 == pytest.approx(10 * plant.control_dt)
+    assert spent[0] > 0.0
+    with pytest.raises(RuntimeError), physics_timer():
+        raise RuntimeError
+    assert mujoco.mj_step is step
