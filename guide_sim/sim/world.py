@@ -394,29 +394,19 @@ def _add_home_key(spec: mujoco.MjSpec, model: mujoco.MjModel, params: WorldParam
     spec.add_key(name=names.HOME_KEYFRAME, qpos=qpos.tolist(), ctrl=ctrl.tolist())
 
 
-MODEL_CACHE_SIZE = 8
-"""Compiled models a process keeps (a study worker runs many trials of few scenes)."""
-
-
 def build_model(scene: Scene, params: WorldParams = DEFAULT_PARAMS, *,
                 bystanders: int = 0) -> mujoco.MjModel:
     """Compile the scene, with the ``home`` keyframe (starts, arms at rest): a copy of the
     model this process compiled for the same scene, parameters, bystanders and robot file
     (its path, size and modification time), compiled on first use (~35 ms a model, the largest
     part of a trial's set-up)."""
-    robot = None if params.robot_xml is None else _file_stamp(params.robot_xml)
-    return copy.copy(_compiled_model(scene, params, bystanders, robot))
+    robot = params.robot_xml and Path(params.robot_xml)
+    stamp = robot and robot.is_file() and (str(robot), robot.stat().st_size,
+                                           robot.stat().st_mtime_ns)
+    return copy.copy(_compiled_model(scene, params, bystanders, stamp or None))
 
 
-def _file_stamp(path: str) -> tuple[str, int, int] | None:
-    try:
-        st = Path(path).stat()
-    except OSError:
-        return None  # load_robot says what is wrong with it
-    return path, st.st_size, st.st_mtime_ns
-
-
-@functools.lru_cache(maxsize=MODEL_CACHE_SIZE)
+@functools.lru_cache(maxsize=8)  # a study worker runs many trials of few scenes
 def _compiled_model(scene: Scene, params: WorldParams, bystanders: int,
                     robot_file: tuple[str, int, int] | None) -> mujoco.MjModel:
     """The compiled model (``robot_file`` keys the cache on the robot file's state)."""
