@@ -17,8 +17,20 @@ class _StartupSignal(BaseException):
         self.signum = signum
 
 
+_received: list[int] = []
+"""The startup signals that arrived, in order."""
+
+
 def _raise_startup_signal(signum: int, _frame: object) -> None:
+    _received.append(signum)
     raise _StartupSignal(signum)
+
+
+def _stopped_by(signum: int) -> int:
+    what = ("interrupted" if signum == signal.SIGINT
+            else f"terminated by {signal.Signals(signum).name}")
+    print(f"guide-sim: {what}", file=sys.stderr)
+    return 128 + signum
 
 
 def entry() -> int:
@@ -28,10 +40,13 @@ def entry() -> int:
         from guide_sim.cli import build_parser, main
         parser = build_parser(sys.argv[1:])
     except _StartupSignal as e:
-        what = ("interrupted" if e.signum == signal.SIGINT
-                else f"terminated by {signal.Signals(e.signum).name}")
-        print(f"guide-sim: {what}", file=sys.stderr)
-        return 128 + e.signum
+        return _stopped_by(e.signum)
+    except Exception:
+        # A signal raised inside an extension module's initialisation comes out as that
+        # module's ImportError ("initialization failed", MuJoCo's pybind11 modules).
+        if _received:
+            return _stopped_by(_received[0])
+        raise
     for s, handler in previous.items():
         signal.signal(s, handler)
     return main(sys.argv[1:], parser)

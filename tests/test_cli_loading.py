@@ -47,3 +47,36 @@ def test_the_console_script_runs_a_command_parsed_alone(tmp_path):
                          capture_output=True, text=True, check=False)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "s.json").is_file() and "scene1" in res.stdout
+
+
+def test_a_signal_inside_an_extension_modules_initialisation_is_still_one_line(
+        monkeypatch, capsys):
+    """A startup signal whose exception an extension module's initialisation turns into an
+    ImportError (pybind11: "initialization failed", as MuJoCo's do) ends the command as the
+    signal: one line, 128 + its number."""
+    import signal
+
+    import guide_sim.__main__ as entry_point
+    import guide_sim.cli
+
+    def load_hit_by_sighup(argv):
+        try:
+            entry_point._raise_startup_signal(signal.SIGHUP, None)
+        except BaseException as e:
+            raise ImportError("initialization failed") from e
+
+    handlers = {s: signal.getsignal(s) for s in entry_point.STARTUP_SIGNALS}
+    try:
+        monkeypatch.setattr(entry_point, "_received", [])
+        monkeypatch.setattr(guide_sim.cli, "build_parser", load_hit_by_sighup)
+        monkeypatch.setattr(sys, "argv", ["guide-sim", "run", "scene1"])
+        assert entry_point.entry() == 128 + signal.SIGHUP
+        assert capsys.readouterr().err == "guide-sim: terminated by SIGHUP\n"
+        monkeypatch.setattr(entry_point, "_received", [])  # no signal: a bug, raised
+        monkeypatch.setattr(guide_sim.cli, "build_parser",
+                            lambda argv: (_ for _ in ()).throw(ImportError("broken")))
+        with pytest.raises(ImportError, match="broken"):
+            entry_point.entry()
+    finally:  # the entry point leaves its handlers to the process it ends
+        for s, handler in handlers.items():
+            signal.signal(s, handler)
