@@ -92,7 +92,11 @@ def plot_planner_trajectories(path: str | Path, scene: Scene,
 def plot_factor(path: str | Path, factor: str, points: Sequence[FactorPoint],
                 metrics: Mapping[str, str], title: str) -> None:
     """One panel per metric against a sweep factor's values: a line with interval error bars
-    per (scene, planner). Numeric factors on a log axis when their values span a decade."""
+    per (scene, planner). Numeric factors on a log axis when their values span a decade. A
+    metric no point has a value for (the bystander metrics of a hall without bystanders) gets
+    no panel."""
+    metrics = {m: label for m, label in metrics.items()
+               if any(pt.estimates[m][0] is not None for pt in points)}
     series: dict[tuple[str, str], list[FactorPoint]] = {}
     for pt in points:
         series.setdefault((pt.scene, pt.planner), []).append(pt)
