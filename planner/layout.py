@@ -21,8 +21,10 @@ SEGMENT_SAMPLES = 24
 _SEGMENT_T = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
 
 
-def _grid_index(c: float, n: int) -> int:
-    """``np.clip(np.float64(c).astype(int), 0, n - 1)``: numpy casts NaN, inf and values
+@numba.njit(cache=True)
+def grid_index(c: float, n: int) -> int:
+    """``np.clip(np.float64(c).astype(int), 0, n - 1)`` of one coordinate in cells, compiled
+    (kernels and per-tick callers look cells up with it): numpy casts NaN, inf and values
     beyond int64 to its smallest int64, which the clip takes to 0."""
     if not -_INT64 <= c < _INT64:
         return 0
@@ -31,19 +33,10 @@ def _grid_index(c: float, n: int) -> int:
 
 
 @numba.njit(cache=True)
-def grid_index(c: float, n: int) -> int:
-    """:func:`_grid_index` in compiled code (for kernels that look cells up)."""
-    if not -_INT64 <= c < _INT64:
-        return 0
-    i = int(c)
-    return 0 if i < 0 else n - 1 if i > n - 1 else i
-
-
-@numba.njit(cache=True)
-def _segment_clear_xy(ax: float, ay: float, bx: float, by: float, ts: np.ndarray,
+def segment_clear_xy(ax: float, ay: float, bx: float, by: float, ts: np.ndarray,
                       free: np.ndarray, nx: int, ny: int, cell: float, sx: float,
                       sy: float) -> bool:
-    """Layout.segment_clear of one segment on floats: the points ``a + t (b - a)`` for every
+    """Layout.segment_clear of one segment, compiled: the points ``a + t (b - a)`` for every
     ``t`` of ``ts`` inside the hall (0, sx) x (0, sy) and on True cells of the flat ``free``
     (numba without fastmath: the same operations, the same bits as the numpy form)."""
     dx, dy = bx - ax, by - ay
@@ -141,7 +134,7 @@ class Layout:
     def cell_index(self, x: float, y: float) -> int:
         """:meth:`to_cell` of one point (x, y) [m] on floats, without arrays (per-tick callers)."""
         ny, nx = self.shape
-        return _grid_index(y / self.cell, ny) * nx + _grid_index(x / self.cell, nx)
+        return grid_index(y / self.cell, ny) * nx + grid_index(x / self.cell, nx)
 
     def lookup(self, grid: np.ndarray, points_xy: np.ndarray) -> np.ndarray:
         """Values of a (ny, nx) grid at (..., 2) points (nearest cell)."""
@@ -181,7 +174,7 @@ class Layout:
         """:meth:`line_of_sight` of one segment (ax, ay) -> (bx, by) [m] on floats, without
         arrays (per-tick callers): the same sample points, the same answer."""
         ny, nx = self.shape
-        return _segment_clear_xy(ax, ay, bx, by, _SEGMENT_T, self._sight_free, nx, ny,
+        return segment_clear_xy(ax, ay, bx, by, _SEGMENT_T, self._sight_free, nx, ny,
                                  self.cell, self.size[0], self.size[1])
 
 

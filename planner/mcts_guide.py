@@ -289,9 +289,10 @@ class MCTSPlanner:
 
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the search's kernels now, so that no decision's
-        time budget pays for it: the simulations, the tree's, the target path's string pulling
-        (before the search) and the plan summary's."""
+        time budget pays for it: the simulations, the tree's, the target path's cell lookup and
+        string pulling (before the search) and the plan summary's."""
         dest = self.layout.destination_xy
+        self.layout.cell_index(float(dest[0]), float(dest[1]))
         cell = int(self.predictor.snap(self.layout.to_cell(dest)))
         model = GuideSearchModel(self, (cell,) * (self.predictor.params.history + 1), dest,
                                  TargetPath(dest[None].copy()))

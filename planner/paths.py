@@ -9,7 +9,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from planner.layout import Layout
+from planner.layout import Layout, segment_clear_xy
 
 _NEIGHBOURS = ((1, 0), (0, 1), (1, 1), (1, -1))  # the other four follow by symmetry
 
@@ -125,21 +125,8 @@ def _string_pull(points, clear, t, cell, nx, ny, size_x, size_y):  # pragma: no 
     while i < n - 1:
         ax, ay = points[i, 0], points[i, 1]
         j = n - 1
-        while j > i + 1:
-            dx, dy = points[j, 0] - ax, points[j, 1] - ay
-            ok = True
-            for k in range(t.shape[0]):
-                px, py = ax + t[k] * dx, ay + t[k] * dy
-                if not (px > 0 and py > 0 and px < size_x and py < size_y):
-                    ok = False
-                    break
-                ix = min(int(px / cell), nx - 1)
-                iy = min(int(py / cell), ny - 1)
-                if not clear[iy * nx + ix]:
-                    ok = False
-                    break
-            if ok:
-                break
+        while j > i + 1 and not segment_clear_xy(ax, ay, points[j, 0], points[j, 1], t, clear,
+                                                 nx, ny, cell, size_x, size_y):
             j -= 1
         kept.append(j)
         i = j

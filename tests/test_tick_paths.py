@@ -246,3 +246,40 @@ def test_the_observation_hands_the_guide_arrays_of_its_own(scene1):
     assert not loop.plant.robot_xy().flags.writeable
     assert obs.robot_xy.flags.writeable and obs.visitor_history_xy.flags.writeable
     assert obs.robot_xy.tolist() == loop.plant.robot_xy().tolist()
+
+
+def _string_pull_reference(layout, points, clear):
+    """planner.paths.string_pull as it was in numpy: from each kept point the farthest one
+    whose segment (32 samples) is clear, by Layout.segment_clear."""
+    if len(points) <= 2:
+        return points
+    kept, i = [0], 0
+    while i < len(points) - 1:
+        js = np.arange(i + 1, len(points))
+        ok = layout.segment_clear(np.broadcast_to(points[i], (js.size, 2)), points[js], clear,
+                                  samples=32)
+        ok[0] = True
+        i = int(js[np.flatnonzero(ok)[-1]])
+        kept.append(i)
+    return points[kept]
+
+
+def test_compiled_string_pulling_keeps_the_points_the_array_path_kept(scenes):
+    """planner.paths.string_pull (compiled, through Layout's segment kernel) keeps the same
+    waypoints as its numpy form, for random polylines in and across every scene's hall."""
+    from planner.paths import string_pull
+
+    rng = np.random.default_rng(5)
+    dropped = 0
+    for scene in scenes.values():
+        layout = scene.layout
+        w, h = layout.size
+        for clear in (layout.free_human, layout.free_robot):
+            for _ in range(150):
+                n = int(rng.integers(2, 12))
+                pts = rng.uniform([-0.5, -0.5], [w + 0.5, h + 0.5], (n, 2))
+                want = _string_pull_reference(layout, pts, clear)
+                got = string_pull(layout, pts, clear)
+                assert got.tolist() == want.tolist()
+                dropped += n - len(got)
+    assert dropped > 100  # shortcuts were taken

@@ -29,6 +29,7 @@ from guide_sim.trial.pointing import PointingSample
 from guide_sim.trial.results import TrialResult
 from planner.guide import Command
 from planner.layout import Layout
+from planner.per_layout import per_layout
 from planner.prediction import Guidance, HumanMotionPredictor, PredictionParams
 
 
@@ -39,18 +40,11 @@ def _reader(perceiver: Perceiver) -> Callable[[Ray], Ray]:
     return functools.partial(perceiver.observer.read, noise=False)
 
 
-_PREDICTORS: dict[int, tuple[Layout, PredictionParams, HumanMotionPredictor]] = {}
-
-
 def _predictor(layout: Layout, params: PredictionParams) -> HumanMotionPredictor:
     """The prediction model of ``layout`` (a few ms to build; it holds no state between
     calls), one per layout object and parameters in a process."""
-    hit = _PREDICTORS.get(id(layout))
-    if hit is None or hit[0] is not layout or hit[1] != params:
-        if len(_PREDICTORS) >= 8:
-            _PREDICTORS.clear()
-        hit = _PREDICTORS[id(layout)] = (layout, params, HumanMotionPredictor(layout, params))
-    return hit[2]
+    return per_layout(layout, ("recording-predictor", params),
+                      lambda: HumanMotionPredictor(layout, params))
 
 
 @numba.njit(numba.float64[::1](numba.float64[:, ::1], numba.float64[:, ::1]), cache=True)
