@@ -59,8 +59,12 @@ class _Rows:
             batches.append(batch)
 
     def columns(self) -> list[Any]:
+        """The rows' columns: one ``archetype.columns`` call per archetype with all its
+        fields (each field's arrow array is converted on its own whatever else is given),
+        each column partitioned into the rows' batches."""
         n = len(self.times)
-        out: list[Any] = []
+        by_archetype: dict[type, dict[str, Any]] = {}
+        lengths: dict[str, list[int]] = {}
         for (archetype, name), batches in self.fields.items():
             if len(batches) != n:
                 raise ValueError(f"{archetype.__name__}.{name} given in {len(batches)} of {n} "
@@ -69,7 +73,12 @@ class _Rows:
                 data: Any = np.concatenate(batches)
             else:
                 data = [x for b in batches for x in b]
-            out += archetype.columns(**{name: data}).partition([len(b) for b in batches])
+            by_archetype.setdefault(archetype, {})[name] = data
+            lengths[f"{archetype.__name__}:{name}"] = [len(b) for b in batches]
+        out: list[Any] = []
+        for archetype, fields in by_archetype.items():
+            for column in archetype.columns(**fields):
+                out.append(column.partition(lengths[column.component_descriptor().component]))
         return out
 
 

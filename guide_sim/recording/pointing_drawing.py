@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numba
 import numpy as np
 import rerun as rr
 
@@ -110,49 +111,88 @@ def ray_hits(origins: np.ndarray, directions: np.ndarray, scene: Scene) -> np.nd
     """Where each ray lands, (n, 3) [m]: guide_sim.perception.pointing.ray_hit's point, for
     n rays at once (origins, unit directions (n, 3)).
 
-    The same operations in the same order, row by row; its 3-vector dot products (numpy's
-    BLAS ``ddot``) are written as products summed left to right, which is what ``ddot``
-    computes on this project's machines (a BLAS that fuses them would differ in the last bit
-    of a float64, not in the float32 a recording holds; tests/test_recording.py compares).
+    The same operations in the same order, row by row (one compiled loop, numba without
+    fastmath: nothing fused or reordered); its 3-vector dot products (numpy's BLAS ``ddot``)
+    are written as products summed left to right, which is what ``ddot`` computes on this
+    project's machines (a BLAS that fuses them would differ in the last bit of a float64, not
+    in the float32 a recording holds; tests/test_recording_buffers.py compares).
     """
-    o, d = np.asarray(origins, float), np.asarray(directions, float)
-    n = len(o)
-    with np.errstate(all="ignore"):
-        t_floor = np.where(d[:, 2] < -1e-12, -o[:, 2] / d[:, 2], math.inf)
-        t_wall = np.full(n, math.inf)
-        for axis, extent in enumerate(scene.hall_size):
-            da, oa = d[:, axis], o[:, axis]
-            t_wall = np.where(da > 1e-12, np.minimum(t_wall, (extent - oa) / da), t_wall)
-            t_wall = np.where(da < -1e-12, np.minimum(t_wall, -oa / da), t_wall)
-        t_wall = np.maximum(t_wall, 0.0)
-        t_board = _board_distances(o, d, scene)
-        board = np.isfinite(t_board) & (t_board <= np.minimum(t_floor, t_wall))
-        floor = ~board & (t_floor <= t_wall)
-        t = np.where(board, t_board, np.where(floor, t_floor, t_wall))
-        xyz = o + t[:, None] * d
-    xyz[floor, 2] = 0.0
-    up = ~board & ~floor & np.isinf(t_wall)  # straight up inside the hall: where it stands
-    xyz[up] = np.column_stack([o[up, :2], np.zeros(int(up.sum()))])
-    return xyz
+    o = np.ascontiguousarray(origins, float).reshape(-1, 3)
+    d = np.ascontiguousarray(directions, float).reshape(-1, 3)
+    w, h = scene.hall_size
+    return _ray_hits(o, d, float(w), float(h), _board_table(scene))
 
 
-def _board_distances(o: np.ndarray, d: np.ndarray, scene: Scene) -> np.ndarray:
-    """Distance along each ray to the nearest board panel it crosses (inf: none), as
-    guide_sim.perception.pointing's ``_board_hit`` for each row."""
+def _board_table(scene: Scene) -> np.ndarray:
+    """Per board (in the scene's order): its panel's normal (x, y), centre (x, y, z), the
+    panel's horizontal axis (x, y), half width and half height: what ``_board_hit`` uses."""
     hall = scene.hall
-    best = np.full(len(o), math.inf)
+    rows = []
     for b in scene.boards:
         yaw = b.facing_yaw
-        nx, ny, nz = math.cos(yaw), math.sin(yaw), 0.0
-        denom = d[:, 0] * nx + d[:, 1] * ny + d[:, 2] * nz
         centre = np.asarray(b.panel_center(hall), float)
-        c = centre - o
-        t = (c[:, 0] * nx + c[:, 1] * ny + c[:, 2] * nz) / denom
-        p = o + t[:, None] * d
-        q = p - centre
-        ax, ay, az = -math.sin(yaw), math.cos(yaw), 0.0
-        crossed = ((np.abs(denom) >= 1e-9) & (t > 0.0)
-                   & (np.abs(q[:, 0] * ax + q[:, 1] * ay + q[:, 2] * az) <= hall.board_width / 2)
-                   & (np.abs(p[:, 2] - centre[2]) <= hall.board_height / 2) & (t < best))
-        best = np.where(crossed, t, best)
-    return best
+        rows.append([math.cos(yaw), math.sin(yaw), *centre.tolist(), -math.sin(yaw),
+                     math.cos(yaw), hall.board_width / 2, hall.board_height / 2])
+    return np.array(rows, float).reshape(-1, 9)
+
+
+@numba.njit(numba.float64(numba.float64, numba.float64), cache=True, inline="always")
+def _minimum(a: float, b: float) -> float:
+    """np.minimum of two floats (nan if either is)."""
+    if a != a or b != b:
+        return math.nan
+    return b if b < a else a
+
+
+@numba.njit(numba.float64(numba.float64, numba.float64), cache=True, inline="always")
+def _maximum(a: float, b: float) -> float:
+    """np.maximum of two floats (nan if either is)."""
+    if a != a or b != b:
+        return math.nan
+    return b if b > a else a
+
+
+@numba.njit(numba.float64[:, ::1](numba.float64[:, ::1], numba.float64[:, ::1],
+                                  numba.float64, numba.float64, numba.float64[:, ::1]),
+            cache=True, error_model="numpy")
+def _ray_hits(o: np.ndarray, d: np.ndarray, w: float, h: float,
+              boards: np.ndarray) -> np.ndarray:
+    """:func:`ray_hits` of rays (o, d) in a hall ``w`` x ``h`` [m] with ``boards``
+    (:func:`_board_table`)."""
+    n = o.shape[0]
+    out = np.empty((n, 3))
+    inf = math.inf
+    for i in range(n):
+        o0, o1, o2 = o[i, 0], o[i, 1], o[i, 2]
+        d0, d1, d2 = d[i, 0], d[i, 1], d[i, 2]
+        t_floor = -o2 / d2 if d2 < -1e-12 else inf
+        t_wall = inf
+        for axis in range(2):
+            da, oa = (d0, o0) if axis == 0 else (d1, o1)
+            extent = w if axis == 0 else h
+            if da > 1e-12:
+                t_wall = _minimum(t_wall, (extent - oa) / da)
+            if da < -1e-12:
+                t_wall = _minimum(t_wall, -oa / da)
+        t_wall = _maximum(t_wall, 0.0)
+        t_board = inf
+        for k in range(boards.shape[0]):
+            nx, ny, cx, cy, cz = boards[k, 0], boards[k, 1], boards[k, 2], boards[k, 3], \
+                boards[k, 4]
+            ax, ay, half_w, half_h = boards[k, 5], boards[k, 6], boards[k, 7], boards[k, 8]
+            denom = d0 * nx + d1 * ny + d2 * 0.0
+            t = ((cx - o0) * nx + (cy - o1) * ny + (cz - o2) * 0.0) / denom
+            p0, p1, p2 = o0 + t * d0, o1 + t * d1, o2 + t * d2
+            if (abs(denom) >= 1e-9 and t > 0.0
+                    and abs((p0 - cx) * ax + (p1 - cy) * ay + (p2 - cz) * 0.0) <= half_w
+                    and abs(p2 - cz) <= half_h and t < t_board):
+                t_board = t
+        board = math.isfinite(t_board) and t_board <= _minimum(t_floor, t_wall)
+        floor = not board and t_floor <= t_wall
+        t = t_board if board else (t_floor if floor else t_wall)
+        out[i, 0], out[i, 1], out[i, 2] = o0 + t * d0, o1 + t * d1, o2 + t * d2
+        if floor:
+            out[i, 2] = 0.0
+        elif not board and math.isinf(t_wall):  # straight up inside the hall: where it stands
+            out[i, 0], out[i, 1], out[i, 2] = o0, o1, 0.0
+    return out

@@ -1,13 +1,14 @@
 """Headless rerun recordings (.rrd) of guided trials.
 
 A :class:`Recorder` owns its own ``rr.RecordingStream`` (never the global one) that encodes
-into memory (rerun's binary stream, ~70 kB per simulated second); ``close()`` finalizes the
-stream and writes the file whole (guide_sim.common.files: a hidden temporary name, then a
-rename), so an interrupted or failed run never leaves a partial ``.rrd`` at the path the user
-asked for, nor a temporary file: a full disk or an I/O error is one GuideSimError naming the
-path. (rerun's own file sink is not used: a write failure while it flushes leaves its writer
-thread waiting for ever, and with it ``disconnect`` and rerun's exit handler.) Nothing is
-spawned and nothing goes over the network.
+into memory (~70 kB per simulated second) as the trial runs, on rerun's own encoder thread
+(guide_sim.recording.encoder: a file sink writing into an anonymous in-memory file, so that
+the close waits only for what was sent last); ``close()`` finalizes the stream and writes
+the file whole (guide_sim.common.files: a hidden temporary name, then a rename), so an
+interrupted or failed run never leaves a partial ``.rrd`` at the path the user asked for,
+nor a temporary file: a full disk or an I/O error is one GuideSimError naming the path.
+(rerun's file sink never writes to the user's disk: a write failure there stops its writer
+thread.) Nothing is spawned and nothing goes over the network.
 
 Layout of a recording (a tree of entity paths, one ``sim_time`` timeline in seconds):
 
@@ -62,6 +63,7 @@ from guide_sim.recording import planner_drawing
 from guide_sim.recording.blueprint import default_blueprint
 from guide_sim.recording.bodies import BodyPoses
 from guide_sim.recording.columns import ColumnRows
+from guide_sim.recording.encoder import MemorySink
 from guide_sim.recording.entities import SIM_TIME
 from guide_sim.recording.pointing_drawing import PointingRows, Reader
 from guide_sim.recording.static_scene import scene_body_names, static_scene_chunks
@@ -82,14 +84,11 @@ def _check_creatable(path: Path) -> None:
 
 
 def _discard_stream(rec: rr.RecordingStream, holder: dict[str, Any]) -> None:
-    """Close the stream and drop what it holds (the finalizer of an unclosed Recorder): read
-    out, so that rerun does not warn about dropping unread data."""
-    stream = holder.get("stream")
-    if stream is not None:
-        stream.read(flush=True)
+    """Close the stream and drop what it holds (the finalizer of an unclosed Recorder)."""
     rec.disconnect()
-    if stream is not None:
-        stream.read(flush=False)
+    sink = holder.pop("sink", None)
+    if sink is not None:
+        sink.close()
 
 
 class Recorder:
@@ -113,7 +112,7 @@ class Recorder:
         try:
             rec.set_log_tick_enabled(False)  # sim_time is the only timeline:
             rec.set_log_time_enabled(False)  # wall-clock stamps would make files differ
-            self._stream = holder["stream"] = rr.binary_stream(recording=rec)
+            self._sink = holder["sink"] = MemorySink(rec, f"{self.path}: --record")
             # As rec.save(path, default_blueprint=...) does: the default layout, not forced.
             rec.send_blueprint(default_blueprint(scene), make_active=False, make_default=True)
             rec.send_recording_name(f"{scene.name}")
@@ -147,10 +146,12 @@ class Recorder:
             self._flush_states()
 
     def _flush_states(self) -> None:
+        # The body poses first (most of the bytes): rerun's encoder thread encodes them
+        # while the rest is worked out and converted here.
+        self._bodies.flush()
         self._draw_later()
         self.rows.flush()
         self._pointing.send(self._rec)
-        self._bodies.flush()
 
     def _draw_later(self) -> None:
         later, self._later = self._later, []
@@ -273,10 +274,7 @@ class Recorder:
         self._closed = True
         try:
             self._flush_states()
-            self._stream.flush()  # in memory: no I/O to wait for
-            data = self._stream.read(flush=False) or b""  # one stream, with the rrd footer
-            self._rec.disconnect()
-            data += self._stream.read(flush=False) or b""  # (nothing is left, as of 0.41)
+            data = self._sink.finish()  # the stream, with the rrd footer
         except BaseException:
             self._finalizer()
             raise

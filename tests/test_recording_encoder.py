@@ -1,0 +1,98 @@
+"""A recording encoded as the trial runs (rerun's file sink into memory) reads back as the
+same recording encoded whole at its close (a binary stream): entities, rows, components and
+values, and a stream cut short is refused rather than written."""
+
+from __future__ import annotations
+
+import resource
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rerun.chunk import RrdReader
+
+from guide_sim.common.errors import GuideSimError
+from guide_sim.recording import encoder
+from guide_sim.recording.reader import read_recording
+from guide_sim.recording.trial_log import record_trial
+from guide_sim.recording.writer import Recorder
+from guide_sim.scene import load_scene
+from guide_sim.sim.world import build_model
+
+WALL_CLOCK = ("RecordingInfo:start_time",)
+"""Components that hold the wall clock (differ between any two recordings)."""
+WALL_CLOCK_ENTITIES = ("metrics/plan_latency_ms",)
+
+
+def _values(path: Path) -> dict[tuple[str, str], list[tuple[Any, Any]]]:
+    """Every component of every entity as (time, value) rows, sorted (chunking aside)."""
+    out: dict[tuple[str, str], list[tuple[Any, Any]]] = {}
+    for chunk in RrdReader(path).stream():
+        entity = chunk.entity_path.lstrip("/")
+        if entity in WALL_CLOCK_ENTITIES:
+            continue
+        rb = chunk.to_record_batch()
+        names = rb.schema.names
+        times = (rb.column("sim_time").cast("int64").to_pylist() if "sim_time" in names
+                 else [None] * rb.num_rows)
+        for name in names:
+            if name in ("sim_time", "rerun.controls.RowId") or name in WALL_CLOCK:
+                continue
+            out.setdefault((entity, name), []).extend(
+                (repr(t), repr(v)) for t, v in zip(times, rb.column(name).to_pylist(),
+                                                   strict=True))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+@pytest.mark.skipif(encoder._memory_file() is None, reason="no memfd here")
+def test_encoded_while_running_reads_back_as_encoded_at_close(tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch
+                                                              ) -> None:
+    scene = load_scene("scene1")
+    running, at_close = tmp_path / "running.rrd", tmp_path / "close.rrd"
+    sinks: list[bool] = []
+    real = encoder._memory_file
+
+    def counted() -> int | None:
+        fd = real()
+        sinks.append(fd is not None)
+        return fd
+
+    monkeypatch.setattr(encoder, "_memory_file", counted)
+    a = record_trial(scene, "mcts", 0, running)
+    monkeypatch.setattr(encoder, "_memory_file", lambda: None)
+    b = record_trial(scene, "mcts", 0, at_close)
+    assert sinks == [True]  # the first through the file sink, the second a binary stream
+    assert a.summary.sim_time == b.summary.sim_time
+    ra, rb = read_recording(running), read_recording(at_close)
+    assert ra.entities == rb.entities
+    assert ra.static_entities == rb.static_entities
+    assert ra.rows == rb.rows
+    assert ra.components == rb.components
+    assert ra.views == rb.views and ra.blueprints == rb.blueprints == 1
+    # a trial's recording: the hall, both bodies, the planner, the metrics, the pointing
+    for entity in ("world/hall/walls", "world/robot/base", "planner/fan", "metrics/distance",
+                   "world/pointing/ray", "log/speech"):
+        assert any(e == entity or e.startswith(entity + "/") for e in ra.entities), entity
+    va, vb = _values(running), _values(at_close)
+    assert va.keys() == vb.keys()
+    for key in va:
+        assert va[key] == vb[key], key
+
+
+def test_a_limit_on_file_sizes_encodes_at_close(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(resource, "getrlimit", lambda what: (64_000, 64_000))
+    assert encoder._memory_file() is None
+
+
+@pytest.mark.skipif(encoder._memory_file() is None, reason="no memfd here")
+def test_a_stream_cut_short_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    scene = load_scene("scene1")
+    model = build_model(scene)
+    path = tmp_path / "cut.rrd"
+    real = encoder.os.pread
+    monkeypatch.setattr(encoder.os, "pread", lambda fd, n, at: real(fd, n, at)[:-100])
+    rec = Recorder(path, model, scene)
+    with pytest.raises(GuideSimError, match="cannot write"):
+        rec.close()
+    assert list(tmp_path.iterdir()) == []
