@@ -14,7 +14,10 @@ wall clock also counts the time other processes held the cores, the CPU time muc
 ``recording_overhead`` is the whole recorded run (plant and planner built, recorder set up
 with the static hall, trial, file written) against the whole unrecorded one, the best of
 :data:`RECORD_PAIRS` alternating pairs; ``recording_overhead_loop`` only the trial loop's wall
-time (the summary's ``wall_time``).
+time (the summary's ``wall_time``); ``recording_overhead_cpu`` by the process's CPU time (every
+thread: rerun's encoder thread included), ``recording_overhead_main_cpu`` by the CPU time of
+the thread that runs the trial (what the run waits for when the encoder thread has a core of
+its own, as on an idle machine).
 
 ``time_shares`` says where each planner's trial spends its loop in each scene, once after the
 repeats: physics (mj_step), the guide's decisions and the rest, as fractions of its wall time
@@ -49,19 +52,21 @@ PHYSICS_SECONDS = 10.0
 def _recording(scene: Scene, record_to: Path, seed: int) -> dict[str, float]:
     """The MCTS trial of ``seed`` recorded and not, alternately, whole runs: the best of
     RECORD_PAIRS pairs of each."""
-    runs: dict[str, list[tuple[float, float, float]]] = {"off": [], "on": []}
+    runs: dict[str, list[tuple[float, float, float, float]]] = {"off": [], "on": []}
     for _ in range(RECORD_PAIRS):
         for key in ("off", "on"):
-            wall, cpu = time.perf_counter(), time.process_time()
+            wall, cpu, main = time.perf_counter(), time.process_time(), time.thread_time()
             if key == "off":
                 loop_s = run_trial(scene, "mcts", seed).summary.wall_time
             else:
                 loop_s = record_trial(scene, "mcts", seed, record_to).summary.wall_time
-            runs[key].append((time.perf_counter() - wall, time.process_time() - cpu, loop_s))
-    best = {k: [min(r[i] for r in v) for i in range(3)] for k, v in runs.items()}
+            runs[key].append((time.perf_counter() - wall, time.process_time() - cpu, loop_s,
+                              time.thread_time() - main))
+    best = {k: [min(r[i] for r in v) for i in range(4)] for k, v in runs.items()}
     return {"recording_overhead": best["on"][0] / best["off"][0] - 1.0,
             "recording_overhead_cpu": best["on"][1] / best["off"][1] - 1.0,
-            "recording_overhead_loop": best["on"][2] / best["off"][2] - 1.0}
+            "recording_overhead_loop": best["on"][2] / best["off"][2] - 1.0,
+            "recording_overhead_main_cpu": best["on"][3] / best["off"][3] - 1.0}
 
 
 def _repeat(scenes: dict[str, Scene], record_to: Path, seed: int) -> dict[str, Any]:
@@ -120,6 +125,7 @@ def run(repeats: int = REPEATS, seed: int = 0) -> dict[str, Any]:
         "recording_overhead": median("recording_overhead"),
         "recording_overhead_cpu": median("recording_overhead_cpu"),
         "recording_overhead_loop": median("recording_overhead_loop"),
+        "recording_overhead_main_cpu": median("recording_overhead_main_cpu"),
         "time_shares": shares,
         "repeats": repeats,
         "load_average": [load_before, os.getloadavg()[0]],
