@@ -22,11 +22,14 @@ them no feasible configuration (guide_sim.sim.robot_checks.ik_room_problems).
 from __future__ import annotations
 
 import math
+from ctypes import c_int
 from dataclasses import dataclass
 
+import daqp
 import mink
 import mujoco
 import numpy as np
+from mink.solve_ik import _compute_qp_inequalities, _compute_qp_objective
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import clip
@@ -160,10 +163,15 @@ class GestureSolver:
                 model, [(arm, body)], minimum_distance_from_collisions=p.body_clearance,
                 collision_detection_distance=p.body_clearance + 0.05)] if arm and body else [])
         self._freeze = {}
+        self._frozen: dict[Side, tuple[np.ndarray, np.ndarray]] = {}
         for s in names.SIDES:
             moving = set(self.robot.arm_dof_adr(s).tolist())
-            self._freeze[s] = mink.DofFreezingTask(
+            freeze = self._freeze[s] = mink.DofFreezingTask(
                 model, dof_indices=[i for i in range(model.nv) if i not in moving])
+            # the equality constraints' rows, as mink builds them (A dq = b): constant, a
+            # selection of the frozen dofs and a zero error whatever the configuration
+            self._frozen[s] = (freeze.compute_jacobian(self.configuration),
+                               -freeze.gain * freeze.compute_error(self.configuration))
         # joint ranges shrunk by the margin: warm starts are clipped into them so that the
         # QP's limit constraints are feasible
         self._lo = np.full(model.nq, -np.inf)
@@ -220,10 +228,8 @@ class GestureSolver:
         best_q, best_err = cfg.q[adr].copy(), err
         it = 0
         while it < p.max_iterations and err > p.tolerance_deg:
-            try:
-                v = mink.solve_ik(cfg, tasks, p.ik_dt, solver="daqp", damping=p.damping,
-                                  limits=self._limits[arm], constraints=[self._freeze[arm]])
-            except mink.NoSolutionFound:
+            v = self._ik_step(tasks, arm)
+            if v is None:
                 break  # no step from here: the best iterate so far stands
             cfg.integrate_inplace(v, p.ik_dt)
             err = self._site_error_deg(site, target)
@@ -231,6 +237,38 @@ class GestureSolver:
             if err < best_err:
                 best_q, best_err = cfg.q[adr].copy(), err
         return Gesture(arm=arm, q_arm=best_q, ik_error_deg=best_err, iterations=it)
+
+    def _ik_step(self, tasks: list[mink.Task], arm: Side) -> np.ndarray | None:
+        """``mink.solve_ik(configuration, tasks, ik_dt, solver="daqp", damping=...,
+        limits=..., constraints=[freeze])`` without its per-call overheads: the same QP
+        (mink's objective and inequalities, the freezing rows built once) handed to DAQP as
+        qpsolvers' DAQP interface hands it (inequalities then equalities, sense 5 marking
+        the equalities), so the same step, bit for bit; None where DAQP finds none
+        (mink.NoSolutionFound). Skipped: qpsolvers' problem and solution objects and mink's
+        configuration-limit check, which only logs (the warm start is clipped into the
+        limits and the QP's limits keep every iterate there)."""
+        p, cfg = self.params, self.configuration
+        H, c = _compute_qp_objective(cfg, tasks, p.damping)
+        G, h = _compute_qp_inequalities(cfg, self._limits[arm], p.ik_dt)
+        A, b = self._frozen[arm]
+        meq = A.shape[0]
+        mineq = 0 if G is None else G.shape[0]
+        if mineq:
+            assert G is not None and h is not None
+            rows = np.empty((mineq + meq, c.size))
+            rows[:mineq], rows[mineq:] = G, A
+            upper = np.empty(mineq + meq)
+            upper[:mineq], upper[mineq:] = h, b
+        else:
+            rows, upper = A, b
+        sense = np.zeros(mineq + meq, dtype=c_int)
+        sense[mineq:] = 5
+        x, _, exitflag, _ = daqp.solve(H, c, rows, upper, np.full(mineq + meq, -1e30), sense,
+                                       primal_start=None)
+        if exitflag <= 0:
+            return None
+        v: np.ndarray = x / p.ik_dt
+        return v
 
     def _site_error_deg(self, site: int, target: np.ndarray) -> float:
         d = self.configuration.data
