@@ -8,6 +8,7 @@ import resource
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
@@ -96,3 +97,36 @@ def test_a_stream_cut_short_is_refused(tmp_path: Path, monkeypatch: pytest.Monke
     with pytest.raises(GuideSimError, match="cannot write"):
         rec.close()
     assert list(tmp_path.iterdir()) == []
+
+
+def _ray_chunks(path: Path) -> int:
+    return sum(1 for c in RrdReader(path).stream() if c.entity_path == "/world/pointing/ray")
+
+
+@pytest.mark.parametrize(("second_at", "chunks"), [(3.0, 1), (2.0, 2)],
+                         ids=["apart", "clear-at-a-later-row"])
+def test_gestures_share_a_chunk_unless_a_clear_meets_a_later_row(
+        tmp_path: Path, second_at: float, chunks: int) -> None:
+    """The pointing rows of every gesture go in one chunk, unless a gesture's clear falls at
+    the very time of a later gesture's row: then gesture by gesture, so that the clear comes
+    before that row in the stream, as logged."""
+    from guide_sim.perception.pointing import Ray
+    from guide_sim.recording.pointing_drawing import _clears_apart
+
+    scene = load_scene("scene1")
+    model = build_model(scene)
+    ray = Ray(np.array([2.0, 2.0, 1.2]), np.array([0.6, 0.8, 0.0]))
+    path = tmp_path / "p.rrd"
+    with Recorder(path, model, scene) as rec:
+        rec.log_pointing(1.0, ray)
+        rec.log_pointing(1.02, ray)
+        rec.log_pointing(2.0)  # the first gesture ends
+        rec.log_pointing(second_at, ray)
+        rec.log_pointing(second_at + 0.02, ray)
+    assert _ray_chunks(path) == chunks
+    rows = read_recording(path).rows
+    assert rows["world/pointing/ray"]["sim_time"] == 4
+    assert rows["world/pointing"]["sim_time"] == 1  # the clear
+    assert _clears_apart([([(1.0,)], [None], 2.0), ([(3.0,)], [None], None)])
+    assert not _clears_apart([([(1.0,)], [None], 2.0), ([(2.0,)], [None], 4.0)])
+    assert _clears_apart([([(1.0,)], [None], 2.0), ([(1.5,)], [None], 4.0)])

@@ -106,9 +106,15 @@ class ColumnRows:
 
     def scalar_rows(self, entity: str, times: Any, values: Any) -> None:
         """Many :meth:`scalar` rows at once: ``values`` (n,) at ``times`` (n,) [s]."""
-        for t, v in zip(np.asarray(times, float).tolist(), np.asarray(values, float).tolist(),
-                        strict=True):
-            self.scalar(entity, t, v)
+        t, v = np.asarray(times, float).ravel(), np.asarray(values, float).ravel()
+        if t.size != v.size:
+            raise ValueError(f"{entity}: {t.size} times and {v.size} values")
+        if not t.size:
+            return
+        self.scalar(entity, float(t[0]), float(v[0]))  # the checks of one row
+        rows = self._scalars[entity]
+        rows[0].extend(t[1:].tolist())
+        rows[1].extend(v[1:].tolist())
 
     def add(self, entity: str, sim_time: float, archetype: type, **fields: Any) -> None:
         """One row of ``entity`` at ``sim_time`` [s]: ``archetype``'s ``fields``, each the

@@ -6,8 +6,9 @@ when the gesture ends.
 While the trial runs a row is only its time, the ray, the aim and the visitor's reader:
 where the ray lands and where the visitor reads it to land are worked out, for all rows at
 once (:func:`ray_hits`), and the rows converted, when they are sent
-(:meth:`PointingRows.send`): the same values at the same times, each gesture's rows sent
-before its clear, as sending them at the clear would have.
+(:meth:`PointingRows.send`): the same values at the same times, every gesture's rows in
+one chunk per entity and their clears in one, ordered as sending each gesture's rows at its
+clear would have (gesture by gesture where that is the only way to keep that order).
 """
 
 from __future__ import annotations
@@ -63,17 +64,29 @@ class PointingRows:
         self._rows, self._readers = [], []
 
     def send(self, rec: rr.RecordingStream) -> None:
-        """Send the buffered rows, gesture by gesture, each followed by its clear."""
+        """Send the buffered rows: every gesture's rows in one chunk per entity, then their
+        clears in one (four sends, not three or four per gesture), where that orders rows
+        and clears in the stream as sending each gesture's rows and then its clear would:
+        rows and clears of different times are ordered by time whatever the stream's order,
+        so only a clear at the very time of a later gesture's row could tell the two apart
+        (it would come after the row instead of before); then gesture by gesture."""
         gestures, self._gestures = self._gestures, []
         if self._rows:
             gestures.append((self._rows, self._readers, None))
             self._rows, self._readers = [], []
-        for rows, readers, end in gestures:
+        if len(gestures) > 1 and _clears_apart(gestures):
+            gestures = [([r for rows, _, _ in gestures for r in rows],
+                         [x for _, readers, _ in gestures for x in readers],
+                         [end for _, _, end in gestures if end is not None])]
+        else:
+            gestures = [(rows, readers, [] if end is None else [end])
+                        for rows, readers, end in gestures]
+        for rows, readers, ends in gestures:
             if rows:
                 self._send_rows(rec, np.array(rows, float), readers)
-            if end is not None:  # as rr.log(Clear) at ``end``, sent the same way as the rows
-                rec.send_columns(POINTING, indexes=[sim_time_column([end])],
-                                 columns=rr.Clear.columns(is_recursive=[True]))
+            if ends:  # as rr.log(Clear) at each end, sent the same way as the rows
+                rec.send_columns(POINTING, indexes=[sim_time_column(ends)],
+                                 columns=rr.Clear.columns(is_recursive=[True] * len(ends)))
 
     def _send_rows(self, rec: rr.RecordingStream, rows: np.ndarray,
                    readers: list[Reader | None]) -> None:
@@ -105,6 +118,17 @@ class PointingRows:
                     positions=seen, radii=np.full(k, PERCEIVED_RADIUS),
                     colors=np.tile(palette.rgba8(palette.PERCEIVED_TARGET), (k, 1)),
                     labels=["perceived"] * k))
+
+
+def _clears_apart(gestures: list[tuple[list[_Row], list[Reader | None], float | None]]
+                  ) -> bool:
+    """Whether no gesture's clear falls at the time of a later gesture's row."""
+    later: set[float] = set()
+    for rows, _, end in reversed(gestures):
+        if end is not None and end in later:
+            return False
+        later.update(r[0] for r in rows)
+    return True
 
 
 def ray_hits(origins: np.ndarray, directions: np.ndarray, scene: Scene) -> np.ndarray:
