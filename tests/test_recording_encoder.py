@@ -130,3 +130,36 @@ def test_gestures_share_a_chunk_unless_a_clear_meets_a_later_row(
     assert _clears_apart([([(1.0,)], [None], 2.0), ([(3.0,)], [None], None)])
     assert not _clears_apart([([(1.0,)], [None], 2.0), ([(2.0,)], [None], 4.0)])
     assert _clears_apart([([(1.0,)], [None], 2.0), ([(1.5,)], [None], 4.0)])
+
+
+def _blueprint(path: Path) -> list[tuple[str, str, bool, int]]:
+    """The blueprint store: (entity, component, static, rows), view and container ids
+    (random for each blueprint built) replaced by U."""
+    import re
+
+    uuid = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
+    reader = RrdReader(path)
+    return sorted((uuid.sub("U", chunk.entity_path), name, chunk.is_static, chunk.num_rows)
+                  for store in reader.blueprints() for chunk in reader.stream(store=store)
+                  for name in chunk.to_record_batch().schema.names
+                  if name not in ("rerun.controls.RowId", "log_time"))
+
+
+def test_the_blueprint_sent_from_its_cached_chunks_is_the_one_built(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from guide_sim.recording import static_chunks
+
+    scene = load_scene("scene1")
+    model = build_model(scene)
+    for name in ("first", "second"):
+        with Recorder(tmp_path / f"{name}.rrd", model, scene):
+            pass
+    monkeypatch.setattr(static_chunks, "_blueprints", {})
+    monkeypatch.setattr(static_chunks, "_blueprint_chunks", lambda *args: ())
+    with Recorder(tmp_path / "built.rrd", model, scene):
+        pass
+    built = _blueprint(tmp_path / "built.rrd")
+    assert len(built) > 20
+    assert _blueprint(tmp_path / "first.rrd") == _blueprint(tmp_path / "second.rrd") == built
+    views = {read_recording(tmp_path / f"{n}.rrd").views for n in ("first", "second", "built")}
+    assert len(views) == 1

@@ -6,15 +6,22 @@ archetypes' conversion to Arrow, every recording again. :class:`StaticChunks` st
 the stream's ``log`` and keeps each call as the static chunk ``rr.log`` would have sent (the
 same entity, components and values); :func:`cached_chunks` builds them once per key (a scene,
 a model's geometry) in a process, and a recording sends them with one ``send_chunks``.
-Chunks sent to a recording take its identity; a chunk read back is the same as logged.
+Chunks sent to a recording take its identity; a chunk read back is the same as logged. The
+default blueprint is sent the same way (:func:`send_blueprint`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 from collections.abc import Callable, Hashable
 from typing import Any, Protocol
 
-from rerun.chunk import Chunk
+import rerun as rr
+import rerun.blueprint as rrb
+import rerun_bindings as bindings
+from rerun.chunk import Chunk, RrdReader
 
 CACHE_SIZE = 8
 """How many keys' chunks a process keeps (a study records a few scenes)."""
@@ -54,3 +61,60 @@ def cached_chunks(key: Hashable, draw: Callable[[StaticLog], None]) -> tuple[Chu
             del _cache[next(iter(_cache))]
         _cache[key] = chunks
     return chunks
+
+
+def send_blueprint(rec: rr.RecordingStream, key: Hashable,
+                   make: Callable[[], rrb.Blueprint]) -> None:
+    """``rec.send_blueprint(make(), make_active=False, make_default=True)`` (the default
+    layout, not forced, as ``rec.save(path, default_blueprint=...)`` sends it), with the
+    blueprint's chunks built once per ``key`` in a process (``key`` must determine what
+    ``make`` returns).
+
+    Building a blueprint logs ~25 rows into a blueprint stream of its own, 1.5-2 ms a
+    recording; here that stream's content is read back once (rerun's ``RrdReader``, through
+    a temporary file) and every later recording sends the same chunks into a new blueprint
+    stream, as rerun-sdk 0.41's ``create_in_memory_blueprint`` builds one (0.25 ms). Where
+    that cannot be done, the blueprint is built each time.
+    """
+    application_id = rr.get_application_id(recording=rec) or ""
+    chunks = _blueprints.get(key)
+    if chunks is None:
+        if len(_blueprints) >= CACHE_SIZE:
+            del _blueprints[next(iter(_blueprints))]
+        chunks = _blueprints[key] = _blueprint_chunks(application_id, make())
+    if not chunks:
+        rec.send_blueprint(make(), make_active=False, make_default=True)
+        return
+    stream = rr.RecordingStream._from_native(bindings.new_blueprint(
+        application_id=application_id, make_default=False, make_thread_default=False,
+        default_enabled=True))
+    memory = stream.memory_recording()
+    stream.send_chunks(chunks)
+    bindings.send_blueprint(memory.storage, make_active=False, make_default=True,
+                            recording=rec.to_native())
+
+
+_blueprints: dict[Hashable, tuple[Chunk, ...]] = {}
+
+
+def _blueprint_chunks(application_id: str, blueprint: rrb.Blueprint) -> tuple[Chunk, ...]:
+    """The chunks of ``blueprint``'s store as rerun builds it (none where it cannot be read
+    back here)."""
+    from rerun.blueprint.api import create_in_memory_blueprint
+
+    memory = create_in_memory_blueprint(application_id=application_id, blueprint=blueprint)
+    data = memory.storage.concat_as_bytes()
+    try:
+        fd, name = tempfile.mkstemp(prefix=".guide-sim-blueprint.", suffix=".rrd")
+    except OSError:
+        return ()
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        reader = RrdReader(name)
+        return tuple(chunk for store in reader.blueprints() for chunk in reader.stream(store=store))
+    except (OSError, RuntimeError):
+        return ()
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(name)

@@ -66,6 +66,7 @@ from guide_sim.recording.columns import ColumnRows
 from guide_sim.recording.encoder import MemorySink
 from guide_sim.recording.entities import SIM_TIME
 from guide_sim.recording.pointing_drawing import PointingRows, Reader
+from guide_sim.recording.static_chunks import send_blueprint
 from guide_sim.recording.static_scene import scene_body_names, static_scene_chunks
 from guide_sim.scene import Scene
 
@@ -114,7 +115,7 @@ class Recorder:
             rec.set_log_time_enabled(False)  # wall-clock stamps would make files differ
             self._sink = holder["sink"] = MemorySink(rec, f"{self.path}: --record")
             # As rec.save(path, default_blueprint=...) does: the default layout, not forced.
-            rec.send_blueprint(default_blueprint(scene), make_active=False, make_default=True)
+            send_blueprint(rec, ("blueprint", scene), lambda: default_blueprint(scene))
             rec.send_recording_name(f"{scene.name}")
             rec.send_chunks(static_scene_chunks(scene))
             self._bodies = BodyPoses(rec, model, skip=scene_body_names(scene))
