@@ -151,15 +151,20 @@ def test_the_blueprint_sent_from_its_cached_chunks_is_the_one_built(
 
     scene = load_scene("scene1")
     model = build_model(scene)
-    for name in ("first", "second"):
+    monkeypatch.setattr(static_chunks, "_blueprints", {})
+    monkeypatch.setattr(static_chunks, "_seen", set())
+    for name in ("first", "second", "third"):  # built, then read back, then sent as cached
         with Recorder(tmp_path / f"{name}.rrd", model, scene):
             pass
+        assert bool(static_chunks._blueprints.get(("blueprint", scene))) == (name != "first")
     monkeypatch.setattr(static_chunks, "_blueprints", {})
     monkeypatch.setattr(static_chunks, "_blueprint_chunks", lambda *args: ())
     with Recorder(tmp_path / "built.rrd", model, scene):
         pass
     built = _blueprint(tmp_path / "built.rrd")
     assert len(built) > 20
-    assert _blueprint(tmp_path / "first.rrd") == _blueprint(tmp_path / "second.rrd") == built
-    views = {read_recording(tmp_path / f"{n}.rrd").views for n in ("first", "second", "built")}
+    for name in ("first", "second", "third"):
+        assert _blueprint(tmp_path / f"{name}.rrd") == built, name
+    views = {read_recording(tmp_path / f"{n}.rrd").views
+             for n in ("first", "second", "third", "built")}
     assert len(views) == 1

@@ -67,8 +67,8 @@ def send_blueprint(rec: rr.RecordingStream, key: Hashable,
                    make: Callable[[], rrb.Blueprint]) -> None:
     """``rec.send_blueprint(make(), make_active=False, make_default=True)`` (the default
     layout, not forced, as ``rec.save(path, default_blueprint=...)`` sends it), with the
-    blueprint's chunks built once per ``key`` in a process (``key`` must determine what
-    ``make`` returns).
+    blueprint's chunks built once per ``key`` in a process, at its second recording
+    (``key`` must determine what ``make`` returns).
 
     Building a blueprint logs ~25 rows into a blueprint stream of its own, 1.5-2 ms a
     recording; here that stream's content is read back once (rerun's ``RrdReader``, through
@@ -78,10 +78,13 @@ def send_blueprint(rec: rr.RecordingStream, key: Hashable,
     """
     application_id = rr.get_application_id(recording=rec) or ""
     chunks = _blueprints.get(key)
-    if chunks is None:
+    if chunks is None and key in _seen:  # the second recording of ``key``: read back once
         if len(_blueprints) >= CACHE_SIZE:
             del _blueprints[next(iter(_blueprints))]
         chunks = _blueprints[key] = _blueprint_chunks(application_id, make())
+    if len(_seen) >= 8 * CACHE_SIZE:
+        _seen.clear()
+    _seen.add(key)  # (the first builds its own: a process that records once pays nothing)
     if not chunks:
         rec.send_blueprint(make(), make_active=False, make_default=True)
         return
@@ -95,6 +98,9 @@ def send_blueprint(rec: rr.RecordingStream, key: Hashable,
 
 
 _blueprints: dict[Hashable, tuple[Chunk, ...]] = {}
+"""Per key, the blueprint's chunks (none: they cannot be read back here)."""
+_seen: set[Hashable] = set()
+"""Keys already recorded once in this process."""
 
 
 def _blueprint_chunks(application_id: str, blueprint: rrb.Blueprint) -> tuple[Chunk, ...]:
