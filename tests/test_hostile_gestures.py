@@ -19,7 +19,6 @@ import sys
 import tracemalloc
 from pathlib import Path
 
-import mink
 import mujoco
 import numpy as np
 import pytest
@@ -372,20 +371,22 @@ def test_ik_without_room_is_a_clear_error_not_no_solution_found(scene, robots):
 
 
 def test_a_qp_without_solution_keeps_the_best_iterate(scene, monkeypatch):
-    """mink's NoSolutionFound in a later iteration ends the iterations; the solve returns."""
+    """A QP without solution (DAQP's exit flag; mink's NoSolutionFound) in a later iteration
+    ends the iterations; the solve returns."""
+    from guide_sim.sim import gestures
+
     solver = GestureSolver(world.build_model(scene))
     q = world.make_data(solver.model).qpos.copy()
     target = scene.panel_center("C")
     calls = {"n": 0}
-    real = mink.solve_ik
+    real = gestures.daqp.solve
 
     def flaky(*args, **kwargs):
         calls["n"] += 1
-        if calls["n"] > 1:
-            raise mink.NoSolutionFound("daqp")
-        return real(*args, **kwargs)
+        x, obj, exitflag, info = real(*args, **kwargs)
+        return (x, obj, -1, info) if calls["n"] > 1 else (x, obj, exitflag, info)
 
-    monkeypatch.setattr(mink, "solve_ik", flaky)
+    monkeypatch.setattr(gestures.daqp, "solve", flaky)
     g = solver.solve_pointing(q, target)
     assert g.iterations == 1 and calls["n"] == 2
     assert math.isfinite(g.ik_error_deg)
