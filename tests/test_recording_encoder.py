@@ -168,3 +168,18 @@ def test_the_blueprint_sent_from_its_cached_chunks_is_the_one_built(
     views = {read_recording(tmp_path / f"{n}.rrd").views
              for n in ("first", "second", "third", "built")}
     assert len(views) == 1
+
+
+def test_a_file_sink_that_cannot_open_the_memory_file_falls_back(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rerun as rr
+
+    def refused(path: str) -> None:
+        raise RuntimeError(f"Failed to create file: {path}")
+
+    monkeypatch.setattr(rr, "FileSink", refused)
+    scene = load_scene("scene1")
+    path = tmp_path / "fallback.rrd"
+    with Recorder(path, build_model(scene), scene):
+        pass
+    assert "world/hall/walls" in read_recording(path).entities

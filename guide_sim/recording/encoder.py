@@ -14,7 +14,7 @@ GuideSimError and no file.
 
 What can still make a write into memory fail is a limit on file sizes (``ulimit -f``,
 RLIMIT_FSIZE): under one, the stream is a ``binary_stream`` (encoded at the close, as where
-there is no memfd). Should the file sink's thread fail anyway (it logs the error, stops and
+there is no memfd, or no /proc to open it by). Should the file sink's thread fail anyway (it logs the error, stops and
 lets ``disconnect`` return), the stream lacks the footer it ends with, and the recording is
 refused (GuideSimError) rather than written cut short.
 """
@@ -57,12 +57,12 @@ class MemorySink:
         fd = _memory_file()
         if fd is not None:
             try:
-                rec.set_sinks(rr.FileSink(f"/proc/self/fd/{fd}"))
-            except BaseException:
+                rec.set_sinks(rr.FileSink(f"/proc/self/fd/{fd}"))  # opened here
+            except Exception:  # no /proc to reach the memfd by: the binary stream
                 os.close(fd)
-                raise
-            self._fd = fd
-        else:  # encoded when read, at the close
+            else:
+                self._fd = fd
+        if self._fd is None:  # encoded when read, at the close
             self._stream = rr.binary_stream(recording=rec)
 
     def finish(self) -> bytes:
