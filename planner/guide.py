@@ -44,6 +44,8 @@ class PlanSummary:
         target_path: (n, 2) the target human path the cost was measured against [m].
         iterations: Search iterations spent on the decision.
         time_capped: The search stopped at its time budget before its iteration budget.
+        visitor_type_belief: p(follower), the belief over the kind of visitor the search
+            sampled from (None: the guide keeps no belief).
     """
 
     behaviors: tuple[str, ...]
@@ -53,6 +55,7 @@ class PlanSummary:
     target_path: np.ndarray
     iterations: int
     time_capped: bool
+    visitor_type_belief: float | None = None
 
 
 @dataclass(frozen=True)

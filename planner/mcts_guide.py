@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,6 +33,7 @@ from planner.params import Checked, param
 from planner.paths import string_pull
 from planner.per_layout import per_layout
 from planner.prediction import HumanMotionPredictor, PredictionParams, categorical_from
+from planner.visitor_model import BeliefParams, FollowerParams, VisitorModelParams
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,10 @@ class MCTSParams(Checked):
             ``batch`` at most 1024, so that a call's arrays stay small (batch x max_depth).
         batch: Leaves simulated per vectorised call.
         display_samples: Simulations averaged for the displayed best sequence.
+        visitor_model: What the visitor perceives of the robot (``mcts-adaptive`` only;
+            planner/visitor_model.py).
+        follower: The follower among the kinds of visitor (``mcts-adaptive`` only).
+        belief: The belief over the kind of visitor (``mcts-adaptive`` only).
     """
 
     c: float = param(1.0, 0.0, 100.0)
@@ -55,6 +60,9 @@ class MCTSParams(Checked):
     max_depth: int = param(20, 1, 200)
     batch: int = param(32, 1, 1024)
     display_samples: int = param(16, 1, 1000)
+    visitor_model: VisitorModelParams = field(default_factory=VisitorModelParams)
+    follower: FollowerParams = field(default_factory=FollowerParams)
+    belief: BeliefParams = field(default_factory=BeliefParams)
 
 
 @dataclass(frozen=True)
@@ -70,6 +78,8 @@ class Plan:
         expected_cost: Mean C_final of simulations through the first action.
         target: The target human path the costs were measured against.
         stats: Iterations, depth, wall time, whether the time cap was hit.
+        p_follower: The belief that the visitor is a follower the search sampled from (None:
+            the planner keeps no belief).
     """
 
     behavior: Behavior
@@ -80,12 +90,13 @@ class Plan:
     expected_cost: float
     target: TargetPath
     stats: SearchStats
+    p_follower: float | None = None
 
     def summary(self) -> PlanSummary:
         """The planner-independent summary the closed loop records."""
         return PlanSummary(self.behaviors, self.robot_path, self.visitor_path,
                            self.expected_cost, self.target.points, self.stats.iterations,
-                           self.stats.time_capped)
+                           self.stats.time_capped, self.p_follower)
 
 
 _NO_TRACE = np.full((1, 1, 2), np.nan)
@@ -294,11 +305,16 @@ class MCTSPlanner:
         dest = self.layout.destination_xy
         self.layout.cell_index(float(dest[0]), float(dest[1]))
         cell = int(self.predictor.snap(self.layout.to_cell(dest)))
-        model = GuideSearchModel(self, (cell,) * (self.predictor.params.history + 1), dest,
-                                 TargetPath(dest[None].copy()))
+        model = self.search_model((cell,) * (self.predictor.params.history + 1), dest,
+                                  TargetPath(dest[None].copy()))
         root, _ = search(model, rng=np.random.default_rng(0), iterations=2, max_depth=2, batch=2)
         principal_variation(root)
         string_pull(self.layout, np.repeat(dest[None], 3, axis=0), self.layout.free_human)
+
+    def search_model(self, cells: tuple[int, ...], robot_xy: np.ndarray, target: TargetPath
+                     ) -> GuideSearchModel:
+        """The SearchModel of one decision (a richer planner returns its own)."""
+        return GuideSearchModel(self, cells, robot_xy, target)
 
     def _rollout_model(self) -> rollouts.RolloutModel:
         """The flat arrays the compiled simulations read (built once per layout)."""
@@ -358,7 +374,7 @@ class MCTSPlanner:
             history = np.vstack([np.repeat(history[:1], l + 1 - len(history), axis=0), history])
         cells = tuple(int(c) for c in self.predictor.snap(self.layout.to_cell(history[-(l + 1):])))
         target = self.guiding.target_path(history[-1], self.spacing)
-        model = GuideSearchModel(self, cells, robot_xy, target)
+        model = self.search_model(cells, robot_xy, target)
         rng = np.random.default_rng(seed)
         root, stats = search(
             model, rng=rng,
@@ -368,7 +384,8 @@ class MCTSPlanner:
         first = best_child(root)
         if first is None:  # no simulation finished: hold position, lead
             return Plan(self.behaviors[0], np.asarray(robot_xy, float), (),
-                        np.zeros((0, 2)), np.zeros((0, 2)), math.nan, target, stats)
+                        np.zeros((0, 2)), np.zeros((0, 2)), math.nan, target, stats,
+                        getattr(model, "p_follower", None))
         seq = tuple(n.action for n in principal_variation(root))
         pos, ok = model.root_targets if model.root_targets is not None else \
             model.action_targets(np.full(model.n_actions, cells[-1]), np.arange(model.n_actions))
@@ -391,6 +408,7 @@ class MCTSPlanner:
             expected_cost=first.mean_cost,
             target=target,
             stats=stats,
+            p_follower=getattr(model, "p_follower", None),
         )
 
     def command(self, obs: Observation) -> Command:

@@ -18,6 +18,7 @@ from guide_sim.scene import Scene
 from guide_sim.trial import beckoning  # noqa: F401  (beckoning's executor and reactions)
 from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.plugins import PLUGIN_FORM, PluginGuide, load_plugin
+from planner.adaptive import AdaptivePlanner
 from planner.apf import APFGuide
 from planner.cost import GuidingMap
 from planner.guide import Guide
@@ -50,6 +51,19 @@ def _mcts_leading(scene: Scene, config: TrialConfig) -> Guide:
                        arrival_radius=scene.task.arrival_radius, name="mcts-leading")
 
 
+def _mcts_adaptive(scene: Scene, config: TrialConfig) -> Guide:
+    """MCTS over leading, pointing and beckoning for the visitor it guides: what the visitor
+    perceives of each behavior in the model, and a belief over its kind (planner/adaptive.py;
+    its assumptions are the keys ``planner.visitor_model.*``, ``planner.follower.*`` and
+    ``planner.belief.*``)."""
+    behaviors = config.behaviors
+    return AdaptivePlanner(scene.layout, config.planner, config.prediction,
+                           behaviors=(behaviors.leading, behaviors.pointing,
+                                      behaviors.beckoning),
+                           cost=config.cost, arrival_radius=scene.task.arrival_radius,
+                           name="mcts-adaptive")
+
+
 def _apf(scene: Scene, config: TrialConfig) -> Guide:
     """The baseline: an artificial potential field, leading only."""
     return APFGuide(scene.layout, config.apf, behavior=config.behaviors.leading,
@@ -60,7 +74,8 @@ def _apf(scene: Scene, config: TrialConfig) -> Guide:
 
 
 GUIDES: dict[str, GuideFactory] = {"mcts": _mcts, "mcts-beckoning": _mcts_beckoning,
-                                   "mcts-leading": _mcts_leading, "apf": _apf}
+                                   "mcts-leading": _mcts_leading,
+                                   "mcts-adaptive": _mcts_adaptive, "apf": _apf}
 """Built-in guides, in the order the report lists them."""
 
 __all__ = ["GUIDES", "PLUGIN_FORM", "check_guide", "file_safe", "is_plugin", "load_plugin",

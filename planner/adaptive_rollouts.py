@@ -1,0 +1,119 @@
+"""The adaptive guide's simulations, compiled: planner/rollouts.py's steps with what the visitor
+perceives of the robot and with the kind of visitor drawn per simulation.
+
+Each simulation is a walker or a follower (``follower[b]``, drawn from the belief at the root:
+POMCP's root sampling, Silver & Veness 2010). The robot moves as in planner/rollouts.py. A
+walker's next cell is drawn from the prediction model's mixture with the legibility gain
+xi * q, q the share of the behavior it perceives (planner.visitor_model.perceived_quality:
+line of sight, field of view, earshot, the gesture's readable share of the step); a
+follower's from planner.visitor_model.follower_probabilities, pursuing where the robot was one
+step before. Costs are the paper's C_final, as in planner/rollouts.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from planner.rollouts import _draw, isotropic_sum, mixture
+from planner.visitor_model import follower_probabilities, perceived_quality
+
+
+@numba.njit(cache=True)
+def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_xy, lead_step0,
+             target_points, centers, clearance, lookahead, avoid, steps_to_go, V, reachable,
+             E, adv, dirs, offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
+             destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, sense, sight_free, ts,
+             cost, trace, robot_trace, visitor_trace):  # pragma: no cover
+    """planner.rollouts.simulate with perception and the visitor's kind: ``follower`` (B,)
+    marks the follower simulations; ``lead_step0`` [m] is the robot's last observed step;
+    ``gestures`` (n_b,) whether each behavior gestures and speaks; ``sense`` = (cos of half the
+    field of view, earshot [m], readable share of a gesture step, follower gap [m], gain,
+    largest step [m], spread [m]); ``sight_free``, ``ts``: the layout's sight mask and segment
+    samples."""
+    t_step, spacing = scalars[9], scalars[10]
+    w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
+    size_x, size_y = scalars[19], scalars[20]
+    cos_fov, earshot, readable = sense[0], sense[1], sense[2]
+    gap, gain, max_step, spread = sense[3], sense[4], sense[5], sense[6]
+    B, D = paths.shape[0], paths.shape[1]
+    n_off = arc.shape[0]
+    centre = n_off // 2
+    n_g = target_points.shape[0] - 1
+    L = history.shape[0]
+    hist = np.empty(L, np.int64)
+    n_a = offsets.shape[0]
+    probs = np.empty(n_a)
+    kind = np.empty(n_a, np.int64)
+    pg = np.empty(V.shape[0])
+    fan_w = np.empty(n_a)
+    first = np.empty((arc_ok.shape[1], n_a))  # a walker's first step per action
+    first_done = np.zeros(arc_ok.shape[1], np.bool_)
+    f_iso = np.empty(radius.shape[0])
+    for beh in range(radius.shape[0]):
+        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    for b in range(B):
+        for k in range(L):
+            hist[k] = history[k]
+        rx, ry = robot_xy[0], robot_xy[1]
+        lead = lead_step0
+        c = 0.0
+        active = True
+        for i in range(D):
+            a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
+            beh = a // n_off
+            cur = hist[L - 1]
+            if arc_ok[cur, a]:
+                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
+            else:
+                px, py = rx, ry
+            ox, oy = rx, ry
+            dx, dy = px - rx, py - ry
+            dn = math.sqrt(dx * dx + dy * dy)
+            s = min(1.0, speed[beh] / max(dn, 1e-12))
+            rx, ry = rx + dx * s, ry + dy * s
+            if follower[b]:
+                follower_probabilities(cur, centers, offsets, blocked, ox, oy, lead, gap, gain,
+                                       max_step, spread, probs)
+            elif i > 0 or not first_done[a]:
+                prev = hist[L - 2]
+                vx, vy = centers[cur, 0], centers[cur, 1]
+                q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1],
+                                      rx, ry, gestures[beh], cos_fov, earshot, readable,
+                                      sight_free, ts, nx, ny, cell, size_x, size_y)
+                mixture(cur, hist[0], prev, rx, ry, xi[beh] * q, radius[beh], f_iso[beh],
+                        centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,
+                        destination_xy, scalars, kind, pg, fan_w, probs)
+                if i == 0:  # every walker's first step starts from the same state
+                    first_done[a] = True
+                    for k in range(n_a):
+                        first[a, k] = probs[k]
+            else:
+                for k in range(n_a):
+                    probs[k] = first[a, k]
+            lead = dn * s
+            nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
+            qx, qy = centers[nxt, 0], centers[nxt, 1]
+            tp = min(i + 1, n_g)
+            c += w_d * math.hypot(qx - target_points[tp, 0], qy - target_points[tp, 1]) / k_d
+            if i + 1 > n_g:
+                c += w_t * t_step
+            if avoid[nxt]:
+                c += w_aff * C_0
+            for k in range(L - 1):
+                hist[k] = hist[k + 1]
+            hist[L - 1] = nxt
+            if trace:
+                robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
+                visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
+            if arrived[nxt]:
+                active = False
+                break
+        if active:
+            steps = math.ceil(steps_to_go[hist[L - 1]] / spacing)
+            extra = max(D + steps - n_g, 0) - max(D - n_g, 0)
+            c += w_t * t_step * extra
+        cost[b] = c
