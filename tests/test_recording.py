@@ -271,7 +271,7 @@ def test_blueprint_has_3d_top_down_one_plot_per_metric_and_speech(
     rec, _ = trial
     plots = {("TimeSeries", label) for _, label in METRIC_PLOTS}
     assert rec.views == {("3D", "hall"), ("3D", "top-down"), ("TextLog", "speech")} | plots
-    assert len(plots) == len(METRIC_PLOTS) == 5, "one plot per metric, none shared"
+    assert len(plots) == len(METRIC_PLOTS) == 6, "one plot per metric, none shared"
 
 
 def test_body_entity_turns_attach_prefixes_into_levels() -> None:

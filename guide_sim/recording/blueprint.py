@@ -11,7 +11,8 @@ METRIC_PLOTS = (("distance", "visitor-robot distance [m]"),
                 ("p_destination", "p(destination)"),
                 ("pointing_error_deg", "pointing error [deg]"),
                 ("plan_cost", "plan cost"),
-                ("plan_latency_ms", "plan latency [ms]"))
+                ("plan_latency_ms", "plan latency [ms]"),
+                ("p_follower", "p(follower): the guide's belief (mcts-adaptive)"))
 """The metrics over time, one plot each (``metrics/<name>``): their scales differ by orders of
 magnitude, so one shared axis would flatten all but the largest."""
 

@@ -87,6 +87,8 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
                               behaviors=plan.behaviors)
             recorder.log_target_path(t, plan.target_path)
             scalars["plan_cost"] = float(plan.expected_cost)
+        if plan is not None and plan.visitor_type_belief is not None:
+            scalars["p_follower"] = float(plan.visitor_type_belief)
         recorder.log_scalars(t, scalars)
 
     def on_decision(p: MujocoPlant, cmd: Command, history: np.ndarray, latency_ms: float

@@ -155,6 +155,8 @@ class ClosedLoop:
         self.latencies: list[float] = []
         self.iterations: list[int] = []
         self.capped = 0
+        self.beliefs: list[float] = []
+        """p(follower) per decision of a guide that keeps a belief over the visitor's kind."""
         self.behavior: Behavior | None = None
         self.execution: Execution | None = None
         """What the robot did in the last decision period (the executor's account)."""
@@ -200,6 +202,8 @@ class ClosedLoop:
         if cmd.plan is not None:
             self.iterations.append(cmd.plan.iterations)
             self.capped += int(cmd.plan.time_capped)
+            if cmd.plan.visitor_type_belief is not None:
+                self.beliefs.append(cmd.plan.visitor_type_belief)
         perceived = perceived_behavior(self.config, cmd.behavior)
         continuing = self.execution is not None and self.execution.gesturing
         self.behavior = cmd.behavior
@@ -327,6 +331,8 @@ class ClosedLoop:
             visitor_tracking_m=tracking, **self.pointing.summary(),
             visitor_sample=self.person.sampled,
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
+            visitor_type_belief=None if not self.beliefs else {
+                "final": self.beliefs[-1], "mean": float(np.mean(self.beliefs))},
             **crowd,
         )
         return TrialResult(summary, traj, tuple(self.speech.said))

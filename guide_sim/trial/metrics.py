@@ -161,7 +161,16 @@ def compute_metrics(scene: Scene, traj: Trajectory, dt: float,
                     "max": float(jerk.max()) if jerk.size else 0.0},
         stalled_time=float((robot_still & ~arrived).sum() * dt),
         visitor_lost_ratio=float(lost.mean()) if n else 0.0,
+        longest_standstill_s=longest_run(
+            robot_still & (np.linalg.norm(v_vis, axis=1) < params.still_speed)) * dt,
     )
+
+
+def longest_run(flags: np.ndarray) -> int:
+    """The length of the longest run of True in ``flags`` (n,) (0 without one)."""
+    f = np.concatenate([[False], np.asarray(flags, bool), [False]])
+    edges = np.flatnonzero(np.diff(f.astype(np.int8)))
+    return int((edges[1::2] - edges[::2]).max()) if edges.size else 0
 
 
 def visitor_lost(scene: Scene, traj: Trajectory, lost_distance: float) -> np.ndarray:

@@ -113,6 +113,11 @@ class TrialMetrics:
         "walker's neighbours no longer influence it, Rio, Dachner & Warren 2018)",
         Section.SOCIAL,
         column=Column(Table.SOCIAL, "visitor lost ratio", sweep=True))
+    longest_standstill_s: float = summary_field(
+        NONNEG, "the longest stretch of the trial in which the robot and the visitor both "
+        "moved slower than `metrics.still_speed` = {c.metrics.still_speed:g} m/s: a guide and a "
+        "visitor waiting for each other (over 20 s is a failure of the guide)", Section.SOCIAL,
+        unit="s")
 
 
 @dataclass(frozen=True)
@@ -279,6 +284,12 @@ class TrialSummary(TrialMetrics):
     invalid_reason: str | None = summary_field(
         Text(), "why the trial is invalid", Section.OUTCOME, null_when="the trial is valid",
         default=None)
+    visitor_type_belief: dict[str, float] | None = summary_field(
+        Mapping(RATIO, (Part("final", "at the last decision"),
+                        Part("mean", "over the decisions"))),
+        "the guide's belief p(follower) that it guides a follower rather than the paper's "
+        "goal-directed walker (`mcts-adaptive`, planner/adaptive.py)", Section.GUIDE,
+        null_when="the guide keeps no belief (every guide but `mcts-adaptive`)", default=None)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

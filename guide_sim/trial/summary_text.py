@@ -23,11 +23,12 @@ EXAMPLE: dict[str, Any] = {
     "bystander_personal_ratio": None, "bystanders": 0, "code_version": "0.1.0",
     "collisions": {"robot_human": 0, "robot_into_visitor": 0, "robot_obstacle": 0,
                    "visitor_into_robot": 0},
-    "config_digest": "b0166e59cfdd3d37", "decisions": 18, "discomfort_intimate_ratio": 0.0,
+    "config_digest": "40d04becca83f2f8", "decisions": 18, "discomfort_intimate_ratio": 0.0,
     "discomfort_personal_ratio": 0.0510783200908059, "duration": 17.62, "gesture_onset_s": None,
     "guide_cost": {"affordance": 0.0, "distance": 60.920579537282194,
                    "final": 6.609205795372822, "time": 6.0},
-    "invalid_reason": None, "kinematic": True, "mcts_iterations": 300.0,
+    "invalid_reason": None, "kinematic": True, "longest_standstill_s": 0.0,
+    "mcts_iterations": 300.0,
     "mean_distance": 1.9056659851907254, "min_bystander_distance": None,
     "min_distance": 1.0607863802136186,
     "min_time_to_collision": 1.445364651098477, "path_efficiency": 0.678870341464198,
@@ -39,7 +40,7 @@ EXAMPLE: dict[str, Any] = {
     "social_space_ratio": 1.0, "source_hash": "fdef141bd3d85d98", "stalled_time": 1.6,
     "success": True, "time_capped_decisions": 0, "time_limit": 90.0, "time_not_moving": 1.0,
     "utterances": 3, "valid": True, "visitor": "model", "visitor_lost_ratio": 0.0,
-    "visitor_sample": None, "visitor_tracking_m": None,
+    "visitor_sample": None, "visitor_tracking_m": None, "visitor_type_belief": None,
     "wall_time": 0.10528353600057017,
 }
 """What `guide-sim run scene1 --kinematic --summary s.json` wrote, without ``config``."""
