@@ -187,7 +187,11 @@ class AdaptivePlanner(MCTSPlanner):
         self.observe(obs)
         cmd = super().command(obs)
         self.beliefs.append(self.p_follower)
-        self._last = _Seen(float(obs.time), np.array(obs.visitor_history_xy, float),
-                           np.array(obs.robot_xy, float), self.behaviors.index(cmd.behavior),
-                           self._lead)
+        self.remember(obs, self.behaviors.index(cmd.behavior))
         return cmd
+
+    def remember(self, obs: Observation, behavior: int) -> None:
+        """Keep what the next :meth:`observe` judges the visitor's step by: this decision's
+        state and the behavior (an index into ``behaviors``) the robot then executed."""
+        self._last = _Seen(float(obs.time), np.array(obs.visitor_history_xy, float),
+                           np.array(obs.robot_xy, float), int(behavior), self._lead)

@@ -1,0 +1,207 @@
+"""mcts-adaptive (planner/adaptive.py): perception in the model, the belief over the visitor's
+kind, root sampling, and mcts left exactly as it was."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from guide_sim import cli
+from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.trial.guides import make_guide
+from guide_sim.trial.loop import run_trial
+from guide_sim.trial.metrics import longest_run
+from planner import adaptive_rollouts, rollouts
+from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
+from planner.behaviors import LEADING, POINTING
+from planner.guide import Observation
+from planner.layout import _SEGMENT_T
+from planner.mcts_guide import MCTSParams
+from planner.visitor_model import BeliefParams, update_belief
+
+
+@pytest.fixture(scope="module")
+def planner(scene1) -> AdaptivePlanner:
+    return AdaptivePlanner(scene1.layout, behaviors=(LEADING, POINTING),
+                           arrival_radius=scene1.task.arrival_radius)
+
+
+def _free_points(layout, rng, n):
+    free = np.flatnonzero(layout.free_human.reshape(-1))
+    return layout.flat_centers()[rng.choice(free, n)]
+
+
+def test_quality_is_zero_behind_a_wall_and_outside_the_field_of_view(planner):
+    L = planner.layout
+    rng = np.random.default_rng(0)
+    a, b = _free_points(L, rng, 4000), _free_points(L, rng, 4000)
+    sight = L.line_of_sight(a, b)
+    assert sight.any() and (~sight).any()
+    readable = 1.0 - planner.params.visitor_model.gesture_onset / planner.t_step
+    for k in range(400):
+        q_point = planner.quality(a[k], np.zeros(2), b[k], 1)  # standing: any direction
+        q_lead = planner.quality(a[k], np.zeros(2), b[k], 0)
+        if not sight[k]:
+            assert q_point == q_lead == 0.0
+        else:
+            assert q_lead == 1.0 and q_point == pytest.approx(readable)
+    # Walking straight away from the robot: not seen when leading (silent), seen within
+    # earshot when pointing (speech turns the head), not beyond it.
+    k = int(np.flatnonzero(sight & (np.linalg.norm(a - b, axis=1) > 1.0))[0])
+    away = a[k] - b[k]
+    assert planner.quality(a[k], away, b[k], 0) == 0.0
+    d = float(np.linalg.norm(away))
+    earshot = planner.params.visitor_model.earshot
+    assert planner.quality(a[k], away, b[k], 1) == (pytest.approx(readable) if d <= earshot
+                                                    else 0.0)
+    assert planner.quality(a[k], -away, b[k], 0) == 1.0  # walking towards it
+
+
+def test_root_sampling_draws_the_kinds_at_the_belief(planner, scene1):
+    start = np.asarray(scene1.task.human_start, float)
+    cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(
+        np.repeat(start[None], 3, axis=0))))
+    target = planner.guiding.target_path(start, planner.spacing)
+    for p in (0.0, 0.2, 0.7, 1.0):
+        model = AdaptiveSearchModel(planner, cells, start + [1.0, 0.0], target, p_follower=p,
+                                    lead_step=0.0)
+        freq = model.kinds(200_000, np.random.default_rng(1)).mean()
+        assert freq == pytest.approx(p, abs=0.005)
+
+
+def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
+    """With every simulation a walker, the field of view all round, the gesture readable at
+    once and nothing blocking sight, q = 1 and the adaptive kernel is planner/rollouts.py's,
+    bit for bit; a follower's simulations differ."""
+    params = replace(MCTSParams(), visitor_model=replace(
+        MCTSParams().visitor_model, field_of_view=2 * np.pi, gesture_onset=0.0))
+    planner = AdaptivePlanner(scene1.layout, params, behaviors=(LEADING, POINTING),
+                              arrival_radius=scene1.task.arrival_radius)
+    planner.sight_free = np.ones_like(planner.sight_free)
+    start = np.asarray(scene1.task.human_start, float)
+    h = np.array([start - [0.6, 0.0], start - [0.3, 0.0], start])
+    cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(h)))
+    model = AdaptiveSearchModel(planner, cells, np.asarray(scene1.task.robot_start, float),
+                                planner.guiding.target_path(start, planner.spacing),
+                                p_follower=0.0, lead_step=0.0)
+    rng = np.random.default_rng(3)
+    B, D = 64, planner.params.max_depth
+    lengths = rng.integers(0, 5, B)
+    paths = np.full((B, D), -1)
+    for b in range(B):
+        paths[b, :lengths[b]] = rng.integers(model.n_actions, size=lengths[b])
+    behaviors, uniforms = model.draws(B, D, np.random.default_rng(4))
+    dummy = np.full((1, 1, 2), np.nan)
+    base, costs = np.zeros(B), {}
+    rollouts.simulate(paths, lengths, behaviors, uniforms, model.cells, model.robot_xy,
+                      model.target.points, *planner.rollout_model.arrays(), base, False, dummy,
+                      dummy)
+    for name, follower in (("walker", np.zeros(B, bool)), ("follower", np.ones(B, bool))):
+        costs[name] = np.zeros(B)
+        adaptive_rollouts.simulate(
+            paths, lengths, behaviors, uniforms, follower, model.cells, model.robot_xy, 0.0,
+            model.target.points, *planner.rollout_model.arrays(), planner.gestures,
+            planner.sense, planner.sight_free, _SEGMENT_T, costs[name], False, dummy, dummy)
+    np.testing.assert_array_equal(costs["walker"], base)
+    assert not np.allclose(costs["follower"], base)
+
+
+def _feed(planner: AdaptivePlanner, visitor: np.ndarray, robot: np.ndarray) -> list[float]:
+    """Observe a track of positions (n, 2) per decision, the robot leading; the belief after
+    each."""
+    planner.reset()
+    out = []
+    l1 = planner.predictor.params.history + 1
+    for k in range(len(visitor)):
+        hist = visitor[max(0, k - l1 + 1):k + 1]
+        hist = np.vstack([np.repeat(hist[:1], l1 - len(hist), axis=0), hist])
+        obs = Observation(float(k), hist, robot[k], k)
+        out.append(planner.observe(obs))
+        planner.remember(obs, 0)
+    return out
+
+
+def _pursuit_track(layout, n=14, gap=1.5, speed=0.9):
+    """A person pursuing a robot that drives along the hall's longest free straight line:
+    it heads for where the robot was a step ago, keeping ``gap`` (independent of the
+    planner's follower: other gap, no gain, continuous positions)."""
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        a = _free_points(layout, rng, 1)[0]
+        ang = rng.uniform(0, 2 * np.pi)
+        u = np.array([np.cos(ang), np.sin(ang)])
+        end = a + u * (speed * n + 3.0)
+        if layout.inside_hall(end[None])[0] and layout.segment_clear(
+                a[None], end[None], layout.free_human)[0]:
+            break
+    robot = np.array([a + u * (2.0 + speed * k) for k in range(n)])
+    visitor = [a.copy()]
+    for k in range(1, n):
+        d = robot[k - 1] - visitor[-1]
+        dist = np.linalg.norm(d)
+        visitor.append(visitor[-1] + d / dist * min(max(dist - gap, 0.0), 1.3))
+    return np.array(visitor), robot
+
+
+def test_belief_goes_to_follower_on_a_pursuit_track(planner):
+    visitor, robot = _pursuit_track(planner.layout)
+    beliefs = _feed(planner, visitor, robot)
+    assert beliefs[-1] >= 0.8, beliefs
+
+
+def test_belief_goes_to_walker_with_the_goal_directed_visitor(scene1):
+    """The model visitor walks the paper's prediction model to its goal (kinematic trials)."""
+    finals = [run_trial(scene1, "mcts-adaptive", seed, kinematic=True
+                        ).summary.visitor_type_belief["final"] for seed in range(3)]
+    assert all(f <= 0.2 for f in finals), finals
+
+
+def test_the_floor_keeps_the_belief_able_to_change_its_mind():
+    params = BeliefParams(floor=0.05)
+    p = 0.5
+    for _ in range(50):
+        p = update_belief(p, 1e-6, 0.9, params)
+    assert p == pytest.approx(0.95)
+    steps = 0
+    while p > 0.5:
+        p = update_belief(p, 0.3, 0.1, params)
+        steps += 1
+    assert steps <= 3, "a few steps the walker explains better turn the belief back"
+    assert update_belief(0.3, 0.1, 0.9, BeliefParams(visitor_type="walker")) == 0.0
+    assert update_belief(0.3, 0.9, 0.1, BeliefParams(visitor_type="follower")) == 1.0
+
+
+@pytest.mark.parametrize("setting, message", [
+    ("planner.belief.visitor_type=robot", "one of follower, infer, walker"),
+    ("planner.belief.floor=0.6", "a number in [0, 0.5]"),
+    ("planner.belief.floor=-0.1", "a number in [0, 0.5]")])
+def test_bad_belief_settings_are_one_line_and_exit_2(tmp_path, capsys, setting, message):
+    out = tmp_path / "s.json"
+    rc = cli.main(["run", "scene1", "--planner", "mcts-adaptive", "--kinematic", "--set",
+                   setting, "--summary", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and not out.exists()
+    assert len(err.splitlines()) == 1 and setting.split("=")[0] in err and message in err, err
+
+
+def test_mcts_ignores_the_adaptive_keys(scene1):
+    """The paper's planner plans the same whatever the adaptive guide assumes."""
+    other = DEFAULT_CONFIG.with_overrides([
+        "planner.visitor_model.field_of_view=0.5", "planner.visitor_model.gesture_onset=0.9",
+        "planner.belief.visitor_type=follower", "planner.follower.gap=3"])
+    start = np.asarray(scene1.task.human_start, float)
+    obs = Observation(0.0, np.repeat(start[None], 3, axis=0),
+                      np.asarray(scene1.task.robot_start, float), 7)
+    a = make_guide("mcts", scene1, DEFAULT_CONFIG).command(obs)
+    b = make_guide("mcts", scene1, other).command(obs)
+    assert a.behavior == b.behavior and np.array_equal(a.target_xy, b.target_xy)
+    assert a.plan.visitor_type_belief is None
+    np.testing.assert_array_equal(a.plan.robot_path, b.plan.robot_path)
+
+
+def test_longest_run_counts_the_longest_stretch():
+    assert longest_run(np.array([], bool)) == 0
+    assert longest_run(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool)) == 3
+    assert longest_run(np.ones(5, bool)) == 5
