@@ -3,11 +3,14 @@ perceives of the robot and with the kind of visitor drawn per simulation.
 
 Each simulation is a walker or a follower (``follower[b]``, drawn from the belief at the root:
 POMCP's root sampling, Silver & Veness 2010). The robot moves as in planner/rollouts.py. A
-walker's next cell is drawn from the prediction model's mixture with the legibility gain
-xi * q, q the share of the behavior it perceives (planner.visitor_model.perceived_quality:
-line of sight, field of view, earshot, the gesture's readable share of the step); a
-follower's from planner.visitor_model.follower_probabilities, pursuing where the robot was one
-step before. Costs are the paper's C_final, as in planner/rollouts.py.
+walker's next cell is drawn from the prediction model's mixture with the legibility gain xi *
+q, q the share of the behavior it perceives (planner.visitor_model.perceived_quality: line of
+sight, field of view, earshot, the gesture's readable share of the step). A follower's next
+cell is drawn from planner.visitor_model.follower_probabilities, heading for where the robot
+was when the step began at the robot's speed, keeping its gap; but a gesture it perceives (q >
+0) it follows as the walker does, and with the destination's view point in sight within
+``goal_distance`` it walks there as the walker does. Costs are the paper's C_final, as in
+planner/rollouts.py.
 """
 
 from __future__ import annotations
@@ -17,28 +20,29 @@ import math
 import numba
 import numpy as np
 
+from planner.layout import segment_clear_xy
 from planner.rollouts import _draw, isotropic_sum, mixture
 from planner.visitor_model import follower_probabilities, perceived_quality
 
 
 @numba.njit(cache=True)
-def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_xy, lead_step0,
+def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_xy,
              target_points, centers, clearance, lookahead, avoid, steps_to_go, V, reachable,
              E, adv, dirs, offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
              destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, sense, sight_free, ts,
              cost, trace, robot_trace, visitor_trace):  # pragma: no cover
     """planner.rollouts.simulate with perception and the visitor's kind: ``follower`` (B,)
-    marks the follower simulations; ``lead_step0`` [m] is the robot's last observed step;
+    marks the follower simulations;
     ``gestures`` (n_b,) whether each behavior gestures and speaks; ``sense`` = (cos of half the
     field of view, earshot [m], readable share of a gesture step, follower gap [m], gain,
-    largest step [m], spread [m]); ``sight_free``, ``ts``: the layout's sight mask and segment
-    samples."""
+    largest step [m], spread [m], distance [m] within which it walks to the destination);
+    ``sight_free``, ``ts``: the layout's sight mask and segment samples."""
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
     size_x, size_y = scalars[19], scalars[20]
     cos_fov, earshot, readable = sense[0], sense[1], sense[2]
-    gap, gain, max_step, spread = sense[3], sense[4], sense[5], sense[6]
+    gap, gain, max_step, spread, goal_near = sense[3], sense[4], sense[5], sense[6], sense[7]
     B, D = paths.shape[0], paths.shape[1]
     n_off = arc.shape[0]
     centre = n_off // 2
@@ -59,7 +63,6 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
         for k in range(L):
             hist[k] = history[k]
         rx, ry = robot_xy[0], robot_xy[1]
-        lead = lead_step0
         c = 0.0
         active = True
         for i in range(D):
@@ -75,15 +78,20 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
             dn = math.sqrt(dx * dx + dy * dy)
             s = min(1.0, speed[beh] / max(dn, 1e-12))
             rx, ry = rx + dx * s, ry + dy * s
-            if follower[b]:
-                follower_probabilities(cur, centers, offsets, blocked, ox, oy, lead, gap, gain,
-                                       max_step, spread, probs)
-            elif i > 0 or not first_done[a]:
-                prev = hist[L - 2]
-                vx, vy = centers[cur, 0], centers[cur, 1]
-                q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1],
-                                      rx, ry, gestures[beh], cos_fov, earshot, readable,
-                                      sight_free, ts, nx, ny, cell, size_x, size_y)
+            vx, vy = centers[cur, 0], centers[cur, 1]
+            prev = hist[L - 2]
+            q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx, ry,
+                                  gestures[beh], cos_fov, earshot, readable, sight_free, ts,
+                                  nx, ny, cell, size_x, size_y)
+            walks = True  # as the paper's walker
+            if follower[b] and not (gestures[beh] and q > 0.0) and not (
+                    math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= goal_near
+                    and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1], ts,
+                                         sight_free, nx, ny, cell, size_x, size_y)):
+                follower_probabilities(cur, centers, offsets, blocked, ox, oy, rx - ox, ry - oy,
+                                       gap, gain, max_step, spread, probs)
+                walks = False
+            if walks and (i > 0 or not first_done[a]):
                 mixture(cur, hist[0], prev, rx, ry, xi[beh] * q, radius[beh], f_iso[beh],
                         centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,
                         destination_xy, scalars, kind, pg, fan_w, probs)
@@ -91,10 +99,9 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
                     first_done[a] = True
                     for k in range(n_a):
                         first[a, k] = probs[k]
-            else:
+            elif walks:
                 for k in range(n_a):
                     probs[k] = first[a, k]
-            lead = dn * s
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
             tp = min(i + 1, n_g)

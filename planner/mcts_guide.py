@@ -262,6 +262,10 @@ class MCTSPlanner:
         arrival_radius: The visitor within this of the view point has arrived [m].
     """
 
+    rollout_key = "rollouts"
+    """The per-layout cache's name of :meth:`_rollout_model` (a planner that builds other
+    arrays names them otherwise)."""
+
     def __init__(
         self,
         layout: Layout,
@@ -294,7 +298,7 @@ class MCTSPlanner:
         self.speed = np.array([b.speed for b in behaviors]) * self.t_step  # max move per step
         self.clear = np.array([max(b.clearance, layout.robot_radius) for b in behaviors])
         self.rollout_model = per_layout(
-            layout, ("rollouts", self.predictor.params, self.cost, self.behaviors,
+            layout, (self.rollout_key, self.predictor.params, self.cost, self.behaviors,
                      self.arrival_radius), self._rollout_model)
         self._warm_up()
 

@@ -1,27 +1,33 @@
-"""The adaptive planner's assumptions about the visitor it guides: what it sees of the robot,
-how a follower walks, and how sure the planner is of which kind it guides.
+"""The adaptive planner's assumptions about the visitor it guides: what it sees of the robot, how
+a follower walks, and how sure the planner is of which kind it guides.
 
 These are the planner's own assumptions (configuration keys ``planner.visitor_model.*``,
 ``planner.follower.*`` and ``planner.belief.*``), written from the literature, never read from
 the world's ``perception.*`` or ``visitor.*`` keys and sharing no code with guide_sim: a study
-can test a planner whose assumptions are wrong. ``mcts`` ignores them all (the paper's
-planner predicts a visitor that reads every gesture in full and walks to its goal).
+can test a planner whose assumptions are wrong. ``mcts`` ignores them all (the paper's planner
+predicts a visitor that reads every gesture in full and walks to its goal).
 
 **Perception** (:func:`perceived_quality`): the share q in [0, 1] of a behavior's legibility a
 visitor gets in one step. It sees the robot when the line of sight on the layout is free and
 the robot is inside its field of view about its walking direction, or anywhere when it stands,
-or when the behavior speaks and the robot is within earshot (a voice turns the head). A
-gesture is readable only once the arm is up: of a step of T seconds the share
-``1 - gesture_onset / T`` (a behavior that only drives is read from the base's motion at
-once). In the rollouts the legibility gain becomes xi * q.
+or when the behavior speaks and the robot is within earshot (a voice turns the head). A gesture
+is readable only once the arm is up: of a step of T seconds the share ``1 - gesture_onset / T``
+(a behavior that only drives is read from the base's motion at once). In the rollouts the
+legibility gain becomes xi * q.
 
 **The follower** (:func:`follower_probabilities`): delayed pursuit of the robot with gap
 keeping and speed matching (Rio, Rhea & Warren 2014, J. Vision 14(2):4: a follower matches the
-leader's speed with a delay; Gockley, Forlizzi & Simmons 2007, HRI: people follow the
-leader's path or direction rather than a goal of their own). Per step it heads for where the
-robot was one step ago, by the robot's last step length plus a share of the gap error,
-capped at its walking speed; its next move is distributed about that point. It ignores
-gestures and avoid areas: it goes where the robot goes.
+leader's speed with a delay; Gockley, Forlizzi & Simmons 2007, HRI: people follow the leader's
+path or direction rather than a goal of their own: a follower heading for the leader's
+position, their "direction following", looks the most natural). Per step it heads for where the
+robot was when the step began, by the robot's step length plus a share of the gap error, capped
+at its walking speed; its next move is distributed about that point. It ignores avoid areas: it
+goes where the robot goes. Two exceptions make it a guided person rather than a pursuer: a
+gesture it perceives (q > 0) it follows as the paper's walker does (a pointing or beckoning
+robot shows a way, and both kinds read it alike), and once the destination's view point is in
+sight within ``goal_distance`` it walks there as the walker does. Where the two kinds walk
+alike, a step is no evidence either way: the belief learns from the steps in which the robot
+leads.
 """
 
 from __future__ import annotations
@@ -79,19 +85,24 @@ class FollowerParams(Checked):
         gap: The distance [m] it keeps behind the robot: 1.2 m, the outer limit of Hall's
             personal zone (Hall 1966), within the 1-4 m leader distances over which Rio, Rhea
             & Warren (2014) found followers match the leader's speed.
-        gain: Share of the gap error (distance - gap) it closes per step on top of the
-            leader's speed (ours: a first-order gap controller closing half the error a step).
+        gain: Share of the gap error (distance - gap) it closes per step on top of matching
+            the robot's step (ours: a first-order gap controller closing half the error a
+            step).
         max_speed: Its fastest walk [m/s]: 1.4 m/s, the comfortable gait speed of adults
             (Bohannon 1997, Age Ageing 26:15-19: 1.27-1.46 m/s).
         spread: Standard deviation [m] of its next position about the pursued point (ours: a
             third of a 1-s step at the walking speed, so that the neighbouring moves of the
             grid keep some probability).
+        goal_distance: With the destination's view point in sight within this distance [m], it
+            walks there itself (a person led to the exhibit walks up to it): 3.6 m, the far
+            limit of Hall's social distance (Hall 1966), within which a board stands "at hand".
     """
 
     gap: float = param(1.2, 0.0, 10.0, unit="m")
     gain: float = param(0.5, 0.0, 1.0)
     max_speed: float = param(1.4, 0.0, 5.0, low_open=True, unit="m/s")
     spread: float = param(0.45, 0.01, 10.0, unit="m")
+    goal_distance: float = param(3.6, 0.0, 100.0, unit="m")
 
 
 @dataclass(frozen=True)
@@ -156,20 +167,21 @@ def perceived_quality(vx, vy, hx, hy, rx, ry, gestures, cos_half_fov, earshot, r
 
 
 @numba.njit(cache=True, inline="always")
-def follower_probabilities(cur, centers, offsets, blocked, ox, oy, lead_step, gap, gain,
-                           max_step, spread, out):  # pragma: no cover
-    """A follower's next-move probabilities ``out`` (n_a,) in cell ``cur`` pursuing the robot's
-    position one step ago (ox, oy) after the robot's last step of ``lead_step`` [m]: it heads
-    for the point ``lead_step + gain (distance - gap)`` (capped to [0, max_step]) along the
-    line to the robot, its moves weighted by a Gaussian of width ``spread`` about that point
-    (blocked moves excluded; staying is always possible)."""
+def follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly, gap, gain, max_step,
+                           spread, out):  # pragma: no cover
+    """A follower's next-move probabilities ``out`` (n_a,) in cell ``cur`` while the robot, at
+    (ox, oy) when the step began, moves by (lx, ly): it heads for where the robot was (a
+    pursuit delayed by the step: Gockley et al. 2007's direction following) with the robot's
+    step length (speed matching: Rio, Rhea & Warren 2014) plus the share ``gain`` of the gap
+    error (distance - gap), within [0, ``max_step``] and never past the gap; its moves are
+    weighted by a Gaussian of width ``spread`` about that point (blocked moves excluded)."""
     vx, vy = centers[cur, 0], centers[cur, 1]
     dx, dy = ox - vx, oy - vy
     d = math.sqrt(dx * dx + dy * dy)
-    s = lead_step + gain * (d - gap)
-    s = min(max(s, 0.0), max_step, max(d - gap, 0.0) + lead_step)
     ux, uy = (dx / d, dy / d) if d > 1e-9 else (0.0, 0.0)
-    tx, ty = s * ux, s * uy
+    lead = math.sqrt(lx * lx + ly * ly)
+    step = min(max(lead + gain * (d - gap), 0.0), max_step, max(d - gap, 0.0) + lead)
+    tx, ty = step * ux, step * uy
     inv = 1.0 / (2.0 * spread * spread)
     total = 0.0
     n_a = offsets.shape[0]
@@ -190,11 +202,12 @@ def follower_probabilities(cur, centers, offsets, blocked, ox, oy, lead_step, ga
 
 def follower_step_probabilities(cur: int, centers: np.ndarray, offsets: np.ndarray,
                                 blocked: np.ndarray, robot_before_xy: np.ndarray,
-                                lead_step: float, params: FollowerParams, t_step: float
-                                ) -> np.ndarray:
+                                robot_after_xy: np.ndarray, gap: float, gain: float,
+                                max_step: float, spread: float) -> np.ndarray:
     """:func:`follower_probabilities` as an array (n_a,) (the belief update and tests)."""
     out = np.empty(offsets.shape[0])
-    follower_probabilities(int(cur), centers, offsets, blocked, float(robot_before_xy[0]),
-                           float(robot_before_xy[1]), float(lead_step), params.gap,
-                           params.gain, params.max_speed * t_step, params.spread, out)
+    b, a = np.asarray(robot_before_xy, float), np.asarray(robot_after_xy, float)
+    follower_probabilities(int(cur), centers, offsets, blocked, float(b[0]), float(b[1]),
+                           float(a[0] - b[0]), float(a[1] - b[1]), float(gap), float(gain),
+                           float(max_step), float(spread), out)
     return out
