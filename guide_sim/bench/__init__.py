@@ -101,7 +101,8 @@ def _pymdptoolbox_comparison() -> dict[str, Any]:
 
 
 def bench_planner() -> dict[str, Any]:
-    """MCTS iterations per second and decision latency at the default budget, one core.
+    """MCTS iterations per second and decision latency at the default budget, one core (and
+    mcts-adaptive's decision latency, its belief update included).
 
     States are those of a kinematic APF trial in scene1 (a realistic spread of visitor and
     robot positions along a guided walk).
@@ -124,8 +125,22 @@ def bench_planner() -> dict[str, Any]:
         latencies.append((time.perf_counter() - t) * 1e3)
         rates.append(plan.stats.iterations / plan.stats.wall_time)
     lat = np.array(latencies)
+    # mcts-adaptive on the same states, through command(): its belief update included.
+    from planner.guide import Observation
+
+    adaptive = make_guide("mcts-adaptive", scene, DEFAULT_CONFIG)
+    adaptive_ms = []
+    for k, i in enumerate(idx):
+        obs = Observation(float(traj.t[i]), traj.visitor_xy[[i - 100, i - 50, i]],
+                          traj.robot_xy[i], k)
+        t = time.perf_counter()
+        adaptive.command(obs)
+        adaptive_ms.append((time.perf_counter() - t) * 1e3)
+    ada = np.array(adaptive_ms)
     return {
         "numba_compile_s": _numba_compile_s(),
+        "adaptive_decision_latency_ms": {"mean": float(ada.mean()),
+                                         "p95": float(np.percentile(ada, 95))},
         "mcts_iterations_per_s": float(np.median(rates)),
         "decision_latency_ms": {"mean": float(lat.mean()), "p95": float(np.percentile(lat, 95))},
         "default_iterations": planner.params.iterations,
