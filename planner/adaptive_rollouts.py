@@ -80,17 +80,24 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
             rx, ry = rx + dx * s, ry + dy * s
             vx, vy = centers[cur, 0], centers[cur, 1]
             prev = hist[L - 2]
-            q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx, ry,
-                                  gestures[beh], cos_fov, earshot, readable, sight_free, ts,
-                                  nx, ny, cell, size_x, size_y)
+            q = -1.0  # computed when needed (a line-of-sight test)
             walks = True  # as the paper's walker
-            if follower[b] and not (gestures[beh] and q > 0.0) and not (
-                    math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= goal_near
-                    and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1], ts,
-                                         sight_free, nx, ny, cell, size_x, size_y)):
-                follower_probabilities(cur, centers, offsets, blocked, ox, oy, rx - ox, ry - oy,
-                                       gap, gain, max_step, spread, probs)
-                walks = False
+            if follower[b]:
+                if gestures[beh]:
+                    q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1],
+                                          rx, ry, True, cos_fov, earshot, readable, sight_free,
+                                          ts, nx, ny, cell, size_x, size_y)
+                if not q > 0.0 and not (
+                        math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= goal_near
+                        and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1], ts,
+                                             sight_free, nx, ny, cell, size_x, size_y)):
+                    follower_probabilities(cur, centers, offsets, blocked, ox, oy, rx - ox,
+                                           ry - oy, gap, gain, max_step, spread, probs)
+                    walks = False
+            if walks and (i > 0 or not first_done[a]) and q < 0.0:
+                q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx,
+                                      ry, gestures[beh], cos_fov, earshot, readable, sight_free,
+                                      ts, nx, ny, cell, size_x, size_y)
             if walks and (i > 0 or not first_done[a]):
                 mixture(cur, hist[0], prev, rx, ry, xi[beh] * q, radius[beh], f_iso[beh],
                         centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,

@@ -3,6 +3,7 @@ kind, root sampling, and mcts left exactly as it was."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -247,3 +248,19 @@ def test_every_visitor_cell_has_a_usable_spot_after_widening(scenes, scene_name)
         assert np.array_equal(rm.arc_xy[kept, cols], paper.arc_xy[kept, cols]), \
             "a behavior's usable arc is left as it is"
         assert np.array_equal(rm.arc_ok[kept, cols], paper.arc_ok[kept, cols])
+
+
+def test_the_recording_plots_the_belief_the_summary_reports(tmp_path):
+    """metrics/p_follower: one value per decision, whose last and mean are the summary's."""
+    from guide_sim.recording.reader import read_recording
+
+    rrd, out = tmp_path / "a.rrd", tmp_path / "a.json"
+    assert cli.main(["run", "scene1", "--planner", "mcts-adaptive", "--record", str(rrd),
+                     "--summary", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    rec = read_recording(str(rrd))
+    values = [v[0] for v in rec.values("metrics/p_follower", "Scalars:scalars")]
+    assert len(values) == summary["decisions"]
+    assert values[-1] == pytest.approx(summary["visitor_type_belief"]["final"])
+    assert np.mean(values) == pytest.approx(summary["visitor_type_belief"]["mean"])
+    assert all(0.0 <= v <= 1.0 for v in values) and len(set(values)) > 1
