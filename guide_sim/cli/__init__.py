@@ -28,7 +28,7 @@ from guide_sim.common.provenance import package_version
 COMMANDS = {"run": "run", "experiment": "experiment", "report": "report",
             "calibrate": "calibrate", "predict": "predict", "gesture": "single_gesture",
             "gestures": "gesture_sweep", "show": "show", "export-mjcf": "export_mjcf",
-            "bench": "bench"}
+            "bench": "bench", "halls": "halls"}
 """Each subcommand and its module in guide_sim.cli, in the order ``--help`` lists them."""
 
 PROG = "guide-sim"

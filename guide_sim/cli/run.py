@@ -95,7 +95,7 @@ def _main(args: argparse.Namespace) -> int:
         config = replace(config, world=replace(config.world, robot_xml=robot))
     check_outputs({"--record": args.record, "--summary": args.summary, **video_out},
                   inputs=command_inputs(args.scene, robot=args.robot, planners=[args.planner]))
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, config.halls)
     check_bystanders(scene, config.bystanders)
     if args.record or args.video or stills:
         from guide_sim.recording.trial_log import observed_trial

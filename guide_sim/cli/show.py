@@ -34,7 +34,7 @@ def main(args: argparse.Namespace) -> int:
     if Path(args.output).suffix.lower() != ".png":
         raise GuideSimError(f"{args.output}: --output: expected a .png file name")
     config = DEFAULT_CONFIG.with_overrides(args.set)
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, config.halls)
     check_bystanders(scene, config.bystanders)
     from guide_sim.plots.scene_map import plot_scene_map
 

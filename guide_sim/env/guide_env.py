@@ -100,7 +100,7 @@ class GuideEnv(gymnasium.Env):
                                 "overrides)")
         config = config.with_overrides(overrides, "overrides") if overrides else config
         self.visitor_name = check_visitor(visitor, "visitor")
-        scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        scene = scene if isinstance(scene, Scene) else load_scene(scene, config.halls)
         if time_limit is not None:
             scene = dataclasses.replace(scene, task=dataclasses.replace(
                 scene.task, time_limit=check_time_limit(time_limit)))

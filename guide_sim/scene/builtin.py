@@ -1,8 +1,9 @@
 """The built-in scenes: the scene files shipped in the package, and what a SCENE names.
 
 A SCENE argument is a built-in name (``scene1``: the file guide_sim/data/scenes/scene1.toml,
-read through guide_sim.common.package_data, so it resolves from any directory) or a path to a
-TOML file (docs/scene-format.md).
+read through guide_sim.common.package_data, so it resolves from any directory), a path to a
+TOML file (docs/scene-format.md) or a generated hall (``generated:SEED``,
+guide_sim.scene.names), which no file holds.
 """
 
 from __future__ import annotations
@@ -21,8 +22,11 @@ def builtin_scene_names() -> list[str]:
 
 
 def resolve_scene_path(name_or_path: str | Path) -> Path:
-    """A built-in scene name (``scene1``) or a path to a TOML file."""
+    """A built-in scene name (``scene1``) or a path to a TOML file (``generated:SEED`` as it
+    is: the name of no file)."""
     p = Path(name_or_path)
+    if str(name_or_path).startswith("generated:"):
+        return p
     if p.suffix == "" and not p.exists():
         return SCENES_DIR / f"{p.name}.toml"
     return p

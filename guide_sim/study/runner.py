@@ -37,7 +37,7 @@ from typing import Any
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_bytes, read_regular
 from guide_sim.common.provenance import bytes_sha256, package_version, source_hash
-from guide_sim.scene import BUILTIN_SCENES, Scene, load_scene
+from guide_sim.scene import BUILTIN_SCENES, Scene, scene_sources
 from guide_sim.scene.loader import MAX_FILE_BYTES
 from guide_sim.study.dispatch import (
     WorkerCrashError,
@@ -96,7 +96,8 @@ class ExperimentConfig:
     """What to run, where, and where to write it (the `guide-sim experiment` options).
 
     Attributes:
-        scenes: built-in scene names or TOML paths.
+        scenes: built-in scene names, TOML paths or generated halls (``generated:SEED``,
+            ``generated:A-B``: every seed from A to B).
         planners: names from the guide registry (guide_sim.trial.guides).
         trials: trials per (cell, scene, planner); trial i uses seed i.
         workers: worker processes; None = os.cpu_count() (local executor and Dask
@@ -153,18 +154,25 @@ def _check_int(value: Any, flag: str, low: int, high: int) -> None:
         raise GuideSimError(f"{flag}: must be an integer in [{low}, {high}], got {value!r}")
 
 
-def _load_scenes(config: ExperimentConfig) -> dict[str, StudyScene]:
+def _load_scenes(config: ExperimentConfig, cells: list[Cell]) -> dict[str, StudyScene]:
+    halls = {c.config.halls for c in cells}  # the knobs of generated:SEED scenes
+    if len(halls) > 1:
+        raise GuideSimError("--set halls.*: one value per study (the generated halls are its "
+                            "scenes, not a sweep's cells)")
     scenes: dict[str, StudyScene] = {}
-    for spec in config.scenes:
-        scene = load_scene(spec)  # SceneError (a GuideSimError) names the file and problem
-        if not NAME.match(scene.name) or set(scene.name) == {"."}:
-            raise GuideSimError(f"{scene.path}: name: {scene.name!r} is not usable as a file "
-                                "name (letters, digits, '_', '-', '.'; not dots only)")
-        if scene.name in scenes:
-            raise GuideSimError(f"--scenes: {spec!r} and {scenes[scene.name].spec!r} are both "
-                                f"named {scene.name!r}")
-        data = read_regular(scene.path, "scene file", MAX_FILE_BYTES)
-        scenes[scene.name] = StudyScene(spec, scene, data, bytes_sha256(data))
+    for given in config.scenes:
+        # SceneError (a GuideSimError) names the file and problem; generated:A-B is many
+        for source in scene_sources(given, next(iter(halls))):
+            spec, scene = source.spec, source.scene
+            if not NAME.match(scene.name) or set(scene.name) == {"."}:
+                raise GuideSimError(f"{scene.path}: name: {scene.name!r} is not usable as a "
+                                    "file name (letters, digits, '_', '-', '.'; not dots only)")
+            if scene.name in scenes:
+                raise GuideSimError(f"--scenes: {spec!r} and {scenes[scene.name].spec!r} are "
+                                    f"both named {scene.name!r}")
+            data = source.data if source.data is not None else read_regular(
+                scene.path, "scene file", MAX_FILE_BYTES)
+            scenes[scene.name] = StudyScene(spec, scene, data, bytes_sha256(data))
     return scenes
 
 
@@ -248,7 +256,11 @@ def validate(config: ExperimentConfig) -> StudyPlan:
     if total > MAX_TASKS:
         raise GuideSimError(f"--trials: {total} trials in all, more than the limit of "
                             f"{MAX_TASKS}")
-    scenes = _load_scenes(config)
+    scenes = _load_scenes(config, cells)
+    total = len(cells) * len(scenes) * len(config.planners) * config.trials
+    if total > MAX_TASKS:
+        raise GuideSimError(f"--scenes: {total} trials in all with {len(scenes)} scenes, more "
+                            f"than the limit of {MAX_TASKS}")
     for s in scenes.values():  # a crowd that does not fit the hall, before anything runs
         for cell in cells:
             check_bystanders(s.scene.with_hall(cell.config.world.hall), cell.config.bystanders)

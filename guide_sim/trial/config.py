@@ -25,6 +25,7 @@ from typing import Any
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.perception.params import PerceptionParams
+from guide_sim.scene.hall_params import HallParams
 from guide_sim.sim.params import (
     CONTROL_DT,
     BaseParams,
@@ -154,6 +155,8 @@ class TrialConfig:
     metrics: MetricParams = field(default_factory=MetricParams)
     base: BaseParams = field(default_factory=BaseParams)
     visitor_body: VisitorBodyParams = field(default_factory=VisitorBodyParams)
+    halls: HallParams = field(default_factory=HallParams)
+    """How generated halls (``generated:SEED``) are drawn (guide_sim.scene.halls)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
