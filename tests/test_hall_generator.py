@@ -226,14 +226,18 @@ def test_run_and_env_take_a_generated_hall(capsys):
 
 def test_an_experiment_runs_on_a_range_of_generated_halls(tmp_path: Path):
     out = tmp_path / "study"
-    argv = ["experiment", "--scenes", "generated:0-1", "--planners", "apf", "--trials", "1",
+    argv = ["experiment", "--scenes", "generated:0-1", "--planners", "mcts,apf", "--trials", "1",
             "--kinematic", "--workers", "1", "--no-progress", "--out", str(out)]
     assert cli.main(argv) == 0
     rows = (out / "trials.jsonl").read_text().splitlines()
     assert sorted(r.split('"scene": "')[1].split('"')[0] for r in rows) == [
-        "generated0", "generated1"]
+        "generated0", "generated0", "generated1", "generated1"]
     assert (out / "scenes" / "generated1.toml").read_bytes() == generate(1).text.encode()
     assert cli.main(argv) == 0  # resumes: the same bytes, nothing to run
-    assert len((out / "trials.jsonl").read_text().splitlines()) == 2
+    assert len((out / "trials.jsonl").read_text().splitlines()) == 4
+    tables = (out / "tables.md").read_text()
+    assert "### Pooled over 2 generated halls" in tables
+    assert "| mcts - apf | ambiguity_ratio | 2 | 2 |" in tables
+    assert (out / "halls_differences_kinematic.png").read_bytes()[:4] == b"\x89PNG"
     sweep = argv[:-2] + ["--out", str(tmp_path / "b"), "--set", "halls.clutter=1,2"]
     assert cli.main(sweep) == 2

@@ -1,4 +1,5 @@
-"""Study figures: metric bar charts with interval error bars, trajectories per planner.
+"""Study figures: metric bar charts with interval error bars, trajectories per planner, a
+sweep factor's effects, and per-hall paired differences of a study over generated halls.
 
 Agg backend, files only; each figure is written whole or not at all (plots.hall.save_figure).
 """
@@ -14,6 +15,7 @@ import numpy as np
 from guide_sim.common import palette
 from guide_sim.plots.hall import draw_hall, draw_trajectory, save_figure
 from guide_sim.scene import Scene
+from guide_sim.study.pooling import PooledDiff
 from guide_sim.study.statistics import CellStats, FactorPoint
 from guide_sim.trial.results import Trajectory
 
@@ -139,4 +141,41 @@ def plot_factor(path: str | Path, factor: str, points: Sequence[FactorPoint],
     fig.suptitle(f"{title}: {factor}\n95% intervals: Wilson (success), bootstrap (others)",
                  fontsize=10)
     fig.tight_layout(rect=(0, 0, 0.88, 1))
+    save_figure(fig, path)
+
+
+def plot_hall_differences(path: str | Path, diffs: Sequence[PooledDiff],
+                          metrics: Mapping[str, str], title: str) -> None:
+    """One panel per metric: for each comparison (planner - baseline) one dot per hall (its
+    mean paired difference over seeds, spread sideways by hall so that equal values stay
+    visible) and the pooled mean with its two-level bootstrap interval; a line at 0."""
+    metrics = {m: label for m, label in metrics.items() if any(d.metric == m for d in diffs)}
+    comparisons = list(dict.fromkeys((d.planner, d.baseline) for d in diffs))
+    ncols = 2
+    nrows = -(-len(metrics) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6 * ncols, 3.8 * nrows), squeeze=False)
+    for ax, (metric, label) in zip(axes.flat, metrics.items(), strict=False):
+        by_pair = {(d.planner, d.baseline): d for d in diffs if d.metric == metric}
+        for j, pair in enumerate(comparisons):
+            d = by_pair.get(pair)
+            if d is None:
+                continue
+            ys = np.array(list(d.per_hall.values()))
+            xs = j + 0.5 * (np.arange(len(ys)) / max(1, len(ys) - 1) - 0.5) * 0.7
+            ax.plot(xs, ys, "o", ms=4, alpha=0.7, color=palette.planner_color(pair[0]))
+            ax.errorbar([j + 0.45], [d.diff.value],
+                        yerr=[[max(0.0, d.diff.value - d.diff.low)],
+                              [max(0.0, d.diff.high - d.diff.value)]],
+                        fmt="D", color="k", capsize=5, ms=6)
+        ax.axhline(0.0, color="0.4", lw=0.8)
+        ax.set_xticks(range(len(comparisons)), [f"{p} - {b}" for p, b in comparisons],
+                      fontsize=8)
+        ax.set_xlim(-0.6, len(comparisons) - 0.2)
+        ax.set_ylabel(f"{label}, difference", fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    for ax in list(axes.flat)[len(metrics):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{title}\nper hall: mean paired difference over seeds (dots); pooled mean "
+                 "with 95% two-level bootstrap interval (black)", fontsize=10)
+    fig.tight_layout()
     save_figure(fig, path)

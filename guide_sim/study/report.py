@@ -17,9 +17,17 @@ from pathlib import Path
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_text
 from guide_sim.study import tables
-from guide_sim.study.figures import plot_factor, plot_metrics, plot_planner_trajectories
+from guide_sim.study.figures import (
+    plot_factor,
+    plot_hall_differences,
+    plot_metrics,
+    plot_planner_trajectories,
+)
 from guide_sim.study.grouping import factors_of, planner_order, sweep_cells
 from guide_sim.study.paper_results import PAPER_SIMULATION
+from guide_sim.study.pooled_tables import LABELS as POOLED_LABELS
+from guide_sim.study.pooled_tables import pooled_section
+from guide_sim.study.pooling import pool
 from guide_sim.study.records import (
     PAPER_METRICS,
     SWEEP_METRICS,
@@ -60,8 +68,9 @@ def write_report(out_dir: str | Path) -> list[Path]:
 
 
 def report_study(out_dir: str | Path) -> Report:
-    """Write DIR/tables.md, DIR/metrics*.png, DIR/<scene>_trajectories*.png and, for a sweep,
-    DIR/sweep_<factor>*.png.
+    """Write DIR/tables.md, DIR/metrics*.png, DIR/<scene>_trajectories*.png, for a sweep
+    DIR/sweep_<factor>*.png and, for trials on two or more generated halls, the tables pooled
+    over them (guide_sim.study.pooling) and DIR/halls_differences*.png.
 
     Figures of a setting other than the default (model visitor, physics) carry its tag
     (see guide_sim.study.store.setting_tag), e.g. ``metrics_kinematic.png``. A directory
@@ -120,8 +129,16 @@ def _setting(out: Path, setting: Setting, group: list[TrialRecord], not_drawn: l
         g = group_tables(cell.rows)
         heading = tables.setting_heading(setting, cell if len(cells) > 1 else None)
         md += tables.group_tables(heading, g.cells, g.diffs) + tables.extra_tables(g.cells)
+        pooled = pool(cell.rows)
+        if pooled is not None:
+            md += pooled_section(heading, pooled)
         if len(cells) > 1:
             continue  # per-cell figures would multiply; the sweep figures cover the cells
+        if pooled is not None and pooled.diffs:
+            halls_png = out / f"halls_differences{suffix}.png"
+            plot_hall_differences(halls_png, pooled.diffs, POOLED_LABELS,
+                                  title=f"{title}: {len(pooled.halls)} generated halls")
+            written.append(halls_png)
         metrics_png = out / f"metrics{suffix}.png"
         plot_metrics(metrics_png, g.cells, PAPER_SIMULATION, PAPER_METRICS, title=title)
         written.append(metrics_png)
