@@ -68,7 +68,8 @@ class GuideEnv(gymnasium.Env):
     """A guided trial: observe the state, command a behavior and a base target each period.
 
     Args:
-        scene: A built-in scene name, a path to a scene file, or a Scene.
+        scene: A built-in scene name, a path to a scene file, a generated hall
+            (``generated:SEED``, drawn with ``config.halls``), or a Scene.
         plant: "physics" or "kinematic".
         visitor: A name from the visitor registry ("model", "mismatched").
         config: Every trial parameter (the decision period, behaviors, costs, ...).

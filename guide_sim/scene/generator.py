@@ -5,7 +5,9 @@ The shipped scenes were designed here and every fix was measured on them; halls 
 designed find what those miss (robot-obstacle contacts of a pointing arm or a turning base
 beside a partition). :func:`generate_hall` writes the TOML text of a scene file
 (docs/scene-format.md), so a generated hall passes the same loader and placement checks as any
-file; :func:`generated_scene` loads it. The same seed gives the same text.
+file; :func:`generated_scene` loads it. The same seed gives the same text. These halls have
+no avoid areas and test contacts, not guides; the guiding halls of ``generated:SEED`` are
+guide_sim.scene.halls.
 """
 
 from __future__ import annotations
