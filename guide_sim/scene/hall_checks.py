@@ -12,8 +12,6 @@ numbers that shape a hall, so the same seed gives the same hall on every machine
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 from scipy import ndimage
 
@@ -52,20 +50,17 @@ def straight_route(scene: Scene) -> tuple[np.ndarray, float]:
                        np.asarray(scene.task.human_start, float), layout.destination_xy)
 
 
-def inside_length(scene: Scene, points: np.ndarray) -> float:
+def inside_length(scene: Scene, points: np.ndarray, samples: int = 8) -> float:
     """Length [m] of the polyline ``points`` that lies inside avoid areas (each segment
-    counted by the share of its 0.05 m samples that lie inside)."""
+    counted by the share of its ``samples`` evenly spaced points that lie inside; the route's
+    segments are one grid cell, 0.2-0.28 m, so about 3 cm apart)."""
     if len(points) < 2:
         return 0.0
-    total = 0.0
-    for a, b in itertools.pairwise(points):
-        d = b - a
-        seg = float(np.sqrt(d[0] * d[0] + d[1] * d[1]))
-        n = max(1, int(np.ceil(seg / 0.05)))
-        t = (np.arange(n) + 0.5) / n
-        inside = scene.in_avoid(a[None] + t[:, None] * d[None])
-        total += seg * float(np.count_nonzero(inside)) / n
-    return total
+    a, d = points[:-1], np.diff(points, axis=0)
+    seg = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    t = (np.arange(samples) + 0.5) / samples
+    inside = scene.in_avoid((a[:, None] + t[None, :, None] * d[:, None]).reshape(-1, 2))
+    return float((seg * inside.reshape(-1, samples).mean(axis=1)).sum())
 
 
 def _reaches(free: np.ndarray, layout: Layout, start_xy: np.ndarray, goal_xy: np.ndarray,
