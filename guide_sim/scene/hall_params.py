@@ -31,8 +31,9 @@ class HallParams(Checked):
     """Display cases and partitions per 100 m^2 of floor (the shipped halls hold 3-4 on
     192 m^2: about 2); about a third of them are thin partitions (0.1-0.4 m)."""
     avoid_count: int = param(2, 1, 6)
-    """Avoid areas per hall: the first on the route a visitor walking straight to the
-    destination would take, the others on it or beside it."""
+    """Avoid areas per hall, at most: the first on the route a visitor walking straight to
+    the destination would take, the others on it or beside it (fewer when ten places for one
+    are all too near the start, the destination or another area)."""
     avoid_size: float = param(2.4, 0.6, 6.0, unit="m")
     """Typical side of an avoid area [m]: each side is drawn from 0.6 to 1.4 times this (the
     shipped halls' areas are 2.6 m x 4.4 m and 4.5 m x 4-6 m)."""

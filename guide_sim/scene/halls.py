@@ -17,8 +17,10 @@ bytes on every machine (no trigonometry, no platform-dependent float formatting)
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -87,28 +89,28 @@ class _Draw:
     def __init__(self, rng: np.random.Generator, params: HallParams) -> None:
         self.rng, self.p = rng, params
 
-    def _int(self, low: int, high: int) -> int:
+    def whole(self, low: int, high: int) -> int:
         """A whole number in [low, high]."""
         return int(self.rng.integers(low, high + 1))
 
     def _pick(self, options: tuple[str, ...]) -> str:
-        return options[self._int(0, len(options) - 1)]
+        return options[self.whole(0, len(options) - 1)]
 
     def size(self) -> tuple[int, int]:
         lo = math.ceil(self.p.size_min * U / CELL_U - 1e-9)
         hi = math.floor(self.p.size_max * U / CELL_U + 1e-9)
-        return self._int(lo, hi) * CELL_U, self._int(lo, hi) * CELL_U
+        return self.whole(lo, hi) * CELL_U, self.whole(lo, hi) * CELL_U
 
     def boards(self, w: int, h: int) -> list[tuple[int, int, int, int]]:
         """3-6 boards on the walls, (x, y, view x, view y) [units]."""
         out: list[tuple[int, int, int, int]] = []
-        want = self._int(3, 6)
+        want = self.whole(3, 6)
         for _ in range(40):
             if len(out) == want:
                 break
-            side = self._int(0, 3)
+            side = self.whole(0, 3)
             along = w if side < 2 else h
-            t = self._int(CORNER, along - CORNER)
+            t = self.whole(CORNER, along - CORNER)
             if side == 0:
                 b = (t, BOARD_WALL, t, BOARD_WALL + VIEW_DEPTH)
             elif side == 1:
@@ -125,7 +127,7 @@ class _Draw:
         """The visitor's start: inside, at least half the hall's diagonal from the goal."""
         need = (w * w + h * h) // 4
         for _ in range(50):
-            x, y = self._int(20, w - 20), self._int(20, h - 20)
+            x, y = self.whole(20, w - 20), self.whole(20, h - 20)
             if (x - goal[0]) ** 2 + (y - goal[1]) ** 2 >= need:
                 return x, y
         return None
@@ -142,37 +144,37 @@ class _Draw:
     def obstacle(self, w: int, h: int, spots: list[_Spot]) -> str | None:
         """A display case (box or round) or a partition (thin, tall; some out of a wall),
         clear of ``spots``; None when 20 places were all too near one."""
-        kind = self._int(0, 5)
+        kind = self.whole(0, 5)
         for _ in range(20):
             if kind <= 1:  # partition: 0.1-0.4 m thick, 1.5-4 m long, 1.5-2.2 m high
-                t, length = self._int(2, 8), self._int(30, 80)
+                t, length = self.whole(2, 8), self.whole(30, 80)
                 height = self._pick(("1.5", "2.0", "2.2"))
-                along_x = self._int(0, 1) == 1
+                along_x = self.whole(0, 1) == 1
                 sx, sy = (length, t) if along_x else (t, length)
                 if kind == 1:  # out of a wall, leaving a passage at its free end
                     if along_x:
-                        cx = sx // 2 if self._int(0, 1) else w - sx // 2
-                        cy = self._int(40, h - 40)
+                        cx = sx // 2 if self.whole(0, 1) else w - sx // 2
+                        cy = self.whole(40, h - 40)
                     else:
-                        cy = sy // 2 if self._int(0, 1) else h - sy // 2
-                        cx = self._int(40, w - 40)
+                        cy = sy // 2 if self.whole(0, 1) else h - sy // 2
+                        cx = self.whole(40, w - 40)
                 else:
-                    cx, cy = self._int(20 + sx // 2, w - 20 - sx // 2), \
-                        self._int(20 + sy // 2, h - 20 - sy // 2)
+                    cx, cy = self.whole(20 + sx // 2, w - 20 - sx // 2), \
+                        self.whole(20 + sy // 2, h - 20 - sy // 2)
                 text = (f'shape = "box"\ncenter = {_pair(cx, cy)}\nsize = {_pair(sx, sy)}\n'
                         f"height = {height}\n")
                 reach = (sx * sx + sy * sy) ** 0.5 / 2
             elif kind <= 3:  # long display case, 0.6-2.4 m x 0.5-1.0 m, maybe turned
-                a, b = self._int(12, 48), self._int(10, 20)
-                sx, sy = (a, b) if self._int(0, 1) else (b, a)
-                cx, cy = self._int(24, w - 24), self._int(24, h - 24)
+                a, b = self.whole(12, 48), self.whole(10, 20)
+                sx, sy = (a, b) if self.whole(0, 1) else (b, a)
+                cx, cy = self.whole(24, w - 24), self.whole(24, h - 24)
                 text = (f'shape = "box"\ncenter = {_pair(cx, cy)}\nsize = {_pair(sx, sy)}\n'
                         f"yaw = {self._pick(YAWS)}\n"
                         f"height = {self._pick(('0.9', '1.0', '1.1'))}\n")
                 reach = (sx * sx + sy * sy) ** 0.5 / 2
             else:  # round display case
-                r = self._int(6, 12)
-                cx, cy = self._int(20, w - 20), self._int(20, h - 20)
+                r = self.whole(6, 12)
+                cx, cy = self.whole(20, w - 20), self.whole(20, h - 20)
                 text = (f'shape = "cylinder"\ncenter = {_pair(cx, cy)}\nradius = {_m(r)}\n'
                         "height = 1.1\n")
                 reach = float(r)
@@ -190,16 +192,16 @@ class _Draw:
         were all too near one."""
         s = self.p.avoid_size * U
         for _ in range(10):
-            sx = self._int(round(0.6 * s), round(1.4 * s))
-            sy = self._int(round(0.6 * s), round(1.4 * s))
-            i = self._int(len(route) * 3 // 10, max(len(route) * 7 // 10, len(route) * 3 // 10))
+            sx = self.whole(round(0.6 * s), round(1.4 * s))
+            sy = self.whole(round(0.6 * s), round(1.4 * s))
+            i = self.whole(len(route) * 3 // 10, max(len(route) * 7 // 10, len(route) * 3 // 10))
             cx, cy = round(route[i, 0] * U), round(route[i, 1] * U)
             if not on_route:  # beside: across the route's direction, just touching it
                 j = min(i + 3, len(route) - 1)
                 dx, dy = route[j] - route[max(i - 3, 0)]
                 norm = float(np.sqrt(dx * dx + dy * dy)) or 1.0
-                side = 1 if self._int(0, 1) else -1
-                off = (max(sx, sy) / 2 + self._int(0, 10)) * side / norm
+                side = 1 if self.whole(0, 1) else -1
+                off = (max(sx, sy) / 2 + self.whole(0, 10)) * side / norm
                 cx, cy = round(cx - dy * off), round(cy + dx * off)
             apart = all(abs(cx - o[0]) * 2 >= sx + o[2] + 2 * AVOID_APART
                         or abs(cy - o[1]) * 2 >= sy + o[3] + 2 * AVOID_APART for o in placed)
@@ -223,10 +225,7 @@ def hall_name(seed: int, params: HallParams) -> str:
     8-hex digest), so that halls drawn with other knobs never share a name."""
     if params == HallParams():
         return f"generated{seed}"
-    import hashlib
-    import json
-
-    text = json.dumps({k: getattr(params, k) for k in params.__dataclass_fields__},
+    text = json.dumps({f.name: getattr(params, f.name) for f in fields(params)},
                       sort_keys=True)
     return f"generated{seed}-{hashlib.sha256(text.encode()).hexdigest()[:8]}"
 
@@ -239,7 +238,7 @@ def _draw(rng: np.random.Generator, seed: int, params: HallParams) -> tuple[str,
     boards = d.boards(w, h)
     if len(boards) < 3:
         return "", "fewer than 3 boards fit on the walls"
-    dest = d._int(0, len(boards) - 1)
+    dest = d.whole(0, len(boards) - 1)
     goal = boards[dest][2:]
     human = d.start(w, h, goal)
     if human is None:
@@ -266,7 +265,7 @@ def _draw(rng: np.random.Generator, seed: int, params: HallParams) -> tuple[str,
     avoid: list[str] = []
     placed: list[tuple[int, int, int, int]] = []
     for k in range(params.avoid_count):
-        a = d.avoid(route, human, goal, k == 0 or d._int(0, 1) == 1, placed)
+        a = d.avoid(route, human, goal, k == 0 or d.whole(0, 1) == 1, placed)
         if a is None and k == 0:
             return "", "no avoid area fits on the route clear of the start and the destination"
         if a is not None:
