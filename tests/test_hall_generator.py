@@ -201,6 +201,12 @@ def test_halls_writes_scene_files_and_previews(tmp_path: Path, capsys):
     (["run", "generated:abc", "--kinematic"], "generated:abc: expected"),
     (["run", "generated:5-2", "--kinematic"], "the range ends"),
     (["show", "generated:1-3", "-o", "{d}/x.png"], "names 3 halls; give one seed"),
+    (["experiment", "--scenes", "scene1,generated:abc", "--kinematic", "--out", "{d}/s"],
+     "generated:abc: expected"),
+    (["experiment", "--scenes", "generated:0-10000", "--kinematic", "--out", "{d}/s"],
+     "10,001 halls"),
+    (["experiment", "--scenes", "generated:0-1", "--kinematic", "--set",
+      "halls.avoid_size=0.1", "--out", "{d}/s"], "halls.avoid_size"),
 ])
 def test_bad_hall_input_is_one_line_exit_2_nothing_written(tmp_path: Path, capsys, argv,
                                                            message):
@@ -241,3 +247,11 @@ def test_an_experiment_runs_on_a_range_of_generated_halls(tmp_path: Path):
     assert (out / "halls_differences_kinematic.png").read_bytes()[:4] == b"\x89PNG"
     sweep = argv[:-2] + ["--out", str(tmp_path / "b"), "--set", "halls.clutter=1,2"]
     assert cli.main(sweep) == 2
+
+
+def test_halls_refuses_an_out_that_is_a_file(tmp_path: Path, capsys):
+    target = tmp_path / "f"
+    target.write_text("x")
+    assert cli.main(["halls", "--seeds", "1", "--out", str(target)]) == 2
+    assert "exists and is not a directory" in capsys.readouterr().err
+    assert target.read_text() == "x" and sorted(tmp_path.iterdir()) == [target]
