@@ -68,7 +68,8 @@ class GuideEnv(gymnasium.Env):
     """A guided trial: observe the state, command a behavior and a base target each period.
 
     Args:
-        scene: A built-in scene name, a path to a scene file, or a Scene.
+        scene: A built-in scene name, a path to a scene file, a generated hall
+            (``generated:SEED``, drawn with ``config.halls``), or a Scene.
         plant: "physics" or "kinematic".
         visitor: A name from the visitor registry ("model", "mismatched").
         config: Every trial parameter (the decision period, behaviors, costs, ...).
@@ -100,7 +101,7 @@ class GuideEnv(gymnasium.Env):
                                 "overrides)")
         config = config.with_overrides(overrides, "overrides") if overrides else config
         self.visitor_name = check_visitor(visitor, "visitor")
-        scene = scene if isinstance(scene, Scene) else load_scene(scene)
+        scene = scene if isinstance(scene, Scene) else load_scene(scene, config.halls)
         if time_limit is not None:
             scene = dataclasses.replace(scene, task=dataclasses.replace(
                 scene.task, time_limit=check_time_limit(time_limit)))
