@@ -153,7 +153,7 @@ def test_robot_goes_round_a_standing_bystander_kinematic() -> None:
     start, goal, bystander = np.array([2.0, 6.0]), np.array([9.0, 6.0]), np.array([5.0, 6.0])
     plant = KinematicPlant(start, np.array([1.0, 1.0]), base=DEFAULT_CONFIG.base)
     gaps = _drive_past(plant, bystander, goal, 15.0)
-    assert gaps.min() >= DEFAULT_CONFIG.base.safe_gap - 0.02, gaps.min()
+    assert gaps.min() >= plant.separation.gap0 - 0.02, gaps.min()
     assert np.linalg.norm(plant.robot_xy() - goal) < 0.1  # and it got past
 
 
@@ -216,8 +216,9 @@ def test_bystanders_in_the_recording(tmp_path) -> None:
 
 
 def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
-    """A pointing step with a bystander within the arm's room keeps the arm at rest; once the
-    bystander has walked off, the arm points."""
+    """A pointing step with a bystander in the arm's way (on the line from the robot to the
+    aim, within the arm's length) keeps the arm at rest; once the bystander has walked off,
+    the arm points."""
     from guide_sim.trial.execution import BehaviorExecutor
     from planner.guide import Command
 
@@ -226,9 +227,11 @@ def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
     start = np.array(scene1.task.robot_start, float)
     plant = KinematicPlant(start, np.array(scene1.task.human_start), base=config.base)
     executor = BehaviorExecutor(scene1, config)
-    near = start + np.array([0.0, pointing.clearance])  # within clearance + body radius
-    plant.place_bystanders(near[None], np.zeros((1, 2)))
     cmd = Command(pointing, start.copy(), np.array(scene1.destination.view_point), "board C")
+    aim = executor.context.gesture_target(cmd.point_at_xy)[:2]
+    towards = (aim - start) / np.linalg.norm(aim - start)
+    near = start + 0.8 * towards  # where the stretched arm reaches
+    plant.place_bystanders(near[None], np.zeros((1, 2)))
     execution = executor.start(plant, cmd)
     assert execution.arm and plant.pointing_arm is None
     executor.tick(plant)

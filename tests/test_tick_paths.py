@@ -16,7 +16,7 @@ from guide_sim.sim.plant import PathFollower
 from tests.fused import dot, norm
 
 
-def _follower_reference(p, waypoints, speed, robot_xy, visitor_xy, dt):
+def _follower_reference(p, waypoints, speed, robot_xy, dt):
     """PathFollower.velocity in numpy (returns the velocity and the waypoints left)."""
     while len(waypoints) and norm(waypoints[0] - robot_xy) < p.waypoint_tolerance:
         waypoints = waypoints[1:]
@@ -26,12 +26,6 @@ def _follower_reference(p, waypoints, speed, robot_xy, visitor_xy, dt):
     dist = norm(d)
     s = speed if len(waypoints) > 1 else min(speed, p.approach_gain * dist + p.approach_speed)
     v = d / dist * min(s, dist / dt)
-    nxt = robot_xy + v * dt
-    gap_now = norm(visitor_xy - robot_xy)
-    gap_next = norm(visitor_xy - nxt)
-    if gap_next < p.safe_gap and gap_next < gap_now:
-        n = (robot_xy - visitor_xy) / max(gap_now, 1e-9)
-        v = v - min(0.0, dot(v, n)) * n
     return v, waypoints
 
 
@@ -80,10 +74,9 @@ def test_path_follower_is_its_numpy_reference():
         robot = rng.uniform(0.0, 6.0, size=2)
         robot = waypoints[0] + rng.normal(0, 0.02, 2) if len(waypoints) and rng.random() < .2 \
             else robot
-        visitor = robot + rng.normal(0.0, 0.8, size=2)
         f.set(waypoints, speed)
-        ref, left = _follower_reference(DEFAULT_BASE, waypoints, speed, robot, visitor, 0.02)
-        v = f.velocity(robot, visitor, 0.02)
+        ref, left = _follower_reference(DEFAULT_BASE, waypoints, speed, robot, 0.02)
+        v = f.velocity(robot, 0.02)
         assert v.tobytes() == ref.tobytes()
         assert f.waypoints.tobytes() == left.tobytes()
 

@@ -30,7 +30,6 @@ from guide_sim.sim import names
 from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.beckon import BeckonWave, beckon_poses
 from guide_sim.sim.contacts import ContactCounter
-from guide_sim.sim.crowd_guard import CrowdGuard
 from guide_sim.sim.gestures import Gesture, GestureSolver
 from guide_sim.sim.names import SIDES, Side
 from guide_sim.sim.params import (
@@ -39,16 +38,19 @@ from guide_sim.sim.params import (
     DEFAULT_BECKON,
     DEFAULT_GESTURE,
     DEFAULT_PARAMS,
+    DEFAULT_SEPARATION,
     DEFAULT_VISITOR_BODY,
     BaseParams,
     BeckonParams,
     GestureParams,
+    SeparationParams,
     VisitorBodyParams,
     WorldParams,
 )
 from guide_sim.sim.plant import PathFollower
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
 from guide_sim.sim.robot_checks import unstable_servos
+from guide_sim.sim.separation import SeparationMonitor
 from guide_sim.sim.stability import StabilityMonitor
 from guide_sim.sim.visitor_tracking import VisitorTracker
 from guide_sim.sim.world import build_model, make_data, reset_home
@@ -75,6 +77,7 @@ class MujocoPlant:
                  base: BaseParams = DEFAULT_BASE,
                  visitor_body: VisitorBodyParams = DEFAULT_VISITOR_BODY,
                  beckon: BeckonParams = DEFAULT_BECKON,
+                 separation: SeparationParams = DEFAULT_SEPARATION,
                  bystanders: int = 0) -> None:
         self.beckon_params = beckon
         self.scene = scene = scene.with_hall(world.hall)
@@ -111,11 +114,23 @@ class MujocoPlant:
         """Why no trial can run on this robot: a servo unstable at the physics step chatters
         or diverges (guide_sim.sim.robot_checks.unstable_servos), None for a usable robot."""
         base_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)
-        kv = float(model.actuator_gainprm[model.actuator(names.BASE_VX).id, 0])
-        self._guard = BaseGuard(scene, float(model.geom_size[base_geom, 0]),
-                                lag=float(model.body_subtreemass[self.robot.base_body]) / kv,
+        vx_id = model.actuator(names.BASE_VX).id
+        kv = float(model.actuator_gainprm[vx_id, 0])
+        mass = float(model.body_subtreemass[self.robot.base_body])
+        self._guard = BaseGuard(scene, float(model.geom_size[base_geom, 0]), lag=mass / kv,
                                 params=base)
-        self._crowd_guard = CrowdGuard(base, lag=self._guard.lag)
+        force = float(np.min(np.abs(model.actuator_forcerange[vx_id]))) if \
+            model.actuator_forcelimited[vx_id] else math.inf
+        layout = scene.layout
+        self.separation = SeparationMonitor(
+            separation, braking=min(base.braking, force / mass),
+            reaction=self.control_dt + self._guard.lag,
+            radii=layout.robot_radius + layout.human_radius)
+        """The speed and separation monitor between the commands and the base's servos
+        (braking at most the servos' force limit over the robot's mass)."""
+        self._max_speed = self.robot.max_speed
+        self._people = np.zeros((1 + bystanders, 4))
+        """Rows x, y, vx, vy of the visitor and each bystander, for the monitor."""
         self._yield_reach = (float(model.geom_size[base_geom, 0]) + self.visitor.body_radius(
             model, self.data) + visitor_body.yield_margin)
         """Base centre to visitor centre [m] the visitor's body keeps (guide_sim.sim.
@@ -140,6 +155,9 @@ class MujocoPlant:
                                       self.visitor_body.tracking_gain, self.control_dt)
         self._yaw_goal = self.robot.base_pose(self.data)[2]
         self._contacts = ContactCounter(self.model, self.n_bystanders)
+        monitor = getattr(self, "separation", None)  # built after the first reset
+        if monitor is not None:
+            monitor.reset()
         n = self.n_bystanders
         self._bystander_xy = [(0.0, 0.0)] * n
         self._bystander_v = [(0.0, 0.0)] * n
@@ -335,11 +353,18 @@ class MujocoPlant:
         qpos, qvel = self._qpos.tolist(), self._qvel.tolist()
         rx, ry, yaw, vx_now, vy_now = r.base_state(qpos, qvel)
         hx, hy, h_yaw, wx_now, wy_now = self.visitor.state(qpos, qvel)
-        vx, vy = self._follower.velocity_xy(rx, ry, hx, hy, self.control_dt)
+        vx, vy = self._follower.velocity_xy(rx, ry, self.control_dt)
+        top = self._max_speed  # the servos clip their command to it: clip it first
+        vx, vy = min(max(vx, -top), top), min(max(vy, -top), top)
+        people = self._people
+        people[0] = hx, hy, wx_now, wy_now
         if self.n_bystanders:
-            vx, vy = self._crowd_guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now,
-                                                 self._bystander_xy, self._bystander_v)
+            people[1:, :2] = d.mocap_pos[self._mocap, :2]
+            people[1:, 2:] = self._bystander_v
+        monitor = self.separation
+        vx, vy = monitor.limit(float(d.time), rx, ry, vx, vy, vx_now, vy_now, people)
         vx, vy = self._guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now)
+        vx, vy = monitor.enforce(rx, ry, vx, vy, vx_now, vy_now, people)
         if self._heading is not None:
             self._yaw_goal = self._heading
         elif hypot(vx, vy) > self.base.travel_heading_speed:

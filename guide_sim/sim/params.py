@@ -73,8 +73,6 @@ class BaseParams(Checked):
         yaw_rate: ... and yaw-rate limit [rad/s] of the base's heading controller.
         travel_heading_speed: Above this speed [m/s] the base faces its direction of travel
             (when no heading is commanded).
-        safe_gap: The base never drives closer than this to the visitor's centre [m] (base
-            radius 0.35 + body radius 0.25 + a margin).
         guard: The base guard against walls and obstacles.
     """
 
@@ -85,7 +83,6 @@ class BaseParams(Checked):
     yaw_gain: float = param(3.0, 0.0, 50.0, low_open=True, unit="1/s")
     yaw_rate: float = param(1.5, 0.0, 10.0, low_open=True, unit="rad/s")
     travel_heading_speed: float = param(0.2, 0.0, 5.0, unit="m/s")
-    safe_gap: float = param(0.75, 0.0, 5.0, unit="m")
     guard: GuardParams = field(default_factory=GuardParams)
 
 
@@ -208,3 +205,38 @@ class BeckonParams(Checked):
 
 
 DEFAULT_BECKON = BeckonParams()
+
+
+@dataclass(frozen=True)
+class SeparationParams(Checked):
+    """The separation monitor (guide_sim.sim.separation), configuration keys
+    ``separation.*``: ISO/TS 15066:2016 speed and separation monitoring (clause 5.5.4.2.3),
+    applied as ISO 13482:2014 (safety of personal-care robots, mobile servant robots) asks of
+    a mobile robot among people. The protective separation distance between the robot and a
+    person is S_p = S_h + S_r + S_s + C + Z_d + Z_r; the robot's speed towards each person is
+    limited so that it stops before S_p, and inside it the robot may only move away.
+
+    Attributes:
+        person_speed: v_h [m/s], a person's speed towards the robot over the monitor's
+            reaction time T_r (in which it cannot see a change): ISO 13855:2010 (clause
+            6.2.3, the approach speed K = 1600 mm/s of a walking body), which ISO/TS 15066
+            takes for v_h where the person's speed is not monitored; over the robot's
+            stopping time T_s the person's monitored approach speed is taken.
+        intrusion: C [m], how far a person reaches beyond the body disc the planner gives
+            them (layout.human_radius): a hand or an elbow swinging out while walking (ours).
+        person_uncertainty: Z_d [m], the uncertainty of the person's measured position
+            (ours: the simulator knows it exactly; a real tracker's error would go here).
+        robot_uncertainty: Z_r [m], the uncertainty of the robot's own position (ours).
+        arm_margin: A gesture (pointing, beckoning) does not start, or stops, while its arm
+            (from the shoulder to the fingertip, stretched towards its aim) would pass closer
+            than this [m] to a person's body disc (ours: C + Z_d).
+    """
+
+    person_speed: float = param(1.6, 0.0, 10.0, low_open=True, unit="m/s")
+    intrusion: float = param(0.05, 0.0, 1.0, unit="m")
+    person_uncertainty: float = param(0.05, 0.0, 1.0, unit="m")
+    robot_uncertainty: float = param(0.02, 0.0, 1.0, unit="m")
+    arm_margin: float = param(0.1, 0.0, 1.0, unit="m")
+
+
+DEFAULT_SEPARATION = SeparationParams()

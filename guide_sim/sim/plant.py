@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from guide_sim.common.planar import dot, norm
+from guide_sim.common.planar import norm
 from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import BaseParams
 
@@ -40,7 +40,8 @@ class Plant(Protocol):
         """The robot's and the visitor's bodies now, for perception."""
 
     def drive(self, waypoints: np.ndarray, speed: float) -> None:
-        """Follow waypoints (n, 2) [m] at ``speed`` [m/s], yielding to the visitor."""
+        """Follow waypoints (n, 2) [m] at ``speed`` [m/s], never into a person
+        (guide_sim.sim.separation)."""
 
     def face(self, yaw: float | None) -> None:
         """Turn the base to ``yaw`` [rad]; None faces the direction of travel."""
@@ -81,8 +82,8 @@ class Plant(Protocol):
 
 
 class PathFollower:
-    """Planar velocity along waypoints at a speed limit, yielding to the visitor (never
-    closer than ``params.safe_gap`` to its centre). Runs every control period on plain floats
+    """Planar velocity along waypoints at a speed limit (people are the separation monitor's,
+    guide_sim.sim.separation). Runs every control period on plain floats
     (guide_sim.common.planar: numpy's results, bit for bit)."""
 
     def __init__(self, params: BaseParams) -> None:
@@ -102,14 +103,12 @@ class PathFollower:
         self._next = 0
         self.speed = float(speed)
 
-    def velocity(self, robot_xy: np.ndarray, visitor_xy: np.ndarray, dt: float) -> np.ndarray:
-        """Velocity (2,) [m/s] for the next ``dt``; zero at the end or when it would crowd."""
-        return np.array(self.velocity_xy(float(robot_xy[0]), float(robot_xy[1]),
-                                         float(visitor_xy[0]), float(visitor_xy[1]), dt))
+    def velocity(self, robot_xy: np.ndarray, dt: float) -> np.ndarray:
+        """Velocity (2,) [m/s] for the next ``dt``; zero at the end."""
+        return np.array(self.velocity_xy(float(robot_xy[0]), float(robot_xy[1]), dt))
 
-    def velocity_xy(self, rx: float, ry: float, hx: float, hy: float, dt: float
-                    ) -> tuple[float, float]:
-        """:meth:`velocity` of the robot at (rx, ry) and the visitor at (hx, hy) [m]."""
+    def velocity_xy(self, rx: float, ry: float, dt: float) -> tuple[float, float]:
+        """:meth:`velocity` of the robot at (rx, ry) [m]."""
         p = self.params
         wps, i = self._waypoints, self._next
         while i < len(wps) and norm(wps[i][0] - rx, wps[i][1] - ry) < p.waypoint_tolerance:
@@ -123,16 +122,7 @@ class PathFollower:
         speed = self.speed if len(wps) - i > 1 else min(
             self.speed, p.approach_gain * dist + p.approach_speed)
         step = min(speed, dist / dt)
-        vx, vy = dx / dist * step, dy / dist * step
-        gap_now = norm(hx - rx, hy - ry)
-        gap_next = norm(hx - (rx + vx * dt), hy - (ry + vy * dt))
-        if gap_next < p.safe_gap and gap_next < gap_now:
-            # Slide along the visitor's safety circle instead of into it.
-            g = max(gap_now, 1e-9)
-            nx, ny = (rx - hx) / g, (ry - hy) / g
-            k = min(0.0, dot(vx, vy, nx, ny))
-            vx, vy = vx - k * nx, vy - k * ny
-        return vx, vy
+        return dx / dist * step, dy / dist * step
 
 
 def stop_point(robot_xy: np.ndarray, velocity: np.ndarray, braking: float) -> np.ndarray:

@@ -23,6 +23,7 @@ intended one. Importing this module registers all three.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
 from guide_sim.visitors.pedestrian import REACTIONS, IndependentPedestrian
 from planner.beckoning import BECKON
 from planner.guide import Command
+
+if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
+    from guide_sim.sim.names import Side
 
 
 def call_sentence(board: str) -> str:
@@ -55,6 +59,8 @@ class BeckoningExecutor:
         self._facing: float | None = None
         self._clearance = 0.0
         self._near = 0.0
+        self._arm: tuple[Side, np.ndarray] = ("left", np.zeros(3))
+        """The waving arm's side and the point it is raised towards [m]."""
         self.waving = False
         """An arm is commanded to wave this step."""
 
@@ -68,27 +74,29 @@ class BeckoningExecutor:
         self._clearance = cmd.behavior.clearance
         plant.face(self._facing)
         self._near = cmd.behavior.clearance + ctx.layout.human_radius
-        self.waving = room and p.arm_gestures and not self._within_reach(spot, visitor)
+        # The arm on the visitor's side of the base as it stands (before it turns).
+        side = target_side(pose, visitor, plant.beckoning_arm, p.side_hysteresis)
+        self._arm = (side, np.array([*visitor, ctx.beckon.aim_height]))
+        self.waving = room and p.arm_gestures and not self._within_reach(spot, visitor) \
+            and ctx.arm_clear_of_people(plant, *self._arm)
         if self.waving:
-            # The arm on the visitor's side of the base as it stands (before it turns).
-            side = target_side(pose, visitor, plant.beckoning_arm, p.side_hysteresis)
-            plant.beckon(side, np.array([*visitor, ctx.beckon.aim_height]),
-                         base_yaw=self._facing)
+            plant.beckon(*self._arm, base_yaw=self._facing)
         else:
             plant.rest_arms()
         plant.look_at(np.array([*visitor, p.head_height]))
         return Execution(call_sentence(ctx.scene.task.destination), None, gesturing=True)
 
     def tick(self, plant: Plant) -> None:
-        """Keep turned to the visitor; lower the arm once the base lacks room for it or the
-        visitor comes within its reach."""
+        """Keep turned to the visitor; lower the arm once the base lacks room for it, the
+        visitor comes within its reach or a person into its way."""
         plant.face(self._facing)
         if not self.waving:
             return
         ctx = self.context
         xy = plant.robot_xy()
         if not ctx.arm_room.enough(np.vstack([xy, ctx.stop_point(xy)]), self._clearance) \
-                or self._within_reach(xy, plant.visitor_xy()):
+                or self._within_reach(xy, plant.visitor_xy()) \
+                or not ctx.arm_clear_of_people(plant, *self._arm):
             plant.rest_arms()
             self.waving = False
 

@@ -30,6 +30,7 @@ from guide_sim.sim.params import (
     BaseParams,
     BeckonParams,
     GestureParams,
+    SeparationParams,
     VisitorBodyParams,
     WorldParams,
 )
@@ -154,6 +155,8 @@ class TrialConfig:
     metrics: MetricParams = field(default_factory=MetricParams)
     base: BaseParams = field(default_factory=BaseParams)
     visitor_body: VisitorBodyParams = field(default_factory=VisitorBodyParams)
+    separation: SeparationParams = field(default_factory=SeparationParams)
+    """Speed and separation monitoring (guide_sim.sim.separation)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -20,9 +20,11 @@ against walls, obstacles and the board panels standing out of the walls at arm h
 the step's drive or the point where the base would stop lacks it, the robot speaks and looks
 but keeps its arms down; when the base drifts out of room mid-step (momentum from the previous
 step, yielding to the visitor) the arm comes down until it is back in room. In a hall with
-bystanders the arm's room is also clear of people: while a bystander's body is within the
-clearance of the base (:meth:`ExecutionContext.clear_of_people`) the arm stays down, so it
-never swings into one.
+bystanders the arm's way is also clear of people: while the arm, stretched from its shoulder
+towards the aim, would pass within ``separation.arm_margin`` of the visitor's or a
+bystander's body (:meth:`ExecutionContext.arm_clear_of_people`), the gesture does not start,
+or the arm comes down, so it never swings into one; the step is still the pointing step the
+guide chose.
 """
 
 from __future__ import annotations
@@ -31,19 +33,23 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import Scene
-from guide_sim.sim.params import BeckonParams
+from guide_sim.sim.params import BeckonParams, SeparationParams
 from guide_sim.sim.plant import Plant, stop_point, target_side
+from guide_sim.sim.separation import arm_clear
 from guide_sim.trial.config import ExecutionParams, TrialConfig
 from planner.behaviors import DRIVE, DRIVE_THEN_GESTURE, register_kind
 from planner.cost import GuidingMap
 from planner.guide import Command
 from planner.paths import resample, truncate
+
+if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
+    from guide_sim.sim.names import Side
 
 ROOM_SPACING = 0.1
 """The arm's room is checked every this many metres along a step's drive [m]."""
@@ -136,6 +142,7 @@ class ExecutionContext:
         self.layout = scene.layout
         self.params: ExecutionParams = config.execution
         self.beckon: BeckonParams = config.beckon
+        self.separation: SeparationParams = config.separation
         self.period = config.decision_period
         self.braking = config.base.braking
         self.guiding = GuidingMap.of(scene.layout, config.cost)
@@ -190,16 +197,22 @@ class ExecutionContext:
                                     cmd.behavior.clearance)
         return (reach[-1] if len(reach) else robot_xy), room
 
-    def clear_of_people(self, plant: Plant, points_xy: np.ndarray, need: float) -> bool:
-        """Whether no bystander's body comes within ``need`` [m] of any point (n, 2) [m]
-        (always, in a hall without bystanders)."""
+    def people_xy(self, plant: Plant) -> np.ndarray:
+        """(n, 2) the centres [m] of the visitor and every bystander."""
         people = getattr(plant, "bystanders_xy", None)
         crowd = np.zeros((0, 2)) if people is None else people()
-        if not len(crowd):
-            return True
-        pts = np.asarray(points_xy, float).reshape(-1, 2)
-        gap = np.linalg.norm(pts[:, None, :] - crowd[None], axis=2)
-        return bool(gap.min() >= need + self.layout.human_radius)
+        return np.vstack([np.asarray(plant.visitor_xy(), float)[None], crowd])
+
+    def arm_clear_of_people(self, plant: Plant, side: Side, aim_xyz: np.ndarray) -> bool:
+        """Whether ``side``'s arm, stretched from its shoulder as posed now towards
+        ``aim_xyz``, passes every person's body (the visitor's, each bystander's) by
+        ``separation.arm_margin`` (guide_sim.sim.separation.arm_clear)."""
+        arm = next(a for a in plant.posed_bodies().arms if a.side == side)
+        length = float(np.linalg.norm(arm.elbow_xyz - arm.shoulder_xyz)
+                       + np.linalg.norm(arm.fingertip_xyz - arm.elbow_xyz))
+        return arm_clear(arm.shoulder_xyz[:2], length, np.asarray(aim_xyz, float)[:2],
+                         self.people_xy(plant),
+                         self.layout.human_radius + self.separation.arm_margin)
 
     def gesture_target(self, point_at_xy: np.ndarray) -> np.ndarray:
         """World point (3,) [m] a gesture aims at: the board's panel when pointing at the
@@ -270,7 +283,6 @@ class DriveThenGestureExecutor:
 
     def start(self, plant: Plant, cmd: Command) -> Execution:
         ctx, p = self.context, self.context.params
-        robot_xy = plant.robot_xy()
         spot, room = ctx.drive_to_gesture_spot(plant, cmd)  # then stop and point
         self.gesture = None
         head = np.array([*plant.visitor_xy(), p.head_height])
@@ -284,11 +296,10 @@ class DriveThenGestureExecutor:
         execution = Execution(cmd.utterance, aim, gesturing=True, arm=self.gesture is not None)
         if self.gesture is not None:
             plant.look_at(self.gesture.look_at_xyz)
-            if ctx.clear_of_people(plant, np.vstack([robot_xy, ctx.stop_point(robot_xy)]),
-                                   self._clearance):
+            if ctx.arm_clear_of_people(plant, self._side(plant), self.gesture.target_xyz):
                 self._aim_arm(plant)  # the gesture starts with the step
             else:
-                plant.rest_arms()  # until no bystander stands in the arm's way (tick)
+                plant.rest_arms()  # until no person stands in the arm's way (tick)
             return execution
         plant.rest_arms()
         plant.look_at(head if cmd.utterance is not None else None)
@@ -304,7 +315,7 @@ class DriveThenGestureExecutor:
         xy = plant.robot_xy()
         here = np.vstack([xy, ctx.stop_point(xy)])
         if not (ctx.arm_room.enough(here, self._clearance)
-                and ctx.clear_of_people(plant, here, self._clearance)):
+                and ctx.arm_clear_of_people(plant, self._side(plant), self.gesture.target_xyz)):
             if plant.pointing_arm is not None:
                 plant.rest_arms()
             self._solved_at = None
@@ -318,15 +329,21 @@ class DriveThenGestureExecutor:
                 return
         self._aim_arm(plant)
 
+    def _side(self, plant: Plant) -> Side:
+        """The arm on the target's side of the base as it stands (turned to its facing)."""
+        assert self.gesture is not None
+        pose = plant.robot_pose()
+        facing = pose[2] if self._facing is None else self._facing
+        return target_side((pose[0], pose[1], facing), self.gesture.target_xyz[:2],
+                           plant.pointing_arm, self.context.params.side_hysteresis)
+
     def _aim_arm(self, plant: Plant) -> None:
         """Solve the gesture for the base as it stands (turned to its facing), with the arm on
         the target's side of that facing."""
         assert self.gesture is not None
         pose = plant.robot_pose()
         facing = pose[2] if self._facing is None else self._facing
-        side = target_side((pose[0], pose[1], facing), self.gesture.target_xyz[:2],
-                           plant.pointing_arm, self.context.params.side_hysteresis)
-        plant.point(side, self.gesture.target_xyz, base_yaw=facing)
+        plant.point(self._side(plant), self.gesture.target_xyz, base_yaw=facing)
         self._solved_at = pose
         self._solved_time = plant.sim_time
 

@@ -111,12 +111,15 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
     one."""
     if kinematic:
         return KinematicPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start),
-                              config.execution.control_dt, config.base)
+                              config.execution.control_dt, config.base,
+                              scene=trial_scene(scene, config), world=config.world,
+                              separation=config.separation)
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
                        visitor_body=config.visitor_body, beckon=config.beckon,
+                       separation=config.separation,
                        bystanders=effective_count(scene, config.bystanders))
 
 

@@ -1,0 +1,200 @@
+"""Speed and separation monitoring: the robot never drives or swings into a person.
+
+One monitor stands between every guide's command and the base's servos, in both plants, for
+the guided visitor and every bystander alike (ISO/TS 15066:2016, clause 5.5.4.2.3, speed and
+separation monitoring; ISO 13482:2014 applies it to mobile personal-care robots). The
+protective separation distance between the robot and a person is
+
+    S_p = S_h + S_r + S_s + C + Z_d + Z_r
+
+with, for the robot's speed ``v`` towards the person (``separation.*``, SeparationParams):
+
+- S_h = v_h T_r + u_h T_s, the person's approach while the robot reacts (T_r, at the
+  standard's walking speed v_h = ``person_speed``, ISO 13855: the monitor cannot see a change
+  within it) and while it stops (T_s = v / a, at the person's measured approach speed u_h);
+- S_r = v_now T_r, the robot's travel while it reacts, at its measured approach speed;
+- S_s = v^2 / (2 a), its stopping distance;
+- C (``intrusion``) beyond the body discs (the planner's radii, layout.robot_radius and
+  layout.human_radius, which the kinematic plant's contacts use and the physics bodies fit
+  in), Z_d and Z_r (``person_uncertainty``, ``robot_uncertainty``).
+
+T_r is the control period plus the base's servo lag (mass / kv of its velocity servos, from
+the MJCF), ``a`` the braking the base plans its stops with (``base.braking``), never above
+what the MJCF's force limits give (force / mass, :func:`guide_sim.sim.base_limits`). Solving
+S_p <= d (the bodies' distance) for ``v`` gives the speed the robot may approach at,
+``-u_h + sqrt(u_h^2 + 2 a g)`` with ``g`` what is left of the distance without the
+speed-dependent terms; where ``g < 0`` the robot is inside S_p: a protective stop, it may only
+move away (or along the person). What a limit takes off a command is turned round the person
+(to the side the command leans to), so the base goes round a person who stands in its way;
+then every limit is enforced together by scaling the command (zero always satisfies them).
+The plants call :meth:`SeparationMonitor.limit` before the wall guard and
+:meth:`SeparationMonitor.enforce` after it. Compiled (numba): it runs every control period.
+
+The arm: :func:`arm_clear` says whether an arm stretched from its shoulder towards a
+gesture's aim passes clear of every person by ``arm_margin``; the executors neither start nor
+hold a gesture otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from guide_sim.sim.params import DEFAULT_SEPARATION, SeparationParams
+
+
+@numba.njit(cache=True)
+def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
+              people: np.ndarray, gap0: float, reaction: float, braking: float,
+              turn: bool) -> tuple[float, float, bool]:
+    """(vx, vy) limited for every person (rows of ``people``: x, y, vx, vy), and whether a
+    person inside S_p had the command approach them (a protective stop)."""
+    n = people.shape[0]
+    nx = np.empty(n)
+    ny = np.empty(n)
+    allowed = np.empty(n)
+    stop = False
+    for j in range(n):
+        dx, dy = people[j, 0] - x, people[j, 1] - y
+        d = math.sqrt(dx * dx + dy * dy)
+        if d < 1e-9:
+            ux, uy = 1.0, 0.0
+        else:
+            ux, uy = dx / d, dy / d
+        nx[j], ny[j] = ux, uy
+        u_h = -(people[j, 2] * ux + people[j, 3] * uy)  # the person's approach [m/s]
+        u_h = u_h if u_h > 0.0 else 0.0
+        v_now = vx_now * ux + vy_now * uy
+        g = d - gap0 - (v_now if v_now > 0.0 else 0.0) * reaction
+        if g < 0.0:
+            allowed[j] = 0.0
+            if vx * ux + vy * uy > 0.0:
+                stop = True
+        else:
+            allowed[j] = math.sqrt(u_h * u_h + 2.0 * braking * g) - u_h
+    if turn:
+        for j in range(n):
+            ux, uy = nx[j], ny[j]
+            approach = vx * ux + vy * uy
+            if approach <= allowed[j]:
+                continue
+            k = approach - allowed[j]
+            tx, ty = -uy, ux  # left of the line to the person
+            side = -1.0 if vx * tx + vy * ty < 0.0 else 1.0
+            t = k if k < approach else approach
+            vx, vy = vx - k * ux + side * t * tx, vy - k * uy + side * t * ty
+    s = 1.0
+    for j in range(n):
+        approach = vx * nx[j] + vy * ny[j]
+        if approach > allowed[j] and approach > 0.0:
+            s = min(s, allowed[j] / approach)
+    return vx * s, vy * s, stop
+
+
+@numba.njit(cache=True)
+def _min_separation(robot_xy: np.ndarray, people_xy: np.ndarray) -> float:
+    """The smallest distance [m] between ``robot_xy`` (n, 2) and ``people_xy`` (n, k, 2)
+    at the same samples (inf: no person)."""
+    best = math.inf
+    for i in range(people_xy.shape[0]):
+        for j in range(people_xy.shape[1]):
+            dx = people_xy[i, j, 0] - robot_xy[i, 0]
+            dy = people_xy[i, j, 1] - robot_xy[i, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best = d
+    return best
+
+
+def min_separation(robot_xy: np.ndarray, people_xy: np.ndarray, radii: float) -> float | None:
+    """The smallest separation [m] between the robot's body disc and a person's over a
+    trajectory: centre distance less ``radii`` (the two discs' radii; negative: they
+    overlap). ``people_xy`` (n, k, 2) holds every person at each sample (None: no sample)."""
+    people = np.ascontiguousarray(people_xy, float)
+    robot = np.ascontiguousarray(robot_xy, float).reshape(-1, 2)
+    if not people.size or not len(robot):
+        return None
+    return float(_min_separation(robot, people.reshape(len(robot), -1, 2))) - radii
+
+
+class SeparationMonitor:
+    """Limits planar base velocity commands near people; counts protective stops.
+
+    Args:
+        params: The ``separation.*`` keys.
+        braking: The base's braking rate a [m/s^2] (at most the MJCF's force / mass).
+        reaction: T_r [s]: the control period plus the base's servo lag.
+        radii: The robot's and a person's body radii [m] together.
+    """
+
+    def __init__(self, params: SeparationParams = DEFAULT_SEPARATION, *, braking: float,
+                 reaction: float, radii: float) -> None:
+        self.params = params
+        self.braking, self.reaction, self.radii = braking, reaction, radii
+        self.gap0 = (radii + params.intrusion + params.person_uncertainty
+                     + params.robot_uncertainty + params.person_speed * reaction)
+        """The part of S_p that does not depend on the robot's speed (S_h's reaction part,
+        C, Z_d, Z_r) plus the body discs [m]: inside it the robot stands or moves away."""
+        self.protective_stops = 0
+        """Onsets of a protective stop: a control period in which a person inside S_p had
+        the command approach them, after one in which none had."""
+        self.stop_times: list[float] = []
+        """The simulated time [s] of each protective stop's onset."""
+        self._stopping = False
+
+    def reset(self) -> None:
+        """No protective stop counted."""
+        self.protective_stops, self.stop_times, self._stopping = 0, [], False
+
+    def limit(self, t: float, x: float, y: float, vx: float, vy: float, vx_now: float,
+              vy_now: float, people: np.ndarray) -> tuple[float, float]:
+        """The command (vx, vy) [m/s] of the base at (x, y) [m] moving at (vx_now, vy_now),
+        with its approach to each person (rows x, y, vx, vy of ``people`` (n, 4)) limited
+        and turned round them; counts a protective stop's onset at time ``t``."""
+        if not len(people):
+            self._stopping = False
+            return vx, vy
+        vx, vy, stop = _separate(x, y, vx, vy, vx_now, vy_now, people, self.gap0,
+                                 self.reaction, self.braking, True)
+        if stop and not self._stopping:
+            self.protective_stops += 1
+            self.stop_times.append(t)
+        self._stopping = stop
+        return vx, vy
+
+    def enforce(self, x: float, y: float, vx: float, vy: float, vx_now: float,
+                vy_now: float, people: np.ndarray) -> tuple[float, float]:
+        """The command with every person's limit enforced by scaling it (no turn): after the
+        wall guard, whose braking may have turned the command."""
+        if not len(people):
+            return vx, vy
+        vx, vy, _ = _separate(x, y, vx, vy, vx_now, vy_now, people, self.gap0,
+                              self.reaction, self.braking, False)
+        return vx, vy
+
+
+def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
+                      by: float) -> float:
+    """Distance [m] of the point (px, py) from the segment a-b."""
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    s = 0.0 if length2 <= 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy)
+                                               / length2))
+    return math.hypot(px - ax - s * dx, py - ay - s * dy)
+
+
+def arm_clear(shoulder_xy: np.ndarray, length: float, aim_xy: np.ndarray,
+              people_xy: np.ndarray, need: float) -> bool:
+    """Whether an arm of ``length`` [m] stretched from its shoulder (planar position [m])
+    towards ``aim_xy`` passes at least ``need`` [m] from every person's centre (rows of
+    ``people_xy``): the floor projection of the arm's sweep from hanging down to its aim (the
+    arm swings in the vertical plane through the aim; its full length is the farthest it
+    reaches)."""
+    sx, sy = float(shoulder_xy[0]), float(shoulder_xy[1])
+    dx, dy = float(aim_xy[0]) - sx, float(aim_xy[1]) - sy
+    d = math.hypot(dx, dy)
+    ex, ey = (sx + dx / d * length, sy + dy / d * length) if d > 1e-9 else (sx, sy)
+    return all(_segment_distance(px, py, sx, sy, ex, ey) >= need
+               for px, py in np.asarray(people_xy, float).reshape(-1, 2).tolist())
