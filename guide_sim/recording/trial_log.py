@@ -104,6 +104,8 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
         recorder.log_scalar_rows("distance", traj.t, _distances(
             np.ascontiguousarray(traj.visitor_xy, float),
             np.ascontiguousarray(traj.robot_xy, float)))
+        for t in plant.separation.stop_times:
+            recorder.log_protective_stop(t)
 
     def on_utterance(t: float, text: str) -> None:
         recorder.log_utterance(t, text, plant.robot.speaker_position(plant.data))

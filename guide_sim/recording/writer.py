@@ -25,7 +25,8 @@ Layout of a recording (a tree of entity paths, one ``sim_time`` timeline in seco
   ``planner/fan`` (the modality-impact fan of the decided behavior) per decision
   (guide_sim.recording.planner_drawing).
 - ``log/speech`` (``TextLog``), ``world/speech`` (the sentence at the robot's speaker),
-  ``metrics/<name>`` (``Scalars``).
+  ``metrics/<name>`` (``Scalars``); ``log/safety`` (``TextLog``, a warning): each protective
+  stop's onset (guide_sim.sim.separation).
 - ``world/pointing/{ray,aim,perceived}``: every control period of a gesture, the executed
   pointing ray (fingertip to where it lands), the point it is meant for and where the visitor
   reads it to land; cleared when the gesture ends (``metrics/pointing_error_deg`` beside).
@@ -204,6 +205,14 @@ class Recorder:
             self.rows.add("world/speech", sim_time, rr.Points3D,
                           positions=[np.asarray(speaker_xyz, float)], radii=[0.03],
                           labels=[text])
+
+    def log_protective_stop(self, sim_time: float) -> None:
+        """A protective stop's onset (guide_sim.sim.separation): a warning entry of the text
+        log at ``log/safety``."""
+        self._check_open()
+        self.rows.add("log/safety", sim_time, rr.TextLog,
+                      text=["protective stop: a person inside the protective separation"],
+                      level=[rr.TextLogLevel.WARN])
 
     def log_invalid(self, sim_time: float, reason: str) -> None:
         """Why what was recorded is not a valid result (diverged physics, an unstable servo,

@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Scene
 from guide_sim.sim.kinematic_plant import KinematicPlant
 from guide_sim.sim.plant import Plant
+from guide_sim.sim.separation import min_separation
 from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.crowd import TrialCrowd, make_crowd
@@ -34,7 +36,7 @@ from guide_sim.trial.execution import BehaviorExecutor, Execution
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
-from guide_sim.trial.results import TrajectoryBuffer, TrialResult, TrialSummary
+from guide_sim.trial.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.bystanders import effective_count
@@ -330,9 +332,22 @@ class ClosedLoop:
             visitor_tracking_m=tracking, **self.pointing.summary(),
             visitor_sample=self.person.sampled,
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
-            **crowd,
+            **crowd, **self._separation(traj),
         )
         return TrialResult(summary, traj, tuple(self.speech.said))
+
+
+    def _separation(self, traj: Trajectory) -> dict[str, Any]:
+        """The summary's ``protective_stops`` (the plant's separation monitor's; 0 for a
+        plant without one) and ``min_separation_m`` (from the trajectory)."""
+        monitor = getattr(self.plant, "separation", None)
+        people = traj.visitor_xy[:, None, :]
+        if traj.bystanders_xy is not None:
+            people = np.concatenate([people, traj.bystanders_xy], axis=1)
+        layout = self.scene.layout
+        return {"protective_stops": 0 if monitor is None else monitor.protective_stops,
+                "min_separation_m": min_separation(traj.robot_xy, people,
+                                                   layout.robot_radius + layout.human_radius)}
 
 
 def run_trial(

@@ -271,6 +271,19 @@ class TrialSummary(TrialMetrics):
         "personal-space intrusions by the robot", Section.SOCIAL,
         null_when="the hall held no bystander", default=None,
         column=Column(Table.SOCIAL, "bystander intrusions by the robot", sweep=True))
+    protective_stops: int = summary_field(
+        Integer(0), "onsets of a protective stop of the separation monitor (guide_sim/sim/"
+        "separation.py, `separation.*`): control periods in which the command drove the robot "
+        "towards a person (the visitor or a bystander) inside the protective separation S_p "
+        "(ISO/TS 15066), after one in which it did not; the robot then only moves away",
+        Section.SOCIAL, default=0, column=Column(Table.CONTACTS, "protective stops",
+                                                 sweep=True))
+    min_separation_m: float | None = summary_field(
+        Number(), "smallest separation between the robot's body disc and a person's (the "
+        "visitor or a bystander) over the trial: centre distance less the planner's radii "
+        "(0.35 m and 0.25 m); negative where the discs overlap", Section.SOCIAL, unit="m",
+        null_when="the trial has no sample", default=None,
+        column=Column(Table.CONTACTS, "min separation"))
     valid: bool = summary_field(
         Boolean(), "false when the physics became unstable (a MuJoCo warning, a reset, a "
         "non-finite state): the trial stopped there and is not a result; also when a robot "
