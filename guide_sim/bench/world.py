@@ -1,4 +1,5 @@
-"""Benchmark group ``world``: raw physics speed and pointing-IK latency."""
+"""Benchmark group ``world``: raw physics speed, pointing-IK latency and the separation
+monitor's cost per control period."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from guide_sim.scene import load_scene
 from guide_sim.sim.gestures import GestureSolver
+from guide_sim.sim.mujoco_plant import MujocoPlant
 from guide_sim.sim.robot import RobotHandle, VisitorHandle
 from guide_sim.sim.world import build_model, make_data
 
@@ -68,9 +70,40 @@ def ik_solve_ms(scene_name: str = "scene1", n: int = 200, seed: int = 0) -> dict
     return {"median": float(np.median(times)), "p95": float(np.percentile(times, 95))}
 
 
+def separation_cost(scene_name: str = "scene1", bystanders: int = 8, periods: int = 500,
+                    seed: int = 0) -> dict[str, float]:
+    """The separation monitor's work per control period (its ``limit`` and ``enforce`` for the
+    visitor and ``bystanders`` people near the robot, the base driving at them) against one
+    physics control period of the same plant (``MujocoPlant.advance``, which includes it),
+    in one run: {"monitor_us", "period_us" [microseconds], "share" of the period}."""
+    plant = MujocoPlant(load_scene(scene_name), bystanders=bystanders)
+    rng = np.random.default_rng(seed)
+    x, y = (float(c) for c in plant.robot_xy())
+    people = np.c_[rng.normal([x, y], 1.2, (bystanders + 1, 2)),
+                   rng.normal(0.0, 0.8, (bystanders + 1, 2))]
+    plant.place_bystanders(people[1:, :2], people[1:, 2:])
+    plant.drive(np.array([[x + 3.0, y]]), 1.0)
+    for _ in range(20):  # warm-up (and the compiled kernels loaded)
+        plant.advance()
+    monitor = plant.separation
+    t0 = time.perf_counter()
+    for k in range(periods):
+        vx, vy = monitor.limit(0.0, x, y, 1.0, 0.2, 0.8, 0.1 * (k % 3), people)
+        monitor.enforce(x, y, vx, vy, 0.8, 0.1, people)
+    monitor_s = (time.perf_counter() - t0) / periods
+    t0 = time.perf_counter()
+    for _ in range(periods // 5):
+        plant.advance()
+    period_s = (time.perf_counter() - t0) / (periods // 5)
+    return {"monitor_us": monitor_s * 1e6, "period_us": period_s * 1e6,
+            "share": monitor_s / period_s}
+
+
 def run() -> dict:
-    """{"physics_rtf": float, "ik_solve_ms": {"median": float, "p95": float}}, measured now."""
-    return {"physics_rtf": physics_rtf(), "ik_solve_ms": ik_solve_ms()}
+    """{"physics_rtf": float, "ik_solve_ms": {"median": float, "p95": float},
+    "separation": {"monitor_us", "period_us", "share"}}, measured now."""
+    return {"physics_rtf": physics_rtf(), "ik_solve_ms": ik_solve_ms(),
+            "separation": separation_cost()}
 
 
 if __name__ == "__main__":

@@ -175,26 +175,45 @@ class SeparationMonitor:
         return vx, vy
 
 
-def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
-                      by: float) -> float:
-    """Distance [m] of the point (px, py) from the segment a-b."""
+def _closest(px: float, py: float, ax: float, ay: float, bx: float,
+             by: float) -> tuple[float, float]:
+    """The point of the segment a-b closest to (px, py)."""
     dx, dy = bx - ax, by - ay
     length2 = dx * dx + dy * dy
     s = 0.0 if length2 <= 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy)
                                                / length2))
-    return math.hypot(px - ax - s * dx, py - ay - s * dy)
+    return ax + s * dx, ay + s * dy
+
+
+def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
+                      by: float) -> float:
+    """Distance [m] of the point (px, py) from the segment a-b."""
+    cx, cy = _closest(px, py, ax, ay, bx, by)
+    return math.hypot(px - cx, py - cy)
 
 
 def arm_clear(shoulder_xy: np.ndarray, length: float, aim_xy: np.ndarray,
-              people_xy: np.ndarray, need: float) -> bool:
+              people: np.ndarray, need: float, lead_time: float = 0.0) -> bool:
     """Whether an arm of ``length`` [m] stretched from its shoulder (planar position [m])
-    towards ``aim_xy`` passes at least ``need`` [m] from every person's centre (rows of
-    ``people_xy``): the floor projection of the arm's sweep from hanging down to its aim (the
-    arm swings in the vertical plane through the aim; its full length is the farthest it
-    reaches)."""
+    towards ``aim_xy`` passes at least ``need`` [m] from every person's centre (rows x, y, vx,
+    vy of ``people``, or x, y alone), with each person's approach towards the arm over
+    ``lead_time`` [s] added (an arm that stops comes down in a gesture's duration: the
+    person must not reach it meanwhile). The floor projection of the arm's sweep from hanging
+    down to its aim is the segment (the arm swings in the vertical plane through the aim; its
+    full length is the farthest it reaches)."""
     sx, sy = float(shoulder_xy[0]), float(shoulder_xy[1])
     dx, dy = float(aim_xy[0]) - sx, float(aim_xy[1]) - sy
     d = math.hypot(dx, dy)
     ex, ey = (sx + dx / d * length, sy + dy / d * length) if d > 1e-9 else (sx, sy)
-    return all(_segment_distance(px, py, sx, sy, ex, ey) >= need
-               for px, py in np.asarray(people_xy, float).reshape(-1, 2).tolist())
+    rows = np.asarray(people, float)
+    rows = rows.reshape(len(rows), -1) if rows.size else np.zeros((0, 2))
+    for row in rows.tolist():
+        px, py = row[0], row[1]
+        gap = _segment_distance(px, py, sx, sy, ex, ey)
+        if len(row) >= 4 and gap > 1e-9 and lead_time > 0.0:
+            cx, cy = _closest(px, py, sx, sy, ex, ey)
+            approach = (row[2] * (cx - px) + row[3] * (cy - py)) / gap
+            gap -= max(approach, 0.0) * lead_time
+        if gap < need:
+            return False
+    return True

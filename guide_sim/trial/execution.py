@@ -143,6 +143,10 @@ class ExecutionContext:
         self.params: ExecutionParams = config.execution
         self.beckon: BeckonParams = config.beckon
         self.separation: SeparationParams = config.separation
+        self.arm_lead_time = config.gesture.gesture_duration + config.execution.control_dt
+        """How long an arm takes to come down once it stops [s] (a person's approach over it
+        is kept from the arm, as S_h is from the base)."""
+        self._people: tuple[np.ndarray, np.ndarray] | None = None
         self.period = config.decision_period
         self.braking = config.base.braking
         self.guiding = GuidingMap.of(scene.layout, config.cost)
@@ -161,6 +165,9 @@ class ExecutionContext:
         taken from the last two, when it is read."""
         self._previous_xy, self._last_xy = self._last_xy, plant.robot_xy()
         self._dt = plant.control_dt
+        now = self.people_xy(plant)
+        self._people = (now, now if self._people is None or self._people[0].shape != now.shape
+                        else self._people[0])
 
     @property
     def velocity(self) -> np.ndarray:
@@ -206,13 +213,19 @@ class ExecutionContext:
     def arm_clear_of_people(self, plant: Plant, side: Side, aim_xyz: np.ndarray) -> bool:
         """Whether ``side``'s arm, stretched from its shoulder as posed now towards
         ``aim_xyz``, passes every person's body (the visitor's, each bystander's) by
-        ``separation.arm_margin`` (guide_sim.sim.separation.arm_clear)."""
+        ``separation.arm_margin``, also when the person keeps approaching it (at their
+        speed over the last control period) while it comes down
+        (guide_sim.sim.separation.arm_clear)."""
         arm = next(a for a in plant.posed_bodies().arms if a.side == side)
         length = float(np.linalg.norm(arm.elbow_xyz - arm.shoulder_xyz)
                        + np.linalg.norm(arm.fingertip_xyz - arm.elbow_xyz))
+        now = self.people_xy(plant)
+        v = np.zeros_like(now)
+        if self._people is not None and self._people[0].shape == now.shape and self._dt > 0:
+            v = (self._people[0] - self._people[1]) / self._dt
         return arm_clear(arm.shoulder_xyz[:2], length, np.asarray(aim_xyz, float)[:2],
-                         self.people_xy(plant),
-                         self.layout.human_radius + self.separation.arm_margin)
+                         np.c_[now, v], self.layout.human_radius + self.separation.arm_margin,
+                         self.arm_lead_time)
 
     def gesture_target(self, point_at_xy: np.ndarray) -> np.ndarray:
         """World point (3,) [m] a gesture aims at: the board's panel when pointing at the
