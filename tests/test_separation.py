@@ -301,12 +301,16 @@ CROWD = ["bystanders.count=16", "bystanders.update_period=1", "bystanders.speed=
 
 @pytest.mark.parametrize("kinematic", [True, False])
 def test_a_fast_crowd_never_has_the_robot_move_into_anyone(scene1, kinematic) -> None:
-    """The hostile case SW04: 16 bystanders at 1.5 m/s updating once a second."""
+    """The hostile case SW04: 16 bystanders at 1.5 m/s re-planning once a second. Between
+    re-plans a bystander yields to the robot's body as the visitor's does, so none walks
+    into it either."""
     pytest.importorskip("navground")
     config = DEFAULT_CONFIG.with_overrides(CROWD)
     for seed in range(2 if kinematic else 1):
-        _touch_only_standing(run_trial(scene1, "mcts", seed, config=config,
-                                       kinematic=kinematic).summary)
+        s = run_trial(scene1, "mcts", seed, config=config, kinematic=kinematic).summary
+        _touch_only_standing(s)
+        assert s.collisions["bystander_into_robot"] == 0, s.collisions
+        assert s.min_bystander_distance > 0.6
 
 
 CORRIDOR = """name = "corridor"

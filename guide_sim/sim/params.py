@@ -104,7 +104,8 @@ class VisitorBodyParams(Checked):
             lie beyond the robot's base): its approach speed to the base is limited to what
             stops it at this deceleration [m/s^2] within the gap
             (guide_sim/sim/visitor_tracking.py); the speed along the robot is kept, so it
-            walks round.
+            walks round. Every bystander keeps the same rule between its re-plans
+            (guide_sim/visitors/bystanders.py).
             A body that shoved the robot would push it into walls and partitions.
         yield_margin: ... the gap kept between the two bodies [m].
     """

@@ -31,7 +31,9 @@ def make_crowd(scene: Scene, config: TrialConfig, seed: int) -> Crowd | None:
     if check_bystanders(scene, config.bystanders) == 0:
         return None
     return Crowd(scene, config.bystanders, config.visitor.follower, config.visitor.exhibits,
-                 config.visitor.personal_distance, config.execution.control_dt, seed)
+                 config.visitor.personal_distance, config.execution.control_dt, seed,
+                 yield_braking=config.visitor_body.yield_braking,
+                 yield_margin=config.visitor_body.yield_margin)
 
 
 class TrialCrowd:

@@ -112,8 +112,14 @@ class Crowd:
 
     def __init__(self, scene: Scene, params: BystanderParams, follower: FollowerParams,
                  exhibits: ExhibitParams, personal_distance: float, control_dt: float,
-                 seed: int) -> None:
+                 seed: int, *, yield_braking: float | None = None,
+                 yield_margin: float = 0.0) -> None:
         n = check_bystanders(scene, params)
+        self.yield_braking, self.yield_margin = yield_braking, yield_margin
+        """Between re-plans a bystander does not walk into the robot's body: its approach to
+        the robot's centre is limited to what stops it at ``yield_braking`` [m/s^2] the two
+        radii plus ``yield_margin`` [m] from it, its speed along the robot kept (the visitor
+        body's rule, ``visitor_body.yield_*``; None: no yield)."""
         self.scene, self.params, self.exhibits, self.dt = scene, params, exhibits, control_dt
         self.min_progress = follower.min_progress
         self.layout = layout = scene.layout
@@ -209,7 +215,20 @@ class Crowd:
             for i in np.flatnonzero(~self.dwelling):
                 self.velocity[i] = self._plan(int(i), time, robot, visitor)
         self.velocity[self.dwelling] = 0.0
+        if self.yield_braking is not None and len(self.xy):
+            self._yield_to(robot)
         self.xy += self.velocity * self.dt
+
+    def _yield_to(self, robot: Neighbour) -> None:
+        """Limit each bystander's approach to the robot (see ``yield_braking``)."""
+        away = self.xy - np.asarray(robot.xy, float)[None]
+        dist = np.maximum(np.linalg.norm(away, axis=1), 1e-9)
+        n = away / dist[:, None]
+        approach = -np.einsum("ij,ij->i", self.velocity, n)
+        gap = dist - robot.radius - self.radius - self.yield_margin
+        allowed = np.sqrt(2.0 * float(self.yield_braking) * np.maximum(gap, 0.0))
+        k = np.where(approach > allowed, approach - allowed, 0.0)
+        self.velocity += k[:, None] * n
 
     def _plan(self, i: int, time: float, robot: Neighbour, visitor: Neighbour) -> np.ndarray:
         """Bystander ``i``'s velocity (2,) [m/s] until the next update (0: it starts to
