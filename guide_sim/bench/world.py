@@ -75,7 +75,9 @@ def separation_cost(scene_name: str = "scene1", bystanders: int = 8, periods: in
     """The separation monitor's work per control period (its ``limit`` and ``enforce`` for the
     visitor and ``bystanders`` people near the robot, the base driving at them) against one
     physics control period of the same plant (``MujocoPlant.advance``, which includes it),
-    in one run: {"monitor_us", "period_us" [microseconds], "share" of the period}."""
+    in one run (the median of five interleaved rounds): {"monitor_us", "period_us"
+    [microseconds], "share" of the period's wall time, "share_of_control_dt" of the simulated
+    control period}."""
     plant = MujocoPlant(load_scene(scene_name), bystanders=bystanders)
     rng = np.random.default_rng(seed)
     x, y = (float(c) for c in plant.robot_xy())
@@ -86,22 +88,32 @@ def separation_cost(scene_name: str = "scene1", bystanders: int = 8, periods: in
     for _ in range(20):  # warm-up (and the compiled kernels loaded)
         plant.advance()
     monitor = plant.separation
-    t0 = time.perf_counter()
-    for k in range(periods):
-        vx, vy = monitor.limit(0.0, x, y, 1.0, 0.2, 0.8, 0.1 * (k % 3), people)
-        monitor.enforce(x, y, vx, vy, 0.8, 0.1, people)
-    monitor_s = (time.perf_counter() - t0) / periods
-    t0 = time.perf_counter()
-    for _ in range(periods // 5):
-        plant.advance()
-    period_s = (time.perf_counter() - t0) / (periods // 5)
+
+    def monitor_period() -> float:
+        t0 = time.perf_counter()
+        for k in range(periods):
+            vx, vy = monitor.limit(0.0, x, y, 1.0, 0.2, 0.8, 0.1 * (k % 3), people)
+            monitor.enforce(x, y, vx, vy, 0.8, 0.1, people)
+        return (time.perf_counter() - t0) / periods
+
+    def plant_period() -> float:
+        t0 = time.perf_counter()
+        for _ in range(periods // 5):
+            plant.advance()
+        return (time.perf_counter() - t0) / (periods // 5)
+
+    rounds = [(monitor_period(), plant_period()) for _ in range(5)]  # interleaved: one load
+    monitor_s = float(np.median([m for m, _ in rounds]))
+    period_s = float(np.median([p for _, p in rounds]))
     return {"monitor_us": monitor_s * 1e6, "period_us": period_s * 1e6,
-            "share": monitor_s / period_s}
+            "share": float(np.median([m / p for m, p in rounds])),
+            "share_of_control_dt": monitor_s / plant.control_dt}
 
 
 def run() -> dict:
     """{"physics_rtf": float, "ik_solve_ms": {"median": float, "p95": float},
-    "separation": {"monitor_us", "period_us", "share"}}, measured now."""
+    "separation": {"monitor_us", "period_us", "share", "share_of_control_dt"}}, measured
+    now."""
     return {"physics_rtf": physics_rtf(), "ik_solve_ms": ik_solve_ms(),
             "separation": separation_cost()}
 
