@@ -245,8 +245,9 @@ class _TouchyPlant(KinematicPlant):
 
 def test_the_loop_classifies_the_plants_contact_onsets(scenes: dict[str, Scene]) -> None:
     scene = scenes["scene2"]
-    for seed in range(6):  # apf in scene2: the visitor walks into the waiting robot
-        plant = _TouchyPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start))
+    for seed in range(20):  # apf in scene2: the visitor walks into the waiting robot (seed 9)
+        plant = _TouchyPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start),
+                             scene=scene)  # the loop's kinematic plant (its wall guard)
         s = run_trial(scene, "apf", seed, plant=plant).summary
         if plant.n:
             break
