@@ -122,6 +122,13 @@ def test_an_arm_stretched_towards_a_person_is_not_clear() -> None:
     assert not arm_clear(shoulder, 0.69, aim, np.array([[0.8, 0.3]]), 0.35)
     assert arm_clear(shoulder, 0.69, aim, np.array([[1.3, 0.3]]), 0.35)  # beyond its reach
     assert arm_clear(shoulder, 0.69, aim, np.array([[0.4, -1.0]]), 0.35)  # beside it
+    # 1.3 m ahead on the arm's line: clear standing, not while closing at 0.6 m/s (the person
+    # walking at it, or the base driving at the person: their relative velocity) for the
+    # 0.62 s the arm takes to come down
+    ahead = np.array([[1.3, 0.22, 0.0, 0.0]])
+    assert arm_clear(shoulder, 0.69, aim, ahead, 0.35, 0.62)
+    assert not arm_clear(shoulder, 0.69, aim, ahead + [0, 0, -0.6, 0], 0.35, 0.62)
+    assert arm_clear(shoulder, 0.69, aim, ahead + [0, 0, 0.6, 0], 0.35, 0.62)  # receding
 
 
 def test_a_gesture_does_not_start_towards_the_visitor(scene1) -> None:
