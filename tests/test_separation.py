@@ -380,3 +380,22 @@ def test_separation_keys_out_of_range_are_refused(tmp_path, key, value, accepted
     assert_refused(code, err, key, accepted)
     assert not out.exists()
 
+
+
+def test_a_raised_arm_is_kept_off_a_person(scene1) -> None:
+    """The base drives at a standing person with its arm pointing at them: the monitor keeps
+    the arm's segment (not only the base disc) out of the person's protective separation."""
+    start = np.array([3.0, 6.0])
+    person = start + np.array([2.5, 0.0])
+    plant = KinematicPlant(start, np.array([1.0, 1.0]), scene=scene1)
+    plant.point("left", np.array([*(person + [3.0, 0.0]), 1.2]))
+    plant.drive(np.array([person + [2.0, 0.0]]), 1.0)
+    tips = []
+    for _ in range(300):
+        plant.place_bystanders(person[None], np.zeros((1, 2)))
+        plant.advance()
+        tips.append(min(float(np.linalg.norm(a.fingertip_xyz[:2] - person))
+                        for a in plant.posed_bodies().arms))
+    gap = min(tips)
+    assert gap >= plant.separation.gap_arm - 0.02, gap
+    assert plant.separation.protective_stops >= 1

@@ -30,7 +30,7 @@ from guide_sim.sim.params import (
     WorldParams,
 )
 from guide_sim.sim.plant import PathFollower
-from guide_sim.sim.separation import SeparationMonitor
+from guide_sim.sim.separation import NO_ARMS, SeparationMonitor, raised_arms
 from planner.layout import Layout
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
@@ -69,9 +69,10 @@ class KinematicPlant:
         radius, human = (Layout.robot_radius, Layout.human_radius) if scene is None else \
             (scene.layout.robot_radius, scene.layout.human_radius)
         self._guard = None if scene is None else BaseGuard(scene, radius, lim.lag, base)
+        self._radius = radius
         self.separation = SeparationMonitor(
             separation, braking=min(base.braking, lim.max_accel),
-            reaction=control_dt + lim.lag, radii=radius + human)
+            reaction=control_dt + lim.lag, radii=radius + human, person_radius=human)
         """The speed and separation monitor between the commands and the base's servos."""
         self._visitor_v = (0.0, 0.0)
         self._bystander_xy = np.zeros((0, 2))
@@ -164,10 +165,11 @@ class KinematicPlant:
         people[0] = (*self._visitor, *self._visitor_v)
         people[1:, :2], people[1:, 2:] = self._bystander_xy, self._bystander_v
         monitor = self.separation
-        vx, vy = monitor.limit(self.sim_time, x, y, vx, vy, vx_now, vy_now, people)
+        arms = NO_ARMS if self._aim is None else raised_arms(self.posed_bodies(), self._radius)
+        vx, vy = monitor.limit(self.sim_time, x, y, vx, vy, vx_now, vy_now, people, arms)
         if self._guard is not None:
             vx, vy = self._guard.filter_xy(x, y, vx, vy, vx_now, vy_now)
-        vx, vy = monitor.enforce(x, y, vx, vy, vx_now, vy_now, people)
+        vx, vy = monitor.enforce(x, y, vx, vy, vx_now, vy_now, people, arms)
         # the velocity servos: kv (v_cmd - v) within the force limit, on the robot's mass
         h = dt / self._substeps
         gain, force, mass = lim.kv, lim.max_force, lim.mass

@@ -50,7 +50,7 @@ from guide_sim.sim.params import (
 from guide_sim.sim.plant import PathFollower
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
 from guide_sim.sim.robot_checks import unstable_servos
-from guide_sim.sim.separation import SeparationMonitor
+from guide_sim.sim.separation import NO_ARMS, SeparationMonitor, raised_arms
 from guide_sim.sim.stability import StabilityMonitor
 from guide_sim.sim.visitor_tracking import VisitorTracker
 from guide_sim.sim.world import build_model, make_data, reset_home
@@ -122,10 +122,11 @@ class MujocoPlant:
         force = float(np.min(np.abs(model.actuator_forcerange[vx_id]))) if \
             model.actuator_forcelimited[vx_id] else math.inf
         layout = scene.layout
+        self._robot_radius = layout.robot_radius
         self.separation = SeparationMonitor(
             separation, braking=min(base.braking, force / mass),
             reaction=self.control_dt + self._guard.lag,
-            radii=layout.robot_radius + layout.human_radius)
+            radii=layout.robot_radius + layout.human_radius, person_radius=layout.human_radius)
         """The speed and separation monitor between the commands and the base's servos
         (braking at most the servos' force limit over the robot's mass)."""
         self._max_speed = self.robot.max_speed
@@ -362,9 +363,11 @@ class MujocoPlant:
             people[1:, :2] = d.mocap_pos[self._mocap, :2]
             people[1:, 2:] = self._bystander_v
         monitor = self.separation
-        vx, vy = monitor.limit(float(d.time), rx, ry, vx, vy, vx_now, vy_now, people)
+        arms = raised_arms(self.posed_bodies(), self._robot_radius) if self._arms_out() \
+            else NO_ARMS
+        vx, vy = monitor.limit(float(d.time), rx, ry, vx, vy, vx_now, vy_now, people, arms)
         vx, vy = self._guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now)
-        vx, vy = monitor.enforce(rx, ry, vx, vy, vx_now, vy_now, people)
+        vx, vy = monitor.enforce(rx, ry, vx, vy, vx_now, vy_now, people, arms)
         if self._heading is not None:
             self._yaw_goal = self._heading
         elif hypot(vx, vy) > self.base.travel_heading_speed:
@@ -395,6 +398,13 @@ class MujocoPlant:
                 break
         self._stability.check(d)  # raises PhysicsDivergedError
         return stopped
+
+    def _arms_out(self) -> bool:
+        """Whether an arm gestures or is still on its way (then the monitor keeps people off
+        its segments too)."""
+        t = float(self.data.time)
+        return self._pointing_arm is not None or self._wave is not None or not all(
+            motion.arrived(t) for motion in self._arm_motion.values())
 
     def _bystander_glide(self) -> np.ndarray | None:
         """(n, 2) the bystanders' step per physics step of the period: from where they are to

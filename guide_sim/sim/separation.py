@@ -30,6 +30,11 @@ then every limit is enforced together by scaling the command (zero always satisf
 The plants call :meth:`SeparationMonitor.limit` before the wall guard and
 :meth:`SeparationMonitor.enforce` after it. Compiled (numba): it runs every control period.
 
+While an arm is raised (or on its way), its planar segments (shoulder to elbow to fingertip,
+:func:`raised_arms`) move with the base and keep each person out of the same S_p, measured
+from the segment with the arm's thickness (ARM_RADIUS) instead of the base disc: a base
+driving to its gesture spot with the arm up stops before the hand reaches a person.
+
 The arm: :func:`arm_clear` says whether an arm stretched from its shoulder towards a
 gesture's aim passes clear of every person by ``arm_margin``; the executors neither start nor
 hold a gesture otherwise.
@@ -42,55 +47,77 @@ import math
 import numba
 import numpy as np
 
+from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import DEFAULT_SEPARATION, SeparationParams
 
 
 @numba.njit(cache=True)
 def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
-              people: np.ndarray, gap0: float, reaction: float, braking: float,
-              turn: bool) -> tuple[float, float, bool]:
-    """(vx, vy) limited for every person (rows of ``people``: x, y, vx, vy), and whether a
-    person inside S_p had the command approach them (a protective stop)."""
-    n = people.shape[0]
-    nx = np.empty(n)
-    ny = np.empty(n)
-    allowed = np.empty(n)
+              people: np.ndarray, segments: np.ndarray, gap_base: float, gap_arm: float,
+              reaction: float, braking: float, turn: bool) -> tuple[float, float, bool]:
+    """(vx, vy) limited for every person (rows of ``people``: x, y, vx, vy) against the base
+    disc (``gap_base``: S_p's speed-free part with the discs) and every raised arm's segment
+    (rows of ``segments``: x0, y0, x1, y1, moving with the base; ``gap_arm``), and whether a
+    person inside S_p had the command approach them (a protective stop). Only the base's
+    limits turn the command round a person; all are enforced by scaling."""
+    n, k = people.shape[0], segments.shape[0]
+    m = n * (1 + k)
+    nx = np.empty(m)
+    ny = np.empty(m)
+    allowed = np.empty(m)
     stop = False
-    for j in range(n):
-        dx, dy = people[j, 0] - x, people[j, 1] - y
+    for r in range(m):
+        j, a = r % n, r // n - 1  # person, segment (-1: the base centre)
+        px, py = people[j, 0], people[j, 1]
+        cx, cy, gap0 = x, y, gap_base
+        if a >= 0:
+            ax, ay = segments[a, 0], segments[a, 1]
+            sx, sy = segments[a, 2] - ax, segments[a, 3] - ay
+            length2 = sx * sx + sy * sy
+            f = 0.0 if length2 <= 0.0 else ((px - ax) * sx + (py - ay) * sy) / length2
+            f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+            cx, cy, gap0 = ax + f * sx, ay + f * sy, gap_arm
+        dx, dy = px - cx, py - cy
         d = math.sqrt(dx * dx + dy * dy)
         if d < 1e-9:
             ux, uy = 1.0, 0.0
         else:
             ux, uy = dx / d, dy / d
-        nx[j], ny[j] = ux, uy
+        nx[r], ny[r] = ux, uy
         u_h = -(people[j, 2] * ux + people[j, 3] * uy)  # the person's approach [m/s]
         u_h = u_h if u_h > 0.0 else 0.0
         v_now = vx_now * ux + vy_now * uy
         g = d - gap0 - (v_now if v_now > 0.0 else 0.0) * reaction
         if g < 0.0:
-            allowed[j] = 0.0
+            allowed[r] = 0.0
             if vx * ux + vy * uy > 0.0:
                 stop = True
         else:
-            allowed[j] = math.sqrt(u_h * u_h + 2.0 * braking * g) - u_h
+            allowed[r] = math.sqrt(u_h * u_h + 2.0 * braking * g) - u_h
     if turn:
         for j in range(n):
             ux, uy = nx[j], ny[j]
             approach = vx * ux + vy * uy
             if approach <= allowed[j]:
                 continue
-            k = approach - allowed[j]
+            excess = approach - allowed[j]
             tx, ty = -uy, ux  # left of the line to the person
             side = -1.0 if vx * tx + vy * ty < 0.0 else 1.0
-            t = k if k < approach else approach
-            vx, vy = vx - k * ux + side * t * tx, vy - k * uy + side * t * ty
-    s = 1.0
-    for j in range(n):
-        approach = vx * nx[j] + vy * ny[j]
-        if approach > allowed[j] and approach > 0.0:
-            s = min(s, allowed[j] / approach)
-    return vx * s, vy * s, stop
+            t = excess if excess < approach else approach
+            vx, vy = vx - excess * ux + side * t * tx, vy - excess * uy + side * t * ty
+    scale = 1.0
+    for r in range(m):
+        approach = vx * nx[r] + vy * ny[r]
+        if approach > allowed[r] and approach > 0.0:
+            scale = min(scale, allowed[r] / approach)
+    return vx * scale, vy * scale, stop
+
+
+NO_ARMS = np.zeros((0, 4))
+"""No raised arm: the base disc alone."""
+
+ARM_RADIUS = 0.05
+"""The raised arm's half thickness [m] (the shipped robot's upper arm and hand: 0.045 m)."""
 
 
 @numba.njit(cache=True)
@@ -130,13 +157,16 @@ class SeparationMonitor:
     """
 
     def __init__(self, params: SeparationParams = DEFAULT_SEPARATION, *, braking: float,
-                 reaction: float, radii: float) -> None:
+                 reaction: float, radii: float, person_radius: float = 0.25) -> None:
         self.params = params
         self.braking, self.reaction, self.radii = braking, reaction, radii
-        self.gap0 = (radii + params.intrusion + params.person_uncertainty
-                     + params.robot_uncertainty + params.person_speed * reaction)
+        margins = (params.intrusion + params.person_uncertainty + params.robot_uncertainty
+                   + params.person_speed * reaction)
+        self.gap0 = radii + margins
         """The part of S_p that does not depend on the robot's speed (S_h's reaction part,
         C, Z_d, Z_r) plus the body discs [m]: inside it the robot stands or moves away."""
+        self.gap_arm = person_radius + ARM_RADIUS + margins
+        """The same from a raised arm's segment [m]."""
         self.protective_stops = 0
         """Onsets of a protective stop: a control period in which a person inside S_p had
         the command approach them, after one in which none had."""
@@ -149,15 +179,18 @@ class SeparationMonitor:
         self.protective_stops, self.stop_times, self._stopping = 0, [], False
 
     def limit(self, t: float, x: float, y: float, vx: float, vy: float, vx_now: float,
-              vy_now: float, people: np.ndarray) -> tuple[float, float]:
+              vy_now: float, people: np.ndarray, arms: np.ndarray = NO_ARMS
+              ) -> tuple[float, float]:
         """The command (vx, vy) [m/s] of the base at (x, y) [m] moving at (vx_now, vy_now),
         with its approach to each person (rows x, y, vx, vy of ``people`` (n, 4)) limited
-        and turned round them; counts a protective stop's onset at time ``t``."""
+        and turned round them, also for every raised arm (its planar segments, rows x0, y0,
+        x1, y1 of ``arms``: the arm moves with the base); counts a protective stop's onset
+        at time ``t``."""
         if not len(people):
             self._stopping = False
             return vx, vy
-        vx, vy, stop = _separate(x, y, vx, vy, vx_now, vy_now, people, self.gap0,
-                                 self.reaction, self.braking, True)
+        vx, vy, stop = _separate(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0,
+                                 self.gap_arm, self.reaction, self.braking, True)
         if stop and not self._stopping:
             self.protective_stops += 1
             self.stop_times.append(t)
@@ -165,13 +198,14 @@ class SeparationMonitor:
         return vx, vy
 
     def enforce(self, x: float, y: float, vx: float, vy: float, vx_now: float,
-                vy_now: float, people: np.ndarray) -> tuple[float, float]:
+                vy_now: float, people: np.ndarray, arms: np.ndarray = NO_ARMS
+                ) -> tuple[float, float]:
         """The command with every person's limit enforced by scaling it (no turn): after the
         wall guard, whose braking may have turned the command."""
         if not len(people):
             return vx, vy
-        vx, vy, _ = _separate(x, y, vx, vy, vx_now, vy_now, people, self.gap0,
-                              self.reaction, self.braking, False)
+        vx, vy, _ = _separate(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0,
+                              self.gap_arm, self.reaction, self.braking, False)
         return vx, vy
 
 
@@ -190,6 +224,21 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
     """Distance [m] of the point (px, py) from the segment a-b."""
     cx, cy = _closest(px, py, ax, ay, bx, by)
     return math.hypot(px - cx, py - cy)
+
+
+def raised_arms(bodies: PosedBodies, robot_radius: float) -> np.ndarray:
+    """The planar segments (k, 4) [m] of the arms that reach out of the base's disc (shoulder
+    to elbow, elbow to fingertip), for :meth:`SeparationMonitor.limit`."""
+    x, y = float(bodies.robot_xy[0]), float(bodies.robot_xy[1])
+    rows = []
+    for arm in bodies.arms:
+        points = [arm.shoulder_xyz, arm.elbow_xyz, arm.fingertip_xyz]
+        if max(math.hypot(float(p[0]) - x, float(p[1]) - y) for p in points[1:]) \
+                <= robot_radius:
+            continue  # at rest, inside the disc
+        for a, b in ((points[0], points[1]), (points[1], points[2])):
+            rows.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+    return np.array(rows, float).reshape(-1, 4) if rows else NO_ARMS
 
 
 def arm_clear(shoulder_xy: np.ndarray, length: float, aim_xy: np.ndarray,
