@@ -14,9 +14,9 @@ GuideSimError and no file.
 
 What can still make a write into memory fail is a limit on file sizes (``ulimit -f``,
 RLIMIT_FSIZE): under one, the stream is a ``binary_stream`` (encoded at the close, as where
-there is no memfd, or no /proc to open it by). Should the file sink's thread fail anyway (it logs the error, stops and
-lets ``disconnect`` return), the stream lacks the footer it ends with, and the recording is
-refused (GuideSimError) rather than written cut short.
+there is no memfd, or no /proc to open it by). Should the file sink's thread fail anyway
+(it logs the error, stops and lets ``disconnect`` return), the stream lacks the footer it
+ends with, and the recording is refused (GuideSimError) rather than written cut short.
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ from guide_sim.sim.params import (
     BaseParams,
     BeckonParams,
     GestureParams,
+    SeparationParams,
     VisitorBodyParams,
     WorldParams,
 )
@@ -157,6 +158,8 @@ class TrialConfig:
     visitor_body: VisitorBodyParams = field(default_factory=VisitorBodyParams)
     halls: HallParams = field(default_factory=HallParams)
     """How generated halls (``generated:SEED``) are drawn (guide_sim.scene.halls)."""
+    separation: SeparationParams = field(default_factory=SeparationParams)
+    """Speed and separation monitoring (guide_sim.sim.separation)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

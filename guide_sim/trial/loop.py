@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Scene
 from guide_sim.sim.kinematic_plant import KinematicPlant
 from guide_sim.sim.plant import Plant
+from guide_sim.sim.separation import min_separation
 from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.crowd import TrialCrowd, make_crowd
@@ -34,7 +36,7 @@ from guide_sim.trial.execution import BehaviorExecutor, Execution
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
-from guide_sim.trial.results import TrajectoryBuffer, TrialResult, TrialSummary
+from guide_sim.trial.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.bystanders import effective_count
@@ -111,12 +113,15 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
     one."""
     if kinematic:
         return KinematicPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start),
-                              config.execution.control_dt, config.base)
+                              config.execution.control_dt, config.base,
+                              scene=trial_scene(scene, config), world=config.world,
+                              separation=config.separation)
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
                        visitor_body=config.visitor_body, beckon=config.beckon,
+                       separation=config.separation,
                        bystanders=effective_count(scene, config.bystanders))
 
 
@@ -333,9 +338,22 @@ class ClosedLoop:
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
             visitor_type_belief=None if not self.beliefs else {
                 "final": self.beliefs[-1], "mean": float(np.mean(self.beliefs))},
-            **crowd,
+            **crowd, **self._separation(traj),
         )
         return TrialResult(summary, traj, tuple(self.speech.said))
+
+
+    def _separation(self, traj: Trajectory) -> dict[str, Any]:
+        """The summary's ``protective_stops`` (the plant's separation monitor's; 0 for a
+        plant without one) and ``min_separation_m`` (from the trajectory)."""
+        monitor = getattr(self.plant, "separation", None)
+        people = traj.visitor_xy[:, None, :]
+        if traj.bystanders_xy is not None:
+            people = np.concatenate([people, traj.bystanders_xy], axis=1)
+        layout = self.scene.layout
+        return {"protective_stops": 0 if monitor is None else monitor.protective_stops,
+                "min_separation_m": min_separation(traj.robot_xy, people,
+                                                   layout.robot_radius + layout.human_radius)}
 
 
 def run_trial(
