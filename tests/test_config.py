@@ -43,7 +43,7 @@ def test_registries_build_what_the_config_says(scene1):
     assert [b.name for b in mcts.behaviors] == ["leading", "pointing"]
     leading_only = make_guide("mcts-leading", scene1, config)
     assert [b.name for b in leading_only.behaviors] == ["leading"]
-    assert list(GUIDES) == ["mcts", "mcts-beckoning", "mcts-leading", "apf"]
+    assert list(GUIDES) == ["mcts", "mcts-beckoning", "mcts-leading", "mcts-adaptive", "apf"]
     beckoning = make_guide("mcts-beckoning", scene1, config)
     assert [b.name for b in beckoning.behaviors] == ["leading", "pointing", "beckoning"]
     for name in VISITORS:

@@ -820,3 +820,27 @@ def test_each_mcts_variant_is_paired_against_mcts_as_well_as_apf():
     assert len(pairs) == 3 * len(PAPER_METRICS)
     assert pairs[("mcts-beckoning", "mcts", "ambiguity_ratio")].diff.value == pytest.approx(-0.1)
     assert pairs[("mcts-beckoning", "apf", "ambiguity_ratio")].diff.value == pytest.approx(-0.25)
+
+
+def test_mcts_adaptive_is_paired_against_mcts_beckoning_too():
+    """What perception and the belief add to the same three behaviors has its own pair."""
+    from guide_sim.study.records import PAPER_METRICS, REPORTED, TrialRecord
+    from guide_sim.study.statistics import group_tables
+
+    def record(planner: str, seed: int, ambiguity: float) -> TrialRecord:
+        metrics = {m: 0.0 for m in REPORTED} | {"success": 1.0, "ambiguity_ratio": ambiguity}
+        return TrialRecord(
+            scene="scene1", planner=planner, seed=seed, visitor="model", kinematic=False,
+            config_digest=None, success=True, arrival_time=10.0, duration=10.0, decisions=5,
+            time_capped_decisions=0, behavior_time={"leading": 10.0}, metrics=metrics,
+            valid=True, invalid_reason=None, code_version=None, source_hash=None,
+            scene_hash=None, config=None, trajectory_file="t.npz")
+
+    amb = {"mcts-beckoning": (0.1, 0.2), "mcts-adaptive": (0.0, 0.05), "apf": (0.3, 0.3)}
+    rows = [record(p, s, a[s]) for p, a in amb.items() for s in (0, 1)]
+    pairs = {(d.planner, d.baseline, d.metric): d for d in group_tables(rows).diffs}
+    assert {(p, b) for p, b, _ in pairs} == {("mcts-beckoning", "apf"), ("mcts-adaptive", "apf"),
+                                            ("mcts-adaptive", "mcts-beckoning")}
+    assert len(pairs) == 3 * len(PAPER_METRICS)
+    d = pairs[("mcts-adaptive", "mcts-beckoning", "ambiguity_ratio")].diff.value
+    assert d == pytest.approx(-0.125)

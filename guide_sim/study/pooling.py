@@ -30,6 +30,7 @@ from guide_sim.study.statistics import (
     BOOTSTRAP_RESAMPLES,
     BOOTSTRAP_SEED,
     CONFIDENCE,
+    NAMED_PAIRS,
     VARIANT_BASELINE,
     Estimate,
 )
@@ -194,6 +195,7 @@ def pool(rows: Sequence[TrialRecord]) -> Pooled | None:
     pairs = [(p, BASELINE) for p in planners if p != BASELINE and BASELINE in table]
     pairs += [(p, VARIANT_BASELINE) for p in planners
               if p.startswith(f"{VARIANT_BASELINE}-") and VARIANT_BASELINE in table]
+    pairs += [(p, base) for p, base in NAMED_PAIRS if p in table and base in table]
     for p, base in pairs:
         for m in POOLED_METRICS:
             d = _diff(p, base, m, table)

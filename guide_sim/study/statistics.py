@@ -34,6 +34,10 @@ BASELINE = "apf"
 VARIANT_BASELINE = "mcts"
 """Each MCTS variant (``mcts-...``: fewer or more behaviors) is also paired against it."""
 
+NAMED_PAIRS: tuple[tuple[str, str], ...] = (("mcts-adaptive", "mcts-beckoning"),)
+"""Further (planner, baseline) pairs: what perception in the model and the belief over the
+visitor's kind add to the same three behaviors."""
+
 
 @dataclass(frozen=True)
 class Estimate:
@@ -211,6 +215,9 @@ def group_tables(rows: Sequence[TrialRecord]) -> GroupTables:
                 if p.startswith(f"{VARIANT_BASELINE}-") and (s, p) in table:
                     diffs += paired_diffs(s, p, table[(s, p)], table[(s, VARIANT_BASELINE)],
                                           VARIANT_BASELINE)
+        for p, base in NAMED_PAIRS:
+            if (s, p) in table and (s, base) in table:
+                diffs += paired_diffs(s, p, table[(s, p)], table[(s, base)], base)
     return GroupTables(cells, diffs, table)
 
 

@@ -35,6 +35,7 @@ from guide_sim.study.statistics import (
     BOOTSTRAP_RESAMPLES,
     BOOTSTRAP_SEED,
     CONFIDENCE,
+    NAMED_PAIRS,
     VARIANT_BASELINE,
     CellStats,
     Estimate,
@@ -127,8 +128,10 @@ def group_tables(heading: str, cells: Sequence[CellStats],
             f"| {c.scene} | {c.planner} | {c.n} | {_f(di.value, r)} | {_ci(di, r)} | "
             f"{_paper('discomfort_intimate_ratio', c.planner, c.scene)} | {_f(dp.value, r)} | "
             f"{_ci(dp, r)} | {_paper('discomfort_personal_ratio', c.planner, c.scene)} |")
-    md += ["", f"### Paired differences (planner - {BASELINE}, and each MCTS variant - "
-           f"{VARIANT_BASELINE}; same seed; mean, 95% bootstrap interval over pairs)", ""]
+    named = "".join(f", {p} - {b}" for p, b in NAMED_PAIRS)
+    md += ["", f"### Paired differences (planner - {BASELINE}, each MCTS variant - "
+           f"{VARIANT_BASELINE}{named}; same seed; mean, 95% bootstrap interval over pairs)",
+           ""]
     if diffs:
         md += ["| scene | comparison | metric | pairs | mean difference | 95% CI |",
                "|---|---|---|---|---|---|"]
