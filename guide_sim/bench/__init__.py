@@ -208,9 +208,35 @@ SLOW_GROUPS = ("workers", "study")
 """Run only when asked (``--only``): tens of seconds to minutes of studies."""
 
 
+EXTRAS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "prediction": (("mdptoolbox", "pymdptoolbox", "bench"),),
+    "crowd": (("navground", "navground", "sfm"),),
+    "growth": (("navground", "navground", "sfm"),),
+}
+"""group -> (module, distribution, guide-sim extra) of each optional library it needs."""
+
+
+def check_extras(names: list[str]) -> None:
+    """Refuse, before anything is measured, groups whose optional libraries are missing:
+    one line naming the group and the extra that installs them."""
+    import importlib
+
+    for name in names:
+        for module, dist, extra in EXTRAS.get(name, ()):
+            try:
+                importlib.import_module(module)
+            except ImportError:
+                what = "bench" if len(names) > 1 else f"bench --only {name}"
+                raise GuideSimError(
+                    f"{what}: the {name} group needs {dist} (pip install 'guide-sim[{extra}]'"
+                    + ("; or choose a group with --only" if len(names) > 1 else "")
+                    + ")") from None
+
+
 def run(only: str | None = None) -> dict[str, Any]:
     """Run the benchmark groups (all but SLOW_GROUPS unless asked) and return their figures."""
     if only is not None and only not in GROUPS:
         raise GuideSimError(f"--only: unknown group {only!r} (choose {', '.join(GROUPS)})")
     names = [only] if only else [g for g in GROUPS if g not in SLOW_GROUPS]
+    check_extras(names)
     return {name: GROUPS[name]() for name in names}

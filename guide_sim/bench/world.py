@@ -75,5 +75,10 @@ def run() -> dict:
 
 if __name__ == "__main__":
     import json
+    import sys
 
-    print(json.dumps(run()))
+    from guide_sim.common.streams import module_main
+
+    sys.exit(module_main("python -m guide_sim.bench.world",
+                         "it prints the world benchmark as JSON; guide-sim bench --only world "
+                         "is the command", lambda: print(json.dumps(run()))))

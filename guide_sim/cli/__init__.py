@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
-import os
 import signal
 import sys
 from collections.abc import Iterator, Sequence
@@ -24,6 +23,7 @@ from typing import NoReturn
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.provenance import package_version
+from guide_sim.common.streams import UnwritableStreamError, guarded_streams, silence
 
 COMMANDS = {"run": "run", "experiment": "experiment", "report": "report",
             "calibrate": "calibrate", "predict": "predict", "gesture": "single_gesture",
@@ -98,13 +98,40 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None, parser: argparse.ArgumentParser | None = None
          ) -> int:
-    """Run the command line ``argv`` (default: the process's), with ``parser`` if built."""
+    """Run the command line ``argv`` (default: the process's), with ``parser`` if built.
+
+    Standard output or error that cannot be written (a full device, a closed descriptor)
+    ends the command with one line and exit status 2 (guide_sim.cli.streams), also for
+    ``--version`` and ``--help``; a reader that went away ends it quietly with 141."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        with guarded_streams():
+            return _main(argv, parser)
+    except UnwritableStreamError as e:
+        silence(sys.stdout)
+        with contextlib.suppress(Exception):
+            print(f"{PROG}: error: {e}", file=sys.stderr, flush=True)
+        silence(sys.stderr)
+        return 2
+    except BrokenPipeError:
+        silence(sys.stdout)
+        return 141
+
+
+def _main(argv: list[str], parser: argparse.ArgumentParser | None) -> int:
     parser = build_parser(argv) if parser is None else parser
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --version, --help, a usage error: said, then flushed here
+        sys.stdout.flush()
+        if e.code is None or isinstance(e.code, int):
+            raise
+        raise SystemExit(2) from None
     try:
         with _terminating_signals_unwind():
             return args.func(args)
+    except UnwritableStreamError:
+        raise
     except GuideSimError as e:
         print(f"{PROG}: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
@@ -116,8 +143,7 @@ def main(argv: Sequence[str] | None = None, parser: argparse.ArgumentParser | No
         return 128 + e.signum
     except BrokenPipeError:
         # The reader of stdout went away (e.g. `| head`): nothing left to say to it.
-        with contextlib.suppress(OSError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        silence(sys.stdout)
         return 141
 
 

@@ -98,7 +98,11 @@ class GuideEnv(gymnasium.Env):
             raise GuideSimError(f"config: expected a guide_sim.trial.config.TrialConfig, got "
                                 f"{type(config).__name__} (KEY=VALUE settings go in "
                                 "overrides)")
-        config = config.with_overrides(overrides, "overrides") if overrides else config
+        if overrides is None or (isinstance(overrides, Mapping | tuple | list)
+                                 and not overrides):
+            pass
+        else:
+            config = config.with_overrides(overrides, "overrides")
         self.visitor_name = check_visitor(visitor, "visitor")
         scene = scene if isinstance(scene, Scene) else load_scene(scene)
         if time_limit is not None:

@@ -169,4 +169,10 @@ def _picklable(e: Exception) -> Exception:
 
 
 if __name__ == "__main__":  # python -m guide_sim.study.worker REQUESTS REPLIES STUDY_PID
-    serve(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))
+    args = sys.argv[1:]
+    if len(args) != 3 or not all(a.isdigit() for a in args):
+        print("python -m guide_sim.study.worker: error: a study's worker, started by guide-sim "
+              "experiment with three numbers (REQUESTS REPLIES STUDY_PID: two pipes' "
+              f"descriptors and the study's pid), got {' '.join(args)!r}", file=sys.stderr)
+        sys.exit(2)
+    serve(int(args[0]), int(args[1]), int(args[2]))

@@ -42,9 +42,10 @@ def _describe(x: Any) -> Any:
         return ("type", type(x).__name__)
     if a.dtype.kind in "biuf" and a.size <= _MAX_ELEMENTS:
         return ("array", a.dtype.kind, tuple(a.shape), a.astype(float).ravel().tolist())
-    what = f"{type(x).__name__} of {a.size:,} {a.dtype}" if a.dtype.kind in "biuf" else (
-        f"{type(x).__name__} of {a.dtype}" if a.dtype.kind != "O" or a.ndim else
-        type(x).__name__)
+    what = (f"{type(x).__name__} of shape {a.shape} ({a.size:,} {a.dtype})"
+            if a.dtype.kind in "biuf" else
+            f"{type(x).__name__} of {a.dtype}" if a.dtype.kind != "O" or a.ndim else
+            type(x).__name__)
     return ("type", what)
 
 
@@ -88,8 +89,9 @@ def _what(v: Any) -> str:
 def _point(v: Any, key: str, *, rows: bool = False) -> np.ndarray:
     """A (2,) point, or with ``rows`` an (n, 2) array of points, finite and not too far."""
     if not (isinstance(v, tuple) and len(v) == 4 and v[0] == "array"):
-        raise CommandError(f"{key} is {_what(v)}, not " + ("an (n, 2) array of points"
-                                                              if rows else "2 numbers (x, y)"))
+        raise CommandError(f"{key} is {_what(v)}, not " + (
+            f"an (n, 2) array of points with n <= {MAX_PLAN_POINTS:,}" if rows
+            else "2 numbers (x, y)"))
     _, kind, shape, flat = v
     if kind == "b":
         raise CommandError(f"{key} is an array of booleans, not numbers")

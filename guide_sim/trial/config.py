@@ -213,8 +213,9 @@ class TrialConfig:
                     raise keys.unknown_key(str(key), leaves, f"{flag} {key}")
                 values[key] = keys.python_value(leaves[key], value, flag)
         else:
-            if isinstance(overrides, str | bytes):
-                raise GuideSimError(f"{flag}: expected a list of KEY=VALUE texts, got one "
+            if isinstance(overrides, str | bytes) or not isinstance(overrides, Iterable):
+                raise GuideSimError(f"{flag}: expected a list of KEY=VALUE texts or a "
+                                    f"mapping from key to value, got one "
                                     f"{type(overrides).__name__}")
             for text in overrides:
                 key, value_text = keys.parse_assignment(text, leaves, flag)

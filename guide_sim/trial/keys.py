@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from guide_sim.common.errors import GuideSimError
 from planner.behaviors import BehaviorSet
@@ -134,6 +137,35 @@ def _number(where: str, leaf: Leaf, t: str, text: str) -> float:
         raise _refuse(where, text, leaf, f"expected a number ({leaf.accepted()})") from None
 
 
+PRINTED_DIGITS = 10
+"""Significant digits of a bound as messages and docs print it (planner.params.format_number)."""
+
+
+def _typed_back(rng: Range, x: Any) -> Any:
+    """A number just outside a closed bound by less than one unit in the bound's last printed
+    digit is the bound typed back from a message or docs/configuration.md (``3.141592654``
+    for pi): it is the bound. Anything else is left for the range check."""
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) \
+            or rng.contains(float(x)):
+        return x
+    for bound, is_open in ((rng.low, rng.low_open), (rng.high, rng.high_open)):
+        if is_open or not math.isfinite(bound) or bound == 0:
+            continue
+        unit = 10.0 ** (math.floor(math.log10(abs(bound))) - (PRINTED_DIGITS - 1))
+        if abs(float(x) - bound) <= unit:
+            return bound
+    return x
+
+
+def typed_back(rng: Range, value: Any) -> Any:
+    """``value`` (a number or a list of them) with printed bounds typed back made exact."""
+    if rng.kind in ("float", "tuple", "optional") and isinstance(value, tuple | list):
+        return type(value)(_typed_back(rng, x) for x in value)
+    if rng.kind == "float":
+        return _typed_back(rng, value)
+    return value
+
+
 def parse_value(leaf: Leaf, text: str, flag: str = "--set") -> Any:
     """One value of ``leaf`` from its --set spelling, checked for type and range (one line
     naming the key, the value and what is accepted)."""
@@ -167,14 +199,29 @@ def parse_value(leaf: Leaf, text: str, flag: str = "--set") -> Any:
         value = text
     assert leaf.range is not None
     try:
-        return checked_value(leaf.key, leaf.range, value)
+        return checked_value(leaf.key, leaf.range, typed_back(leaf.range, value))
     except ParameterError:
         raise _refuse(where, text, leaf) from None
 
 
+def _builtin(value: Any) -> Any:
+    """numpy's scalars as the Python numbers and bools they hold, its arrays as (nested)
+    lists of them, so that they are taken as the command line takes numbers; anything else
+    as it is (and refused by the range check if it is not of the field's type)."""
+    if isinstance(value, np.generic) and value.dtype.kind in "biuf":
+        return value.item()
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        return value.item() if value.ndim == 0 else value.tolist()
+    if isinstance(value, tuple | list):
+        return type(value)(_builtin(x) if isinstance(x, np.generic) else x for x in value)
+    return value
+
+
 def python_value(leaf: Leaf, value: Any, flag: str) -> Any:
     """A value given from Python (the environment's overrides): text is parsed as --set
-    parses it; anything else must already be of the field's type and in range."""
+    parses it; numpy scalars and arrays count as the numbers they hold; anything else must
+    already be of the field's type and in range."""
+    value = _builtin(value)
     if isinstance(value, str) and leaf.kind != "str":
         return parse_value(leaf, value, flag)
     where = f"{flag} {leaf.key}"
@@ -182,7 +229,7 @@ def python_value(leaf: Leaf, value: Any, flag: str) -> Any:
         raise GuideSimError(f"{where}: {leaf.accepted()}")
     assert leaf.range is not None
     try:
-        return checked_value(leaf.key, leaf.range, value)
+        return checked_value(leaf.key, leaf.range, typed_back(leaf.range, value))
     except ParameterError:
         raise _refuse(where, format_value(value) if not isinstance(value, complex | bytes)
                       else repr(value), leaf) from None

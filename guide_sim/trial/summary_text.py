@@ -176,4 +176,8 @@ def summary_markdown() -> str:
 
 
 if __name__ == "__main__":
-    sys.stdout.write(summary_markdown())
+    from guide_sim.common.streams import module_main
+
+    sys.exit(module_main("python -m guide_sim.trial.summary_text",
+                         "it prints docs/summary.md",
+                         lambda: sys.stdout.write(summary_markdown())))
