@@ -102,6 +102,63 @@ NOT_A_CLASS = 3
     "pg_broken": """
 raise RuntimeError("the plug-in's own bug")
 """,
+    # Hostile plug-ins: each misbehaves in its first command(), then stands still.
+    "pg_hostile": """
+import os, signal, sys, time
+
+def _note(name):  # the pid as guide-sim sees it (/proc is the outer one in a namespace)
+    with open(os.path.join(os.path.dirname(__file__), name), "w") as f:
+        f.write(os.readlink("/proc/self"))
+
+class _Once:
+    name = "hostile"
+    def __init__(self, layout):
+        self.done = False
+    def command(self, obs):
+        if not self.done:
+            self.done = True
+            self.misbehave()
+        return Command(LEADING, np.asarray(obs.robot_xy, float))
+
+class ForkSleep(_Once):
+    def misbehave(self):
+        if os.fork() == 0:
+            _note("fork_sleep.pid")
+            time.sleep(1000)
+            os._exit(0)
+        time.sleep(0.2)
+
+class Daemon(_Once):
+    def misbehave(self):
+        if os.fork() == 0:
+            os.setsid()
+            if os.fork() == 0:
+                _note("daemon.pid")
+                time.sleep(1000)
+            os._exit(0)
+        time.sleep(0.2)
+
+class KillParent(_Once):
+    def misbehave(self):
+        os.kill(os.getppid(), signal.SIGKILL)
+
+class TermParent(_Once):
+    def misbehave(self):
+        os.kill(os.getppid(), signal.SIGTERM)
+
+class KillGroup(_Once):
+    def misbehave(self):
+        os.killpg(0, signal.SIGKILL)
+
+class HugePlan(_Once):
+    def misbehave(self):
+        pass
+    def command(self, obs):
+        from planner.guide import PlanSummary
+        path = np.zeros((100_001, 2))
+        plan = PlanSummary(("leading",), path, path[:2], path[:2], 0.0, 0, False)
+        return Command(LEADING, np.asarray(obs.robot_xy, float), plan=plan)
+""",
 }
 
 
@@ -280,3 +337,84 @@ def _scene1():
     from guide_sim.scene import load_scene
 
     return load_scene("scene1")
+
+
+# --- hostile plug-ins: nothing they start outlives them, guide-sim is out of their reach ----
+
+
+@pytest.fixture(params=["namespace", "no-namespace"])
+def isolation(request, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Both ways a plug-in's host runs: in a PID namespace of its own, and as a subreaper
+    where the kernel makes none."""
+    if request.param == "no-namespace":
+        from guide_sim.common import processes
+
+        monkeypatch.setattr(processes, "enter_pid_namespace", lambda: False)
+    return request.param
+
+
+def _left(plugin_dir: Path, name: str) -> int | None:
+    """The pid a plug-in's process noted, if that process still runs."""
+    from guide_sim.common.processes import pid_alive
+
+    note = plugin_dir / name
+    if not note.exists():
+        return None
+    pid = int(note.read_text())
+    note.unlink()
+    for _ in range(100):  # killed processes are reaped by their new parent
+        if not pid_alive(pid) or Path(f"/proc/{pid}/stat").read_text().split(")")[1].split()[
+                0] == "Z":
+            return None
+        import time
+
+        time.sleep(0.02)
+    return pid
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(("cls", "note"), [("ForkSleep", "fork_sleep.pid"),
+                                           ("Daemon", "daemon.pid")])
+def test_nothing_a_plugin_starts_outlives_its_trial(in_plugin_dir, scene1, isolation, cls,
+                                                    note):
+    run_trial(scene1, f"pg_hostile:{cls}", 0, kinematic=True)
+    assert (in_plugin_dir / note).exists() or cls == "Daemon"
+    assert _left(in_plugin_dir, note) is None
+
+
+@pytest.mark.hostile
+def test_a_study_leaves_no_process_a_plugin_started(plugin_dir, tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(plugin_dir))
+    load_plugin.cache_clear()
+    run_experiment(ExperimentConfig(scenes=("scene1",), planners=("pg_hostile:ForkSleep",),
+                                    trials=2, workers=1, out=str(tmp_path / "o"),
+                                    kinematic=True, progress=False))
+    assert len(read_trials(tmp_path / "o" / TRIALS_FILE)) == 2
+    assert _left(plugin_dir, "fork_sleep.pid") is None
+
+
+@pytest.mark.hostile
+def test_a_plugin_that_signals_its_parent_cannot_reach_guide_sim(in_plugin_dir, scene1,
+                                                                 isolation):
+    from guide_sim.trial.plugins import PluginError
+
+    # SIGTERM: ignored by the host's processes; the trial is the plug-in's ordinary one
+    assert run_trial(scene1, "pg_hostile:TermParent", 0, kinematic=True).summary.decisions > 1
+    if isolation == "namespace":  # the parent it sees is the namespace's first process
+        assert run_trial(scene1, "pg_hostile:KillParent", 0,
+                         kinematic=True).summary.decisions > 1
+    else:
+        with pytest.raises(PluginError, match="its parent process was killed by SIGKILL: a "
+                                              "plug-in must not signal other processes"):
+            run_trial(scene1, "pg_hostile:KillParent", 0, kinematic=True)
+    with pytest.raises(PluginError, match=r"command\(\) at t = 0.00 s ended the plug-in's "
+                                          r"process \((killed by SIGKILL|its parent)"):
+        run_trial(scene1, "pg_hostile:KillGroup", 0, kinematic=True)
+
+
+@pytest.mark.hostile
+def test_a_plan_over_the_point_limit_names_the_limit(in_plugin_dir, scene1, capsys):
+    assert cli.main(["run", "scene1", "--kinematic", "--planner", "pg_hostile:HugePlan"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plan.robot_path" in err[0] and "n <= 100,000" in err[0]
+    assert "(100001, 2)" in err[0]

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import BinaryIO
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.common.processes import pid_alive
 
 PathLike = str | os.PathLike
 
@@ -133,18 +134,8 @@ def remove_stale_stages(directory: PathLike) -> None:
     with contextlib.suppress(OSError):
         for p in Path(directory).glob(".stage.*.tmp"):
             parts = p.name.split(".")
-            if len(parts) == 5 and parts[2].isdigit() and not _pid_alive(int(parts[2])):
+            if len(parts) == 5 and parts[2].isdigit() and not pid_alive(int(parts[2])):
                 shutil.rmtree(p, ignore_errors=True)
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _same(a: Path, b: Path) -> bool:

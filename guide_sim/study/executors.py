@@ -30,6 +30,7 @@ from typing import Any, Protocol
 
 from guide_sim.common import messages
 from guide_sim.common.errors import GuideSimError
+from guide_sim.common.processes import pid_alive
 from guide_sim.study.worker import TrialTask, run_task
 
 EXECUTORS = ("local", "dask")
@@ -322,19 +323,9 @@ def _scratch_dir() -> Path:
     with contextlib.suppress(OSError):
         for old in base.glob(SCRATCH_PREFIX + "*"):
             pid = old.name[len(SCRATCH_PREFIX):].split("-")[0]
-            if pid.isdigit() and not _pid_alive(int(pid)) and old.is_dir():
+            if pid.isdigit() and not pid_alive(int(pid)) and old.is_dir():
                 shutil.rmtree(old, ignore_errors=True)
     return Path(tempfile.mkdtemp(prefix=f"{SCRATCH_PREFIX}{os.getpid()}-"))
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 class DaskExecutor:

@@ -13,8 +13,6 @@ watchdog thread kills them when the study's process exits (see :func:`die_with`)
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import os
 import select
 import signal
@@ -24,15 +22,13 @@ import time
 from dataclasses import dataclass
 from functools import cache
 
-from guide_sim.common import messages
+from guide_sim.common import messages, processes
 from guide_sim.scene import Scene, scene_from_bytes
 from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.plugins import DEFAULT_TIMEOUT_S, plugin_time_limit
 from guide_sim.trial.results import Trajectory
 
-PR_SET_PDEATHSIG = 1
-"""From <linux/prctl.h>."""
 PARENT_POLL_S = 1.0
 """How often [s] the watchdog checks that the study is alive where there is no pidfd."""
 
@@ -103,17 +99,13 @@ def die_with(study_pid: int) -> None:
     once a second that the parent is unchanged and the study's pid alive.
     """
     parent = os.getppid()
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    processes.die_with_parent(parent)
     try:
         pidfd: int | None = os.pidfd_open(study_pid)
     except ProcessLookupError:
         os._exit(1)  # the study died before this worker started
     except (AttributeError, OSError):
         pidfd = None
-    if os.getppid() != parent:  # the parent died before prctl took effect
-        os._exit(1)
     threading.Thread(target=_watch, args=(study_pid, parent, pidfd), name="study-watchdog",
                      daemon=True).start()
 
@@ -122,19 +114,9 @@ def _watch(study_pid: int, parent: int, pidfd: int | None) -> None:
     if pidfd is not None:
         select.select([pidfd], [], [])  # readable once the process has exited
     else:
-        while os.getppid() == parent and _alive(study_pid):
+        while os.getppid() == parent and processes.pid_alive(study_pid):
             time.sleep(PARENT_POLL_S)
     os.kill(os.getpid(), signal.SIGKILL)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def serve(requests: int, replies: int, study_pid: int) -> None:

@@ -15,34 +15,30 @@ or a hang:
 - the Command it returns crosses back as plain data (no object of the plug-in's making is
   ever unpickled here) and is checked field by field (:mod:`guide_sim.trial.commands`).
 
-The host dies with the process that forked it (Linux PR_SET_PDEATHSIG), ends when that
-process closes its pipe, and ignores SIGINT, SIGTERM and SIGHUP: those are for guide-sim,
-which stops the host itself.
+The host (guide_sim.common.host) is a process tree of its own: the plug-in runs in a PID
+namespace where guide-sim's processes do not exist (a plug-in cannot signal guide-sim), and
+nothing it starts outlives the host: when the host ends, Linux kills every process left in
+its namespace. The host dies with the process that started it, ends when that process closes
+its pipe, and ignores SIGINT, SIGTERM and SIGHUP: those are for guide-sim, which stops the
+host itself.
 """
 
 from __future__ import annotations
 
 import contextlib
 import contextvars
-import ctypes
 import inspect
 import math
 import os
-import pickle
-import signal
-import struct
 import sys
-import time
-import warnings
-import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any
 
-from guide_sim.common import messages
 from guide_sim.common.errors import GuideSimError
+from guide_sim.common.host import Host
 
 PLUGIN_FORM = "package.module:Class"
 DEFAULT_TIMEOUT_S = 30.0
@@ -50,12 +46,6 @@ DEFAULT_TIMEOUT_S = 30.0
 MIN_TIMEOUT_S = 0.01
 MAX_TIMEOUT_S = 3600.0
 """Bounds of ``--plugin-timeout`` [s]: one decision period at most an hour of wall clock."""
-MAX_REPLY_BYTES = 64 * 2**20
-"""A reply larger than this from a plug-in's host is refused (a Command is a few kB)."""
-PR_SET_PDEATHSIG = 1
-"""From <linux/prctl.h>."""
-_GRACE_S = 0.5
-"""How long a host may take to exit once its pipe is closed before it is killed [s]."""
 
 _time_limit: contextvars.ContextVar[float] = contextvars.ContextVar(
     "plugin_time_limit", default=DEFAULT_TIMEOUT_S)
@@ -93,21 +83,6 @@ def current_time_limit() -> float:
     return _time_limit.get()
 
 
-# --- the host process -------------------------------------------------------------------------
-
-def _close_inherited(keep: set[int]) -> None:
-    """In a new host: close every file descriptor but stdin, stdout, stderr and ``keep``, so
-    that it holds no other pipe open (another host's, ffmpeg's input, a cluster's sockets)."""
-    try:
-        fds = [int(x) for x in os.listdir("/proc/self/fd")]
-    except OSError:
-        fds = list(range(3, 1024))
-    for fd in fds:
-        if fd > 2 and fd not in keep:
-            with contextlib.suppress(OSError):
-                os.close(fd)
-
-
 def _describe_exception(e: BaseException) -> str:
     if isinstance(e, SystemExit):
         return f"called sys.exit({e.code!r})"
@@ -115,121 +90,6 @@ def _describe_exception(e: BaseException) -> str:
     if len(text) > 300:
         text = text[:300] + "..."
     return f"raised {type(e).__name__}" + (f": {text}" if text else "")
-
-
-def _child_setup(parent: int) -> None:
-    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(s, signal.SIG_IGN)
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
-    if os.getppid() != parent:  # the parent died before prctl took effect
-        os._exit(1)
-
-
-def _flush_std() -> None:
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-
-
-class Host:
-    """A forked child running ``serve(recv, send)``: the parent sends requests and gets each
-    reply within the time limit; :meth:`close` ends the child (it is killed if it lingers).
-
-    ``serve`` runs in the child with ``recv() -> request | None`` (None: the parent closed the
-    pipe) and ``send(reply)``; the child exits when it returns.
-    """
-
-    def __init__(self, serve: Callable[[Callable[[], Any], Callable[[Any], None]], None],
-                 what: str) -> None:
-        self.what = what
-        self.status: str | None = None
-        to_child_r, to_child_w = os.pipe()
-        from_child_r, from_child_w = os.pipe()
-        _flush_std()  # buffered output must not be written twice, once by each process
-        parent = os.getpid()
-        try:
-            with warnings.catch_warnings():  # 3.12+: fork of a process with threads; the
-                warnings.simplefilter("ignore", DeprecationWarning)  # child runs none of them
-                pid = os.fork()
-        except OSError as e:
-            for fd in (to_child_r, to_child_w, from_child_r, from_child_w):
-                os.close(fd)
-            raise PluginError(f"{what}: cannot start the plug-in's process: "
-                              f"{e.strerror}") from None
-        if pid == 0:  # the child: never returns into the caller's stack
-            code = 0
-            try:
-                _close_inherited({to_child_r, from_child_w})
-                _child_setup(parent)
-
-                def recv() -> Any:
-                    try:
-                        return messages.recv(to_child_r)
-                    except (messages.ChannelClosedError, EOFError):
-                        return None
-
-                serve(recv, lambda reply: messages.send(from_child_w, reply))
-            except BaseException:  # nothing may escape the child
-                code = 70
-            finally:
-                _flush_std()
-                os._exit(code)
-        os.close(to_child_r)
-        os.close(from_child_w)
-        self.pid, self._w, self._r = pid, to_child_w, from_child_r
-        self._finalizer = weakref.finalize(self, _end, pid, to_child_w, from_child_r)
-
-    def ask(self, request: Any, timeout: float, call: str) -> Any:
-        """Send ``request`` (None: only wait for the first reply) and return the reply; a
-        PluginError naming ``call`` if the child ends or does not answer in ``timeout`` s."""
-        if not self._finalizer.alive:
-            raise PluginError(f"{self.what}: {call}: the plug-in's process has ended")
-        try:
-            if request is not None:
-                messages.send(self._w, request)
-            return messages.recv(self._r, time.monotonic() + timeout, plain=True,
-                                 max_bytes=MAX_REPLY_BYTES)
-        except messages.ChannelTimeoutError:
-            self._finalizer()  # kills the child
-            raise PluginError(f"{self.what}: {call} took longer than {timeout:g} s, the "
-                              "plug-in time limit (--plugin-timeout)") from None
-        except (messages.ChannelClosedError, BrokenPipeError, EOFError):
-            status = self._finalizer()
-            raise PluginError(f"{self.what}: {call} ended the plug-in's process "
-                              f"({status}); a plug-in must return, not exit") from None
-        except (pickle.UnpicklingError, struct.error, ValueError) as e:
-            self._finalizer()
-            raise PluginError(f"{self.what}: {call}: unreadable reply from the plug-in's "
-                              f"process ({e})") from None
-
-    def close(self) -> None:
-        self._finalizer()
-
-
-def _end(pid: int, w: int, r: int) -> str:
-    """Close the pipes, reap the child (killed if it does not exit at once); its status."""
-    for fd in (w, r):
-        with contextlib.suppress(OSError):
-            os.close(fd)
-    deadline = time.monotonic() + _GRACE_S
-    while True:
-        try:
-            done, status = os.waitpid(pid, os.WNOHANG)
-        except ChildProcessError:
-            return "its exit status is unknown"
-        if done:
-            break
-        if time.monotonic() >= deadline:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-            _, status = os.waitpid(pid, 0)
-            break
-        time.sleep(0.005)
-    if os.WIFSIGNALED(status):
-        return f"killed by {signal.Signals(os.WTERMSIG(status)).name}"
-    return f"exit status {os.WEXITSTATUS(status)}"
 
 
 # --- loading: the import and the protocol, checked in a host ---------------------------------
@@ -355,7 +215,7 @@ def load_plugin(name: str, flag: str = "--planner") -> PluginInfo:
         send(("error", found, source) if isinstance(found, str) else ("ok", None, source))
 
     what = f"{flag}: {name!r}"
-    host = Host(serve, what)
+    host = Host(serve, what, PluginError)
     try:
         status, problem, source = host.ask(None, current_time_limit(), "importing it")
     finally:
@@ -422,7 +282,7 @@ class PluginGuide:
                     return
                 send(("ok", plain))
 
-        self._host = Host(serve, self._what)
+        self._host = Host(serve, self._what, PluginError)
         status, payload = self._host.ask(None, self._limit, "building it")
         if status != "ok":
             self.close()
