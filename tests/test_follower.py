@@ -217,11 +217,11 @@ def test_the_calibration_reads_only_apf_physics_trials_of_the_independent_visito
             "visitor.follower.side_offset"]
         lines.append(json.dumps(d, sort_keys=True))
     (tmp_path / "trials.jsonl").write_text("\n".join(lines) + "\n")
-    fits = calibrate(tmp_path)
+    fits = calibrate(tmp_path, min_trials=1)
     assert not read_study(tmp_path).skipped
     assert [f.values["visitor.follower.side_offset"] for f in fits] == [0.4, 0.8]
     assert all(s.n == 1 for f in fits for s in f.scenes)
-    assert cli.main(["calibrate", str(tmp_path), "--top", "1"]) == 0
+    assert cli.main(["calibrate", str(tmp_path), "--top", "1", "--min-trials", "1"]) == 0
     out = capsys.readouterr().out
     assert "paper, real world, APF" in out and "--set visitor.follower.side_offset=0.4" in out
     empty = tmp_path / "empty"
@@ -229,7 +229,7 @@ def test_the_calibration_reads_only_apf_physics_trials_of_the_independent_visito
     (empty / "trials.jsonl").write_text(lines[2] + "\n")
     assert cli.main(["calibrate", str(empty)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no valid physics apf trials" in err[0]
+    assert len(err) == 1 and "no physics apf trials" in err[0] and "mcts with the sfm" in err[0]
 
 
 def test_the_config_records_the_population_not_an_individual():
@@ -237,3 +237,157 @@ def test_the_config_records_the_population_not_an_individual():
     assert set(d) == {"personal_distance", "mismatched_legibility_scale", "follower",
                       "exhibits"}
     assert dataclasses.asdict(FollowerParams()) == d["follower"]
+
+
+# --- hostile calibration studies: calibrate checks what it is given ---------------------------
+
+
+def _study_lines(template: dict, *, seeds: int = 10, scenes=("scene1",), sides=(0.4, 0.8),
+                 **changes) -> list[dict]:
+    """A calibration study's lines: physics APF trials of the sfm visitor, one cell per side
+    offset, ``seeds`` seeds per cell and scene (the scene's shipped content)."""
+    from guide_sim.study.calibration_inputs import paper_halls
+
+    hashes = {v: k for k, v in paper_halls().items()}
+    out = []
+    for side in sides:
+        for scene in scenes:
+            for seed in range(seeds):
+                d = json.loads(json.dumps(template))
+                d["config"]["visitor"]["follower"]["side_offset"] = side
+                d.update({"planner": "apf", "visitor": "sfm", "kinematic": False,
+                          "scene": scene, "seed": seed, "scene_hash": hashes[scene],
+                          "config_digest": f"cell{side:g}", "ambiguity_ratio": 0.03,
+                          "discomfort_personal_ratio": 0.2, "social_space_ratio": 1.0}
+                         | changes)
+                out.append(d)
+    return out
+
+
+def _write(tmp_path, lines: list, raw: bytes = b"") -> str:
+    text = "".join(json.dumps(d, sort_keys=True) + "\n" for d in lines)
+    (tmp_path / "trials.jsonl").write_bytes(text.encode() + raw)
+    return str(tmp_path)
+
+
+def _refused(capsys, *argv: str) -> str:
+    assert cli.main(["calibrate", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.hostile
+def test_calibrate_scores_a_whole_study_of_the_papers_halls(template, tmp_path, capsys):
+    d = _write(tmp_path, _study_lines(template, scenes=("scene1", "scene2")))
+    assert cli.main(["calibrate", d, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [sorted(f["scenes"]) for f in out] == [["scene1", "scene2"]] * 2
+    assert all(s["n"] == 10 for f in out for s in f["scenes"].values())
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(("raw", "reason"), [
+    (b"\xff\xfe{\"scene\": 1}\n", "is not UTF-8 text"),
+    (b"{" + b" " * (2 << 20) + b"}\n", "longer than 1,048,576 bytes"),
+    (b"\0" * (3 << 20), "longer than 1,048,576 bytes"),   # a sparse file's zeros
+    (b"{\"scene\": \"scene1\"}\n", "missing"),
+    (b"not json\n", "not JSON"),
+    (b"{\"scene\": \"scene1\", \"planner\"", "truncated"),
+])
+def test_calibrate_refuses_a_damaged_study_naming_the_file_and_each_line(
+        template, tmp_path, capsys, raw, reason):
+    d = _write(tmp_path, _study_lines(template), raw)
+    err = _refused(capsys, d)
+    assert f"{tmp_path / 'trials.jsonl'}:" in err and "line" in err and reason in err
+    assert "--skip-damaged" in err
+    # --skip-damaged scores what is left and names what it skipped on stderr
+    assert cli.main(["calibrate", d, "--skip-damaged"]) == 0
+    captured = capsys.readouterr()
+    assert "skipped 1 damaged lines" in captured.err and reason in captured.err
+    assert "best: score" in captured.out
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("json_out", [False, True])
+def test_calibrate_says_every_line_is_damaged_not_that_no_trials_ran(template, tmp_path,
+                                                                    capsys, json_out):
+    lines = _study_lines(template)
+    for x in lines:
+        x["discomfort_personal_ratio"] = None
+    err = _refused(capsys, _write(tmp_path, lines), *(["--json"] if json_out else []))
+    assert "20 of its 20 lines are damaged" in err and "lines 1-20" in err
+    assert "discomfort_personal_ratio: expected a number, got None" in err
+
+
+@pytest.mark.hostile
+def test_calibrate_refuses_conflicting_duplicates_and_counts_identical_ones_once(
+        template, tmp_path, capsys):
+    lines = _study_lines(template)
+    conflicting = dict(lines[3], ambiguity_ratio=0.5)
+    err = _refused(capsys, _write(tmp_path, [*lines, conflicting]))
+    assert "lines 4 and 21" in err and "different results" in err
+    same = dict(lines[3], wall_time=123.0)  # only a wall-clock field differs
+    assert cli.main(["calibrate", _write(tmp_path, [*lines, same])]) == 0
+    assert "1 identical duplicate lines counted once" in capsys.readouterr().err
+
+
+@pytest.mark.hostile
+def test_calibrate_knows_the_papers_halls_by_their_content_not_their_name(template, tmp_path,
+                                                                         capsys):
+    lines = _study_lines(template)
+    for x in lines[:5]:
+        x["scene_hash"] = "0123456789abcdef"  # a hall that calls itself scene1
+    err = _refused(capsys, _write(tmp_path, lines))
+    assert "not the paper's scene1" in err and "0123456789abcdef" in err
+    # scene2's content under another name is scored as scene2
+    lines = _study_lines(template, scenes=("scene2",))
+    for x in lines:
+        x["scene"] = "my_copy"
+    assert cli.main(["calibrate", _write(tmp_path, lines), "--json"]) == 0
+    assert list(json.loads(capsys.readouterr().out)[0]["scenes"]) == ["scene2"]
+    # halls that are not the paper's: set aside with a note, refused when nothing is left
+    lines = _study_lines(template)
+    for x in lines:
+        x.update(scene="hall7", scene_hash="fedcba9876543210")
+    assert "none of its halls is one of the paper's (hall7 (20)" in _refused(
+        capsys, _write(tmp_path, lines))
+
+
+@pytest.mark.hostile
+def test_calibrate_refuses_too_few_trials_per_cell(template, tmp_path, capsys):
+    d = _write(tmp_path, _study_lines(template, seeds=9))
+    err = _refused(capsys, d)
+    assert "has 9 valid trials in scene1, fewer than the minimum of 10" in err
+    assert "visitor.follower.side_offset=0.4" in err
+    assert cli.main(["calibrate", d, "--min-trials", "9"]) == 0
+    capsys.readouterr()
+    assert "--min-trials" in _refused(capsys, d, "--min-trials", "0")
+
+
+@pytest.mark.hostile
+def test_calibrate_says_what_a_study_without_apf_follower_trials_holds(template, tmp_path,
+                                                                      capsys):
+    err = _refused(capsys, _write(tmp_path, _study_lines(template, visitor="model")))
+    assert "no physics apf trials of the independent visitor" in err
+    assert "it holds: apf with the model visitor, physics: 20" in err
+    err = _refused(capsys, _write(tmp_path, _study_lines(template, kinematic=True)))
+    assert "apf with the sfm visitor, kinematic: 20" in err
+    err = _refused(capsys, _write(tmp_path, _study_lines(template, valid=False,
+                                                         invalid_reason="unstable")))
+    assert "are invalid" in err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert "no trials.jsonl" in _refused(capsys, str(empty))
+
+
+@pytest.mark.hostile
+def test_calibrate_refuses_trials_of_other_code(template, tmp_path, capsys):
+    d = _write(tmp_path, _study_lines(template, source_hash="0000000000000000"))
+    err = _refused(capsys, d)
+    assert "came from other code (guide-sim" in err and "--allow-other-code" in err
+    assert cli.main(["calibrate", d, "--allow-other-code"]) == 0
+    capsys.readouterr()
+    lines = _study_lines(template)
+    lines[0]["source_hash"] = "0000000000000000"
+    assert "came from 2 versions of the code" in _refused(capsys, _write(tmp_path, lines))

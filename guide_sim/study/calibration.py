@@ -8,6 +8,10 @@ command); :func:`calibrate` scores each of its cells against those rows and rank
 APF trials are read: the MCTS rows are what the calibrated visitor then predicts, never a
 target.
 
+Its inputs are checked first (guide_sim.study.calibration_inputs): the paper's halls known by
+their content, damaged lines and conflicting duplicates refused, a minimum of trials per
+cell.
+
 **Score.** Per scene and metric, the cell's mean minus the paper's value over that metric's
 tolerance (:data:`TOLERANCE`); the score is the root mean square of these over the paper's
 scenes the cell ran and the three metrics: below 1, the cell is within tolerance on average.
@@ -22,16 +26,11 @@ from pathlib import Path
 from typing import Any
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.study.calibration_inputs import MIN_TRIALS, PLANNER, read_calibration
 from guide_sim.study.grouping import sweep_cells
 from guide_sim.study.paper_results import PAPER_REAL_WORLD
-from guide_sim.study.records import TrialRecord, read_study
+from guide_sim.study.records import TrialRecord
 from guide_sim.study.sweep import format_value
-
-PLANNER = "apf"
-"""The only rows fitted: the paper's real-world APF row."""
-
-VISITORS = ("sfm", "follower")
-"""The independent visitor's names (guide_sim.trial.visitors)."""
 
 TOLERANCE = {"success": 0.1, "ambiguity_ratio": 0.03, "discomfort_personal_ratio": 0.08}
 """What counts as a fit per metric: the targets of the independent visitor's issue (ambiguity
@@ -117,19 +116,29 @@ def score_rows(rows: Sequence[TrialRecord]) -> list[CellFit]:
     return sorted(fits, key=lambda f: f.score)
 
 
-def calibrate(out_dir: str | Path) -> list[CellFit]:
+def calibrate(out_dir: str | Path, *, min_trials: int = MIN_TRIALS, skip_damaged: bool = False,
+              allow_other_code: bool = False) -> list[CellFit]:
     """Score the calibration study in ``out_dir`` (its trials.jsonl): only its valid APF
-    physics trials of the independent visitor are read."""
-    study = read_study(Path(out_dir))
-    rows = [r for r in study.valid
-            if r.planner == PLANNER and r.visitor in VISITORS and not r.kinematic]
-    fits = score_rows(rows)
+    physics trials of the independent visitor in the paper's halls, checked first
+    (guide_sim.study.calibration_inputs: GuideSimError for damage, conflicting duplicates,
+    other halls under the paper's names, other code, too few trials per cell)."""
+    return calibrate_study(out_dir, min_trials=min_trials, skip_damaged=skip_damaged,
+                           allow_other_code=allow_other_code)[0]
+
+
+def calibrate_study(out_dir: str | Path, *, min_trials: int = MIN_TRIALS,
+                    skip_damaged: bool = False, allow_other_code: bool = False
+                    ) -> tuple[list[CellFit], tuple[str, ...]]:
+    """:func:`calibrate`, and the notes on what was set aside (for stderr)."""
+    checked = read_calibration(out_dir, min_trials=min_trials, skip_damaged=skip_damaged,
+                               allow_other_code=allow_other_code)
+    fits = score_rows(list(checked.rows))
     if not fits:
         raise GuideSimError(
             f"{out_dir}: no valid physics {PLANNER} trials of the independent visitor in the "
             f"paper's scenes (run: guide-sim experiment --planners {PLANNER} --visitor sfm "
             f"--set KEY=V1,V2 ... --out {out_dir})")
-    return fits
+    return fits, checked.notes
 
 
 def fits_markdown(fits: Sequence[CellFit], limit: int | None = None) -> str:

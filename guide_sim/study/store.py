@@ -18,7 +18,7 @@ import contextlib
 import json
 import os
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -147,6 +147,8 @@ class TrialFile:
     rows: list[dict[str, Any]]
     skipped: list[Problem]
     lines: int = 0
+    row_lines: list[int] = field(default_factory=list)
+    """The line number of each of ``rows``."""
 
 
 def scan_trials(path: str | Path) -> TrialFile:
@@ -161,6 +163,7 @@ def scan_trials(path: str | Path) -> TrialFile:
     if p.is_dir():
         raise GuideSimError(f"{p}: is a directory, not a trials file")
     rows: list[dict[str, Any]] = []
+    row_lines: list[int] = []
     skipped: list[Problem] = []
     n = 0
     for n, (raw, whole) in enumerate(_lines(p), start=1):
@@ -182,7 +185,8 @@ def scan_trials(path: str | Path) -> TrialFile:
             skipped.append(Problem(n, problem))
         else:
             rows.append(d)
-    return TrialFile(rows, skipped, n)
+            row_lines.append(n)
+    return TrialFile(rows, skipped, n, row_lines)
 
 
 def _reason(e: Exception) -> str:
