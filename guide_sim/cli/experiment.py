@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from guide_sim.cli.arguments import add_plugin_timeout
 from guide_sim.study.runner import ExperimentConfig, run_experiment
@@ -43,6 +44,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=main)
 
 
+def _check_settings_read(args: argparse.Namespace) -> None:
+    """Refuse a sweep over a key no trial of the study reads; warn of a single such value.
+    Any other problem of the inputs is left to the study's own checks, which name it."""
+    from guide_sim.common.errors import GuideSimError
+    from guide_sim.scene import load_scene
+    from guide_sim.study.sweep import parse_sets, unread_settings
+    from guide_sim.trial.config import DEFAULT_CONFIG
+
+    if not args.set:
+        return
+    try:
+        factors = parse_sets(args.set)
+        scenes = [load_scene(s) for s in _csv(args.scenes)]
+    except GuideSimError:
+        return
+    for warning in unread_settings(factors, DEFAULT_CONFIG, tuple(_csv(args.planners)),
+                                   args.visitor, scenes):
+        print(f"guide-sim: warning: {warning}", file=sys.stderr)
+
+
 def main(args: argparse.Namespace) -> int:
     if args.list_keys:
         from guide_sim.trial.config import config_leaves
@@ -56,6 +77,7 @@ def main(args: argparse.Namespace) -> int:
                 print(f"{leaf.key}\t{leaf.type_name}\t{format_value(leaf.default)}\t"
                       f"{leaf.accepted()}")
         return 0
+    _check_settings_read(args)
     config = ExperimentConfig(
         scenes=tuple(_csv(args.scenes)), planners=tuple(_csv(args.planners)),
         trials=args.trials, workers=args.workers, visitor=args.visitor, out=args.out,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import replace
 
 from guide_sim.cli.arguments import add_plugin_timeout, seed
@@ -15,6 +16,7 @@ from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.guides import GUIDES, PLUGIN_FORM, check_guide
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.plugins import plugin_time_limit
+from guide_sim.trial.readers import unread
 from guide_sim.trial.visitors import VISITORS, check_visitor
 from guide_sim.visitors.bystanders import check_bystanders
 
@@ -96,7 +98,11 @@ def _main(args: argparse.Namespace) -> int:
     check_outputs({"--record": args.record, "--summary": args.summary, **video_out},
                   inputs=command_inputs(args.scene, robot=args.robot, planners=[args.planner]))
     scene = load_scene(args.scene)
-    check_bystanders(scene, config.bystanders)
+    crowd = check_bystanders(scene, config.bystanders) > 0
+    keys = [t.partition("=")[0].strip() for t in args.set]
+    for key, why in unread(keys, [args.planner], args.visitor, crowd).items():
+        print(f"guide-sim: warning: --set {key}: this trial does not read it ({why})",
+              file=sys.stderr)
     if args.record or args.video or stills:
         from guide_sim.recording.trial_log import observed_trial
 

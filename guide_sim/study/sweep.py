@@ -16,11 +16,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.scene import Scene
 from guide_sim.trial.config import TrialConfig, config_leaves
 from guide_sim.trial.keys import Leaf, format_value, parse_assignment, parse_value, split_values
+from guide_sim.trial.readers import unread
+from guide_sim.visitors.bystanders import effective_count
 
 __all__ = ["MAX_CELLS", "Cell", "Factor", "apply", "config_leaves", "format_value", "grid",
-           "parse_set", "parse_sets"]
+           "parse_set", "parse_sets", "unread_settings"]
 
 Value = Any
 
@@ -91,3 +94,26 @@ def grid(base: TrialConfig, factors: tuple[Factor, ...]) -> list[Cell]:
     combination the configuration refuses is refused before anything runs."""
     combos = itertools.product(*[[(f.key, v) for v in f.values] for f in factors])
     return [Cell(tuple(a), apply(base, tuple(a))) for a in combos]
+
+
+def unread_settings(factors: tuple[Factor, ...], base: TrialConfig, planners: tuple[str, ...],
+                    visitor: str, scenes: list[Scene]) -> list[str]:
+    """Refuse a sweep over a key that no trial of the study reads (guide_sim.trial.readers:
+    its cells would be identical trials under different digests), in one line naming the
+    key, who reads it and the study's guides and visitor; return a warning for each key set
+    to one value that none reads."""
+    cells = grid(base, factors)
+    crowd = any(effective_count(s, c.config.bystanders) > 0 for s in scenes for c in cells)
+    unread_keys = unread([f.key for f in factors], planners, visitor, crowd)
+    study = (f"this study: --planners {','.join(planners)}, --visitor {visitor}"
+             + ("" if crowd else ", no bystanders"))
+    warnings = []
+    for f in factors:
+        if f.key not in unread_keys:
+            continue
+        if len(f.values) > 1:
+            raise GuideSimError(f"--set {f.key}: a sweep over a key no trial reads "
+                                f"({unread_keys[f.key]}; {study}): its cells would be the "
+                                "same trials")
+        warnings.append(f"--set {f.key}: no trial reads it ({unread_keys[f.key]}; {study})")
+    return warnings

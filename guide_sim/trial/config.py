@@ -19,12 +19,13 @@ import dataclasses
 import hashlib
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.perception.params import PerceptionParams
+from guide_sim.scene.hall import HUMAN_RADIUS, ROBOT_RADIUS
 from guide_sim.sim.params import (
     CONTROL_DT,
     BaseParams,
@@ -34,13 +35,13 @@ from guide_sim.sim.params import (
     WorldParams,
 )
 from guide_sim.trial import keys
-from guide_sim.visitors.params import BystanderParams, VisitorParams
+from guide_sim.visitors.params import FOLLOWER_RAMP, BystanderParams, VisitorParams
 from planner import beckoning  # noqa: F401  (registers beckoning: behaviors.beckoning.*)
 from planner.apf import APFParams
 from planner.behaviors import BehaviorSet
 from planner.cost import CostParams
 from planner.mcts_guide import MCTSParams
-from planner.params import Checked, ParameterError, param
+from planner.params import Checked, ParameterError, format_value, param
 from planner.prediction import PredictionParams
 
 
@@ -123,6 +124,75 @@ class MetricParams(Checked):
                                  f"below d_social ({self.d_social:g} m)")
 
 
+BODY_RADII = ROBOT_RADIUS + HUMAN_RADIUS
+"""The robot's and a visitor's body radii [m] (guide_sim.scene.hall): centres closer than this
+overlap."""
+
+
+@dataclass(frozen=True)
+class PairCheck:
+    """Two keys, each valid alone, that must fit together: declared once here, checked for
+    every configuration however it was built, refused in one line naming both keys, and
+    listed in docs/configuration.md.
+
+    Attributes:
+        key: The key whose value is refused.
+        other: The key it is checked against.
+        holds: (key's value, other's value) -> whether they fit.
+        accepted: (the other's value, the configuration) -> what ``key`` accepts, in words.
+        rule: The rule for the docs (markdown).
+    """
+
+    key: str
+    other: str
+    holds: Callable[[Any, Any], bool]
+    accepted: Callable[[Any, Any], str]
+    rule: str
+
+    def check(self, config: TrialConfig) -> None:
+        a, b = _at(config, self.key), _at(config, self.other)
+        if not self.holds(a, b):
+            raise ParameterError(self.key, a, f"{self.accepted(b, config)} (with {self.other} = "
+                                 f"{format_value(b)})", qualified=True)
+
+
+def _whole_periods(seconds: float, config: Any) -> float:
+    """``seconds`` rounded down to whole control periods (at least one)."""
+    dt = config.execution.control_dt
+    return round(max(1, math.floor(seconds / dt + 1e-9)) * dt, 10)
+
+
+def _at(config: Any, key: str) -> Any:
+    for part in key.split("."):
+        config = config[part] if isinstance(config, BehaviorSet) else getattr(config, part)
+    return config
+
+
+PAIR_CHECKS: tuple[PairCheck, ...] = (
+    PairCheck(
+        "visitor.personal_distance", "visitor.follower.gap",
+        lambda d, gap: d + BODY_RADII + FOLLOWER_RAMP <= gap + 1e-9,
+        lambda gap, _: (f"at most {gap - BODY_RADII - FOLLOWER_RAMP:.10g} m: the follower stops "
+                     f"at the personal distance plus both bodies' radii ({BODY_RADII:g} m), at "
+                     f"least {FOLLOWER_RAMP:g} m short of its gap"),
+        f"`visitor.personal_distance` + {BODY_RADII:g} m (both bodies' radii) + "
+        f"{FOLLOWER_RAMP:g} m <= `visitor.follower.gap`: the follower stops short of the "
+        "spacing at which it walks freely"),
+    PairCheck(
+        "bystanders.update_period", "bystanders.speed",
+        lambda period, speed: speed * period <= 2 * HUMAN_RADIUS + 1e-9,
+        lambda speed, config: (
+            f"at most {_whole_periods(2 * HUMAN_RADIUS / speed, config):g} s (whole control "
+            f"periods): a bystander keeps its velocity between updates and must not walk "
+            f"farther than two body radii ({2 * HUMAN_RADIUS:g} m) blind, or bodies pass into "
+            "each other"),
+        f"`bystanders.speed` x `bystanders.update_period` <= {2 * HUMAN_RADIUS:g} m (two "
+        "body radii): a bystander walks no farther than that between two re-plannings"),
+)
+"""The checks of keys that interact across or within records (the records' own ``_check``
+and TrialConfig's timing checks are the others)."""
+
+
 def _whole_multiple(total: float, step: float) -> bool:
     """Whether ``total`` is a whole number (>= 1) of ``step`` (to float rounding)."""
     n = total / step
@@ -182,6 +252,8 @@ class TrialConfig:
         if "leading" not in self.behaviors:
             refuse("behaviors", sorted(self.behaviors), "a set holding 'leading' (the "
                    "behavior of mcts-leading and apf)")
+        for check in PAIR_CHECKS:
+            check.check(self)
 
     @property
     def decision_period(self) -> float:

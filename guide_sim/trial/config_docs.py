@@ -10,7 +10,7 @@ import re
 import textwrap
 from functools import cache
 
-from guide_sim.trial.config import config_leaves
+from guide_sim.trial.config import PAIR_CHECKS, config_leaves
 from guide_sim.trial.keys import Leaf, format_value
 
 
@@ -92,7 +92,14 @@ def configuration_markdown() -> str:
         "- `apf.follow_distance` < `apf.stop_distance`;",
         "- `visitor.exhibits.dwell_median` <= `visitor.exhibits.dwell_max`;",
         "- a board panel's lower edge, `world.hall.board_center_z` -",
-        "  `world.hall.board_height` / 2, is above the floor.",
+        "  `world.hall.board_height` / 2, is above the floor;",
+        *[f"- {c.rule}{';' if i < len(PAIR_CHECKS) - 1 else '.'}"
+          for i, c in enumerate(PAIR_CHECKS)],
+        "",
+        "A refusal names both keys (`--set visitor.personal_distance=2: accepted: at most",
+        "2.15 m: ... (with visitor.follower.gap = 2.8)`). A sweep over a key that none of the",
+        "study's guides and visitors reads is refused (`guide-sim experiment`), and `run`",
+        "warns of such a key (guide_sim/trial/readers.py says which parts read which keys).",
         "",
         "This file is generated from the code: after adding or changing a parameter, run",
         "`guide-sim experiment --list-keys --markdown > docs/configuration.md`",

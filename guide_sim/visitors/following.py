@@ -34,6 +34,8 @@ from collections import deque
 
 import numpy as np
 
+from guide_sim.visitors.params import FOLLOWER_RAMP
+
 MOVING = 0.2
 """A leader slower than this [m/s] stands: its walking direction is the last one it had."""
 
@@ -61,10 +63,12 @@ class Pursuit:
     def __init__(self, *, delay: float, gap: float, free_speed: float, stop_distance: float,
                  speed_gain: float, relaxation: float, max_speed: float,
                  side_offset: float = 0.0) -> None:
+        if gap < stop_distance + 1e-3:  # a drawn gap inside its stop distance (the
+            gap = stop_distance + FOLLOWER_RAMP  # configuration keeps the mean outside)
         self.delay, self.gap, self.free_speed = delay, gap, free_speed
         self.side_offset = side_offset
         self._heading: np.ndarray | None = None
-        self.stop_distance = min(stop_distance, gap - 1e-3)
+        self.stop_distance = stop_distance
         self.speed_gain, self.relaxation, self.max_speed = speed_gain, relaxation, max_speed
         self.speed = 0.0
         self._track: deque[tuple[float, np.ndarray]] = deque()

@@ -11,8 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from guide_sim.scene.hall import HUMAN_RADIUS, ROBOT_RADIUS
 from guide_sim.scene.loader import MAX_BYSTANDERS
 from planner.params import Checked, param, require
+
+FOLLOWER_RAMP = 0.05
+"""The narrowest spacing [m] between a follower's stop distance and its gap: what the default
+population allows its closest follower (a 1.1 m gap, the range's low end, against the 1.05 m
+stop distance of visitor.personal_distance = 0.45 m plus both bodies' radii)."""
 
 
 @dataclass(frozen=True)
@@ -178,7 +184,8 @@ class BystanderParams(Checked):
             personal zone, 1.2 m).
         start_gap: Bystanders start at least this far [m] (centre to centre) from the robot,
             the visitor and each other: d_p = 1.2 m, the outer limit of Hall's personal zone
-            (Hall 1966).
+            (Hall 1966); at least the robot's and a visitor's body radii (0.6 m), or bodies
+            start overlapping.
         update_period: navground re-plans each walking bystander's velocity every this [s];
             between updates it keeps it (ours: shorter than a walker's reaction delay to
             others, 0.5-1 s, Rio, Rhea & Warren 2014, see ``visitor.follower.delay``; a tenth
@@ -190,7 +197,7 @@ class BystanderParams(Checked):
     speed: float = param(1.3, 0.9, 1.5, unit="m/s")
     speed_sd: float = param(0.1, 0.0, 1.0, unit="m/s")
     spot_radius: float = param(1.0, 0.0, 5.0, unit="m")
-    start_gap: float = param(1.2, 0.0, 10.0, unit="m")
+    start_gap: float = param(1.2, ROBOT_RADIUS + HUMAN_RADIUS, 10.0, unit="m")
     update_period: float = param(0.2, 0.001, 1.0, unit="s")
 
 
