@@ -80,3 +80,141 @@ def test_a_signal_inside_an_extension_modules_initialisation_is_still_one_line(
     finally:  # the entry point leaves its handlers to the process it ends
         for s, handler in handlers.items():
             signal.signal(s, handler)
+
+
+# --- hostile output streams, missing extras, modules run as scripts --------------------------
+
+import errno  # noqa: E402
+import os  # noqa: E402
+
+from guide_sim import cli  # noqa: E402
+
+
+def _guide_sim(argv: list[str], *, stdout=subprocess.PIPE, close_stdout: bool = False,
+               env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "guide_sim", *argv], stdout=stdout,
+                          stderr=subprocess.PIPE, text=True, check=False, env=env, timeout=300,
+                          preexec_fn=(lambda: os.close(1)) if close_stdout else None)
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("argv", [["--version"], ["--help"], ["run", "--help"],
+                                  ["experiment", "--list-keys"],
+                                  ["experiment", "--list-keys", "--markdown"],
+                                  ["predict", "scene1", "--json"]],
+                         ids=lambda a: " ".join(a))
+def test_stdout_on_a_full_device_is_one_line_and_exit_2(argv):
+    with open("/dev/full", "w") as full:
+        res = _guide_sim(argv, stdout=full)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr == "guide-sim: error: cannot write to stdout: No space left on device\n"
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("argv", [["--version"], ["experiment", "--list-keys"]])
+def test_a_closed_stdout_is_one_line_and_exit_2_never_a_silent_0(argv):
+    res = _guide_sim(argv, close_stdout=True)
+    assert res.returncode == 2
+    assert res.stderr.startswith("guide-sim: error: cannot write to stdout")
+    assert len(res.stderr.splitlines()) == 1
+
+
+@pytest.mark.hostile
+def test_a_reader_that_goes_away_is_the_quiet_closed_pipe_convention():
+    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", "experiment", "--list-keys",
+                             "--markdown"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # before the command writes: every write then meets a closed pipe
+    assert proc.wait(timeout=120) == 141
+    assert proc.stderr.read() == b""
+
+
+class _Full:
+    """A stdout on a full device: every write and flush fails."""
+
+    def write(self, text: str) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    def flush(self) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("argv", [
+    ["run", "scene1", "--kinematic"],
+    ["experiment", "--list-keys"],
+    ["predict", "scene1", "--json"],
+    ["gesture", "scene1", "--target", "C", "--json"],
+], ids=lambda a: a[0])
+def test_every_command_whose_stdout_fails_says_so_in_one_line(argv, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "stdout", _Full())
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["guide-sim: error: cannot write to stdout: No space left on device"]
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(("module", "argv"), [
+    ("guide_sim.trial.summary_text", ["--help"]),
+    ("guide_sim.trial.summary_text", ["out.md"]),
+    ("guide_sim.bench.world", ["--help"]),
+    ("guide_sim.study.worker", []),
+    ("guide_sim.study.worker", ["--help"]),
+    ("guide_sim.study.worker", ["1", "2", "x"]),
+])
+def test_a_module_that_looks_like_a_command_line_refuses_arguments(module, argv, tmp_path):
+    res = subprocess.run([sys.executable, "-m", module, *argv], capture_output=True,
+                         text=True, check=False, timeout=120, cwd=tmp_path)
+    assert res.returncode == 2 and res.stdout == ""
+    assert len(res.stderr.splitlines()) == 1 and f"python -m {module}: error:" in res.stderr
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.hostile
+def test_a_module_printing_docs_fails_in_one_line_on_a_full_device():
+    with open("/dev/full", "w") as full:
+        res = subprocess.run([sys.executable, "-m", "guide_sim.trial.summary_text"],
+                             stdout=full, stderr=subprocess.PIPE, text=True, check=False)
+    assert res.returncode == 2 and "cannot write to stdout" in res.stderr
+
+
+@pytest.fixture(scope="module")
+def without_extras(tmp_path_factory) -> dict:
+    """An environment where the optional libraries (the extras bench, sfm, dask) cannot be
+    imported: as the wheel installed without extras."""
+    d = tmp_path_factory.mktemp("no_extras")
+    for module in ("mdptoolbox", "navground", "dask", "distributed"):
+        (d / module).mkdir()
+        (d / module / "__init__.py").write_text("raise ImportError('not installed')\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(d), *filter(None, [env.get("PYTHONPATH")]),
+                                         os.getcwd()])
+    return env
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(("argv", "extra"), [
+    (["bench"], "guide-sim[bench]"),
+    (["bench", "--only", "prediction"], "guide-sim[bench]"),
+    (["bench", "--only", "crowd"], "guide-sim[sfm]"),
+    (["bench", "--only", "growth"], "guide-sim[sfm]"),
+    (["run", "scene1", "--kinematic", "--visitor", "sfm"], "guide-sim[sfm]"),
+    (["run", "scene1", "--kinematic", "--set", "bystanders.count=2"], "guide-sim[sfm]"),
+    (["experiment", "--kinematic", "--scenes", "scene1", "--planners", "apf", "--trials", "1",
+      "--executor", "dask", "--out", "o"], "guide-sim[dask]"),
+], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
+def test_without_extras_a_command_names_the_extra_it_needs(argv, extra, without_extras,
+                                                          tmp_path):
+    res = subprocess.run([sys.executable, "-m", "guide_sim", *argv], capture_output=True,
+                         text=True, check=False, timeout=300, env=without_extras, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert len(res.stderr.splitlines()) == 1 and extra in res.stderr
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("argv", [["run", "scene1", "--kinematic"], ["--version"],
+                                  ["show", "scene1", "-o", "x.png"]])
+def test_without_extras_the_other_commands_work(argv, without_extras, tmp_path):
+    res = subprocess.run([sys.executable, "-m", "guide_sim", *argv], capture_output=True,
+                         text=True, check=False, timeout=300, env=without_extras, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr

@@ -286,3 +286,53 @@ def test_physics_and_kinematic_render_headless_and_pass_check_env_with_rendering
         assert r["changed"] > 0.0  # the bodies moved between the frames
         assert r["in_space"] and r["reward"] < 0
     assert out["physics"]["robot"][0] > 2.6  # the base drove towards its target
+
+
+# --- hostile overrides: numpy values as the command line takes numbers ------------------------
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(("key", "value", "expected"), [
+    ("prediction.motion.speeds", np.array([0.0, 0.6, 1.2]), (0.0, 0.6, 1.2)),
+    ("prediction.motion.speeds", np.array([0, 1, 2], dtype=np.int32), (0.0, 1.0, 2.0)),
+    ("prediction.motion.speeds", [np.float32(0.0), np.float64(0.5), 1], (0.0, 0.5, 1.0)),
+    ("gesture.natural_pose", np.zeros(6), (0.0,) * 6),
+    ("execution.arm_gestures", np.bool_(False), False),
+    ("execution.arm_gestures", np.array(True), True),
+    ("planner.iterations", np.int64(30), 30),
+    ("planner.iterations", np.uint16(30), 30),
+    ("cost.w_d", np.float32(0.5), 0.5),
+    ("cost.w_d", np.float64(2.0), 2.0),
+    ("cost.w_d", np.int8(3), 3.0),
+    ("cost.w_d", np.array(4.0), 4.0),
+])
+def test_overrides_take_numpy_scalars_and_arrays_as_numbers(key, value, expected):
+    env = GuideEnv("scene1", "kinematic", overrides={key: value})
+    got = env.config
+    for part in key.split("."):
+        got = getattr(got, part)
+    assert got == expected and type(got) is type(expected)
+    assert json.loads(json.dumps(env.config.to_dict()))  # plain values, written as JSON
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize(("overrides", "words"), [
+    ({"prediction.motion.speeds": np.array([[0.0, 0.6, 1.2]])}, "3 numbers"),
+    ({"prediction.motion.speeds": np.array([0.0, 0.6])}, "3 numbers"),
+    ({"prediction.motion.speeds": np.array(["a", "b", "c"])}, "3 numbers"),
+    ({"execution.arm_gestures": np.int64(1)}, "true or false"),
+    ({"planner.iterations": np.float64(30.5)}, "an integer"),
+    ({"planner.iterations": np.float64(30.0)}, "an integer"),
+    ({"cost.w_d": np.complex128(1j)}, "a number"),
+    ({"cost.w_d": np.float64("nan")}, "a number"),
+    ({"cost.w_d": np.array([1.0, 2.0])}, "a number"),
+    ({"cost.w_d": None}, "a number"),
+    ({"cost.w_d": {"a": 1}}, "a number"),
+    (5, "a list of KEY=VALUE texts or a mapping"),
+    ("cost.w_d=1", "a list of KEY=VALUE texts or a mapping"),
+])
+def test_overrides_of_the_wrong_type_are_refused_with_the_documented_error(overrides, words):
+    with pytest.raises(GuideSimError) as e:
+        GuideEnv("scene1", "kinematic", overrides=overrides)
+    text = str(e.value)
+    assert text.startswith("overrides") and words in text and "\n" not in text
