@@ -218,3 +218,13 @@ def test_without_extras_the_other_commands_work(argv, without_extras, tmp_path):
     res = subprocess.run([sys.executable, "-m", "guide_sim", *argv], capture_output=True,
                          text=True, check=False, timeout=300, env=without_extras, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("module", sorted(set(COMMANDS.values())))
+def test_a_command_module_run_as_a_script_is_that_command(module, tmp_path):
+    res = subprocess.run([sys.executable, "-m", f"guide_sim.cli.{module}", "--no-such-flag"],
+                         capture_output=True, text=True, check=False, timeout=120,
+                         cwd=tmp_path)
+    assert res.returncode == 2 and res.stdout == ""
+    assert len(res.stderr.splitlines()) == 1 and res.stderr.startswith("guide-sim: error:")

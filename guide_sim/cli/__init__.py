@@ -147,5 +147,10 @@ def _main(argv: list[str], parser: argparse.ArgumentParser | None) -> int:
         return 141
 
 
+def run_as_script(command: str) -> NoReturn:
+    """``python -m guide_sim.cli.MODULE ARGS``: the same as ``guide-sim COMMAND ARGS``."""
+    sys.exit(main([command, *sys.argv[1:]]))
+
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -30,3 +30,9 @@ def main(args: argparse.Namespace) -> int:
             for k, v in values.items():
                 print(f"  {k}: {v}")
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.bench ARGS is guide-sim bench ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("bench")

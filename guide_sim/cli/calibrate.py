@@ -48,3 +48,9 @@ def main(args: argparse.Namespace) -> int:
     verdict = "within tolerance in every scene" if best.within else "outside tolerance"
     print(f"\nbest: score {best.score:.2f} ({verdict}): {best.set_flags() or '(one cell)'}")
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.calibrate ARGS is guide-sim calibrate ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("calibrate")

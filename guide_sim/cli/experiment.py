@@ -87,3 +87,9 @@ def main(args: argparse.Namespace) -> int:
     )
     run_experiment(config)
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.experiment ARGS is guide-sim experiment ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("experiment")

@@ -21,3 +21,9 @@ def main(args: argparse.Namespace) -> int:
     check_outputs({"-o": args.output}, inputs=command_inputs(args.scene))
     print(export_mjcf(load_scene(args.scene), args.output))
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.export_mjcf ARGS is guide-sim export-mjcf ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("export-mjcf")

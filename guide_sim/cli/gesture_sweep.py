@@ -118,3 +118,9 @@ def main(args: argparse.Namespace) -> int:
               f"{settle}")
     print(f"wrote {out / GESTURES_FILE} and {out / REPORT_FILE}")
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.gesture_sweep ARGS is guide-sim gestures ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("gestures")

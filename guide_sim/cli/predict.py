@@ -66,3 +66,9 @@ def main(args: argparse.Namespace) -> int:
         mx, my = record["next_position"]["mean"]
         print(f"p(goal): {probs}  next position mean: ({mx:.2f}, {my:.2f})")
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.predict ARGS is guide-sim predict ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("predict")

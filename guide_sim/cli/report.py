@@ -33,3 +33,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"guide-sim: note: {report.invalid} trials are marked invalid and left out of "
               "the tables (listed in tables.md)", file=sys.stderr)
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.report ARGS is guide-sim report ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("report")

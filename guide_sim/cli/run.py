@@ -116,3 +116,9 @@ def _main(args: argparse.Namespace) -> int:
         atomic_write_text(args.summary, result.summary.to_json() + "\n")
     print(result.summary.one_line())
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.run ARGS is guide-sim run ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("run")

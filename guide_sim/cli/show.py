@@ -56,3 +56,9 @@ def main(args: argparse.Namespace) -> int:
 
 _MISSING_GLYPH = re.compile(r"^Glyph (\d+) .*missing from font")
 """matplotlib's warning for a character its font cannot draw."""
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.show ARGS is guide-sim show ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("show")

@@ -84,3 +84,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"{out['arm']} arm: pointing error {out['pointing_error_deg']:.2f} deg, "
               f"settled {settle}, joint-limit margin {out['joint_limit_margin_deg']:.1f} deg")
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.single_gesture ARGS is guide-sim gesture ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("gesture")
