@@ -65,6 +65,9 @@ from guide_sim.trial.config import PAIR_CHECKS  # noqa: E402
     (["visitor.follower.gap=1.1", "visitor.personal_distance=0.5"], "visitor.follower.gap"),
     (["visitor.follower.gap=1.5", "visitor.personal_distance=0.9"], "visitor.follower.gap"),
     (["bystanders.update_period=1"], "bystanders.speed"),
+    (["visitor.follower.influence_range=2"], "visitor.follower.gap"),
+    (["visitor.follower.influence_range=1", "visitor.follower.gap=1.1"],
+     "visitor.follower.influence_range"),
     (["bystanders.update_period=0.4", "bystanders.speed=1.5"], "bystanders.speed"),
     (["bystanders.speed=1.5", "bystanders.update_period=0.34"], "bystanders.speed"),
 ])
@@ -85,7 +88,7 @@ def test_a_pair_checks_printed_bound_is_accepted_when_typed_back():
             DEFAULT_CONFIG.with_overrides([bad])
         assert DEFAULT_CONFIG.with_overrides([f"{key}={bound}"])
     assert [c.key for c in PAIR_CHECKS] == ["visitor.personal_distance",
-                                            "bystanders.update_period"]
+                                            "visitor.follower.gap", "bystanders.update_period"]
 
 
 @pytest.mark.hostile

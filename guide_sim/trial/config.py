@@ -179,6 +179,13 @@ PAIR_CHECKS: tuple[PairCheck, ...] = (
         f"{FOLLOWER_RAMP:g} m <= `visitor.follower.gap`: the follower stops short of the "
         "spacing at which it walks freely"),
     PairCheck(
+        "visitor.follower.gap", "visitor.follower.influence_range",
+        lambda gap, reach: gap < reach,
+        lambda reach, _: (f"below {reach:g} m: a leader farther than the influence range no "
+                          "longer steers the follower, so it never keeps its gap"),
+        "`visitor.follower.gap` < `visitor.follower.influence_range`: the follower still "
+        "sees its leader at the spacing it keeps"),
+    PairCheck(
         "bystanders.update_period", "bystanders.speed",
         lambda period, speed: speed * period <= 2 * HUMAN_RADIUS + 1e-9,
         lambda speed, config: (
