@@ -363,6 +363,10 @@ def test_calibrate_refuses_too_few_trials_per_cell(template, tmp_path, capsys):
     assert cli.main(["calibrate", d, "--min-trials", "9"]) == 0
     capsys.readouterr()
     assert "--min-trials" in _refused(capsys, d, "--min-trials", "0")
+    # a cell that never ran a hall the others ran (an interrupted study)
+    lines = _study_lines(template, scenes=("scene1", "scene2"))
+    lines = [x for x in lines if not (x["scene"] == "scene2" and x["config_digest"] == "cell0.8")]
+    assert "has 0 valid trials in scene2" in _refused(capsys, _write(tmp_path, lines))
 
 
 @pytest.mark.hostile

@@ -18,7 +18,8 @@ refusal one line naming the file and the problem, exit status 2):
 - **one code**: every trial scored from one guide-sim (``code_version``, ``source_hash``),
   this one unless ``--allow-other-code``;
 - **enough trials**: every cell has at least ``--min-trials`` valid trials (default
-  :data:`MIN_TRIALS`) in every paper hall it ran.
+  :data:`MIN_TRIALS`) in every paper hall the study ran (a cell missing a hall, an
+  interrupted study, would be scored on fewer halls than the others).
 """
 
 from __future__ import annotations
@@ -208,8 +209,11 @@ def read_calibration(out_dir: str | Path, *, min_trials: int = MIN_TRIALS,
                                 f"({names}; known by content, the shipped scene files' "
                                 "sha256): calibrate scores the paper's halls only")
         notes.append(f"{path}: trials of halls that are not the paper's not scored: {names}")
+    halls_run = sorted({r.scene for r in scored})
     for cell in sweep_cells(scored):
-        for scene, n in sorted(Counter(r.scene for r in cell.rows).items()):
+        counts = Counter(r.scene for r in cell.rows)
+        for scene in halls_run:
+            n = counts.get(scene, 0)
             if n < min_trials:
                 label = ", ".join(f"{k}={v}" for k, v in cell.values.items()) or "its one cell"
                 raise GuideSimError(
