@@ -394,22 +394,20 @@ def test_a_study_leaves_no_process_a_plugin_started(plugin_dir, tmp_path, monkey
 
 
 @pytest.mark.hostile
-def test_a_plugin_that_signals_its_parent_cannot_reach_guide_sim(in_plugin_dir, scene1,
-                                                                 isolation):
+def test_a_plugin_that_signals_its_parent_is_reported_as_its_doing(in_plugin_dir, scene1,
+                                                                   isolation):
+    """The parent a plug-in sees is its host's, never guide-sim: a signal sent there ends
+    the trial with one line saying what the plug-in did (and guide-sim, this test's
+    process, lives on)."""
     from guide_sim.trial.plugins import PluginError
 
-    # SIGTERM: ignored by the host's processes; the trial is the plug-in's ordinary one
-    assert run_trial(scene1, "pg_hostile:TermParent", 0, kinematic=True).summary.decisions > 1
-    if isolation == "namespace":  # the parent it sees is the namespace's first process
-        assert run_trial(scene1, "pg_hostile:KillParent", 0,
-                         kinematic=True).summary.decisions > 1
-    else:
-        with pytest.raises(PluginError, match="its parent process was killed by SIGKILL: a "
-                                              "plug-in must not signal other processes"):
-            run_trial(scene1, "pg_hostile:KillParent", 0, kinematic=True)
-    with pytest.raises(PluginError, match=r"command\(\) at t = 0.00 s ended the plug-in's "
-                                          r"process \((killed by SIGKILL|its parent)"):
-        run_trial(scene1, "pg_hostile:KillGroup", 0, kinematic=True)
+    for cls, what in (("TermParent", "sent SIGTERM to its parent process: a plug-in must not "
+                                     "signal other processes"),
+                      ("KillParent", "its parent process was killed by SIGKILL: a plug-in "
+                                     "must not signal other processes"),
+                      ("KillGroup", "its parent process was killed by SIGKILL")):
+        with pytest.raises(PluginError, match=f"plug-in 'pg_hostile:{cls}': .*{what}"):
+            run_trial(scene1, f"pg_hostile:{cls}", 0, kinematic=True)
 
 
 @pytest.mark.hostile
