@@ -1,0 +1,266 @@
+"""mcts-adaptive (planner/adaptive.py): perception in the model, the belief over the visitor's
+kind, root sampling, and mcts left exactly as it was."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from guide_sim import cli
+from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.trial.guides import make_guide
+from guide_sim.trial.loop import run_trial
+from guide_sim.trial.metrics import longest_run
+from planner import adaptive_rollouts, rollouts
+from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
+from planner.behaviors import LEADING, POINTING
+from planner.guide import Observation
+from planner.layout import _SEGMENT_T
+from planner.mcts_guide import MCTSParams
+from planner.visitor_model import BeliefParams, update_belief
+
+
+@pytest.fixture(scope="module")
+def planner(scene1) -> AdaptivePlanner:
+    return AdaptivePlanner(scene1.layout, behaviors=(LEADING, POINTING),
+                           arrival_radius=scene1.task.arrival_radius)
+
+
+def _free_points(layout, rng, n):
+    free = np.flatnonzero(layout.free_human.reshape(-1))
+    return layout.flat_centers()[rng.choice(free, n)]
+
+
+def test_quality_is_zero_behind_a_wall_and_outside_the_field_of_view(planner):
+    L = planner.layout
+    rng = np.random.default_rng(0)
+    a, b = _free_points(L, rng, 4000), _free_points(L, rng, 4000)
+    sight = L.line_of_sight(a, b)
+    assert sight.any() and (~sight).any()
+    readable = 1.0 - planner.params.visitor_model.gesture_onset / planner.t_step
+    for k in range(400):
+        q_point = planner.quality(a[k], np.zeros(2), b[k], 1)  # standing: any direction
+        q_lead = planner.quality(a[k], np.zeros(2), b[k], 0)
+        if not sight[k]:
+            assert q_point == q_lead == 0.0
+        else:
+            assert q_lead == 1.0 and q_point == pytest.approx(readable)
+    # Walking straight away from the robot: not seen when leading (silent), seen within
+    # earshot when pointing (speech turns the head), not beyond it.
+    k = int(np.flatnonzero(sight & (np.linalg.norm(a - b, axis=1) > 1.0))[0])
+    away = a[k] - b[k]
+    assert planner.quality(a[k], away, b[k], 0) == 0.0
+    d = float(np.linalg.norm(away))
+    earshot = planner.params.visitor_model.earshot
+    assert planner.quality(a[k], away, b[k], 1) == (pytest.approx(readable) if d <= earshot
+                                                    else 0.0)
+    assert planner.quality(a[k], -away, b[k], 0) == 1.0  # walking towards it
+
+
+def test_root_sampling_draws_the_kinds_at_the_belief(planner, scene1):
+    start = np.asarray(scene1.task.human_start, float)
+    cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(
+        np.repeat(start[None], 3, axis=0))))
+    target = planner.guiding.target_path(start, planner.spacing)
+    for p in (0.0, 0.2, 0.7, 1.0):
+        model = AdaptiveSearchModel(planner, cells, start + [1.0, 0.0], target, p_follower=p)
+        freq = model.kinds(200_000, np.random.default_rng(1)).mean()
+        assert freq == pytest.approx(p, abs=0.005)
+
+
+def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
+    """With every simulation a walker, the field of view all round, the gesture readable at
+    once and nothing blocking sight, q = 1 and the adaptive kernel is planner/rollouts.py's,
+    bit for bit; a follower's simulations differ."""
+    params = replace(MCTSParams(), visitor_model=replace(
+        MCTSParams().visitor_model, field_of_view=2 * np.pi, gesture_onset=0.0))
+    planner = AdaptivePlanner(scene1.layout, params, behaviors=(LEADING, POINTING),
+                              arrival_radius=scene1.task.arrival_radius)
+    planner.sight_free = np.ones_like(planner.sight_free)
+    start = np.asarray(scene1.task.human_start, float)
+    h = np.array([start - [0.6, 0.0], start - [0.3, 0.0], start])
+    cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(h)))
+    model = AdaptiveSearchModel(planner, cells, np.asarray(scene1.task.robot_start, float),
+                                planner.guiding.target_path(start, planner.spacing),
+                                p_follower=0.0)
+    rng = np.random.default_rng(3)
+    B, D = 64, planner.params.max_depth
+    lengths = rng.integers(0, 5, B)
+    paths = np.full((B, D), -1)
+    for b in range(B):
+        paths[b, :lengths[b]] = rng.integers(model.n_actions, size=lengths[b])
+    behaviors, uniforms = model.draws(B, D, np.random.default_rng(4))
+    dummy = np.full((1, 1, 2), np.nan)
+    base, costs = np.zeros(B), {}
+    rollouts.simulate(paths, lengths, behaviors, uniforms, model.cells, model.robot_xy,
+                      model.target.points, *planner.rollout_model.arrays(), base, False, dummy,
+                      dummy)
+    for name, follower in (("walker", np.zeros(B, bool)), ("follower", np.ones(B, bool))):
+        costs[name] = np.zeros(B)
+        adaptive_rollouts.simulate(
+            paths, lengths, behaviors, uniforms, follower, model.cells, model.robot_xy,
+            model.target.points, *planner.rollout_model.arrays(), planner.gestures,
+            planner.sense, planner.sight_free, _SEGMENT_T, costs[name], False, dummy, dummy)
+    np.testing.assert_array_equal(costs["walker"], base)
+    assert not np.allclose(costs["follower"], base)
+
+
+def _feed(planner: AdaptivePlanner, visitor: np.ndarray, robot: np.ndarray) -> list[float]:
+    """Observe a track of positions (n, 2) per decision, the robot leading; the belief after
+    each."""
+    planner.reset()
+    out = []
+    l1 = planner.predictor.params.history + 1
+    for k in range(len(visitor)):
+        hist = visitor[max(0, k - l1 + 1):k + 1]
+        hist = np.vstack([np.repeat(hist[:1], l1 - len(hist), axis=0), hist])
+        obs = Observation(float(k), hist, robot[k], k)
+        out.append(planner.observe(obs))
+        planner.remember(obs, 0)
+    return out
+
+
+def _pursuit_track(layout, n=14, gap=1.5, speed=0.9):
+    """A person pursuing a robot that drives along a free straight line far from the
+    destination: it heads for where the robot was a step ago, keeping ``gap`` (independent of
+    the planner's follower: other gap, no gain, continuous positions)."""
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        a = _free_points(layout, rng, 1)[0]
+        ang = rng.uniform(0, 2 * np.pi)
+        u = np.array([np.cos(ang), np.sin(ang)])
+        end = a + u * (speed * n + 3.0)
+        line = a + np.linspace(0, 1, 20)[:, None] * (end - a)
+        far = np.linalg.norm(line - layout.destination_xy, axis=1).min() > 5.0
+        if far and layout.inside_hall(end[None])[0] and layout.segment_clear(
+                a[None], end[None], layout.free_human)[0]:
+            break
+    robot = np.array([a + u * (2.0 + speed * k) for k in range(n)])
+    visitor = [a.copy()]
+    for k in range(1, n):
+        d = robot[k - 1] - visitor[-1]
+        dist = np.linalg.norm(d)
+        visitor.append(visitor[-1] + d / dist * min(max(dist - gap, 0.0), 1.3))
+    return np.array(visitor), robot
+
+
+def test_belief_goes_to_follower_on_a_pursuit_track(planner):
+    visitor, robot = _pursuit_track(planner.layout)
+    beliefs = _feed(planner, visitor, robot)
+    assert beliefs[-1] >= 0.8, beliefs
+
+
+def test_belief_goes_to_walker_on_a_goal_walkers_track(planner, scene1):
+    """A person walking the shortest way to the destination at 1.2 m a step while the robot
+    stands where it started (it leads nobody)."""
+    start = np.asarray(scene1.task.human_start, float)
+    path = planner.guiding.target_path(start, 1.2).points
+    far = np.linalg.norm(path - planner.layout.destination_xy, axis=1) > 4.5
+    visitor = path[far]
+    robot = np.repeat(np.asarray(scene1.task.robot_start, float)[None], len(visitor), axis=0)
+    assert len(visitor) >= 6
+    beliefs = _feed(planner, visitor, robot)
+    assert beliefs[-1] <= 0.2, beliefs
+
+
+def test_belief_goes_to_walker_with_the_goal_directed_visitor(scene1):
+    """The model visitor walks the paper's prediction model to its goal (kinematic trials):
+    on average over the decisions the belief leans to the walker."""
+    means = [run_trial(scene1, "mcts-adaptive", seed, kinematic=True
+                       ).summary.visitor_type_belief["mean"] for seed in range(3)]
+    assert np.mean(means) < 0.5, means
+
+
+def test_the_floor_keeps_the_belief_able_to_change_its_mind():
+    params = BeliefParams(floor=0.05)
+    p = 0.5
+    for _ in range(50):
+        p = update_belief(p, 1e-6, 0.9, params)
+    assert p == pytest.approx(0.95)
+    steps = 0
+    while p > 0.5:
+        p = update_belief(p, 0.3, 0.1, params)
+        steps += 1
+    assert steps <= 3, "a few steps the walker explains better turn the belief back"
+    assert update_belief(0.3, 0.1, 0.9, BeliefParams(visitor_type="walker")) == 0.0
+    assert update_belief(0.3, 0.9, 0.1, BeliefParams(visitor_type="follower")) == 1.0
+
+
+@pytest.mark.parametrize("setting, message", [
+    ("planner.belief.visitor_type=robot", "one of follower, infer, walker"),
+    ("planner.belief.floor=0.6", "a number in [0, 0.5]"),
+    ("planner.belief.floor=-0.1", "a number in [0, 0.5]")])
+def test_bad_belief_settings_are_one_line_and_exit_2(tmp_path, capsys, setting, message):
+    out = tmp_path / "s.json"
+    rc = cli.main(["run", "scene1", "--planner", "mcts-adaptive", "--kinematic", "--set",
+                   setting, "--summary", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and not out.exists()
+    assert len(err.splitlines()) == 1 and setting.split("=")[0] in err and message in err, err
+
+
+def test_mcts_ignores_the_adaptive_keys(scene1):
+    """The paper's planner plans the same whatever the adaptive guide assumes."""
+    other = DEFAULT_CONFIG.with_overrides([
+        "planner.visitor_model.field_of_view=0.5", "planner.visitor_model.gesture_onset=0.9",
+        "planner.belief.visitor_type=follower", "planner.follower.gap=3"])
+    start = np.asarray(scene1.task.human_start, float)
+    obs = Observation(0.0, np.repeat(start[None], 3, axis=0),
+                      np.asarray(scene1.task.robot_start, float), 7)
+    a = make_guide("mcts", scene1, DEFAULT_CONFIG).command(obs)
+    b = make_guide("mcts", scene1, other).command(obs)
+    assert a.behavior == b.behavior and np.array_equal(a.target_xy, b.target_xy)
+    assert a.plan.visitor_type_belief is None
+    np.testing.assert_array_equal(a.plan.robot_path, b.plan.robot_path)
+
+
+def test_longest_run_counts_the_longest_stretch():
+    assert longest_run(np.array([], bool)) == 0
+    assert longest_run(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool)) == 3
+    assert longest_run(np.ones(5, bool)) == 5
+
+
+@pytest.mark.parametrize("scene_name", ["scene1", "scene2", "scene3"])
+def test_every_visitor_cell_has_a_usable_spot_after_widening(scenes, scene_name):
+    """mcts holds its position where no spot about the visitor's way ahead is usable (about
+    13 % of the free cells of each shipped hall); the adaptive planner turns the arc there,
+    and every spot it offers is usable by the same rules (inside, clear, off the view point)."""
+    scene = scenes[scene_name]
+    L = scene.layout
+    free = np.flatnonzero(L.free_human.reshape(-1))
+    paper = make_guide("mcts-beckoning", scene, DEFAULT_CONFIG).rollout_model
+    adaptive = make_guide("mcts-adaptive", scene, DEFAULT_CONFIG)
+    rm = adaptive.rollout_model
+    assert (~paper.arc_ok[free].any(axis=1)).mean() > 0.05
+    assert rm.arc_ok[free].any(axis=1).all()
+    pos = rm.arc_xy[rm.arc_ok]
+    beh = np.nonzero(rm.arc_ok)[1] // adaptive.offsets.size
+    assert L.inside_hall(pos).all()
+    assert (L.lookup(L.clearance, pos) > adaptive.clear[beh]).all()
+    assert (np.linalg.norm(pos - L.destination_xy, axis=1) >= adaptive.keep_free).all()
+    n_off = adaptive.offsets.size
+    for b in range(len(adaptive.behaviors)):
+        cols = slice(b * n_off, (b + 1) * n_off)
+        kept = paper.arc_ok[:, cols].any(axis=1)
+        assert np.array_equal(rm.arc_xy[kept, cols], paper.arc_xy[kept, cols]), \
+            "a behavior's usable arc is left as it is"
+        assert np.array_equal(rm.arc_ok[kept, cols], paper.arc_ok[kept, cols])
+
+
+def test_the_recording_plots_the_belief_the_summary_reports(tmp_path):
+    """metrics/p_follower: one value per decision, whose last and mean are the summary's."""
+    from guide_sim.recording.reader import read_recording
+
+    rrd, out = tmp_path / "a.rrd", tmp_path / "a.json"
+    assert cli.main(["run", "scene1", "--planner", "mcts-adaptive", "--record", str(rrd),
+                     "--summary", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    rec = read_recording(str(rrd))
+    values = [v[0] for v in rec.values("metrics/p_follower", "Scalars:scalars")]
+    assert len(values) == summary["decisions"]
+    assert values[-1] == pytest.approx(summary["visitor_type_belief"]["final"])
+    assert np.mean(values) == pytest.approx(summary["visitor_type_belief"]["mean"])
+    assert all(0.0 <= v <= 1.0 for v in values) and len(set(values)) > 1
