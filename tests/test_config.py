@@ -44,7 +44,7 @@ def test_registries_build_what_the_config_says(scene1):
     assert [b.name for b in mcts.behaviors] == ["leading", "pointing"]
     leading_only = make_guide("mcts-leading", scene1, config)
     assert [b.name for b in leading_only.behaviors] == ["leading"]
-    assert list(GUIDES) == ["mcts", "mcts-beckoning", "mcts-leading", "apf"]
+    assert list(GUIDES) == ["mcts", "mcts-beckoning", "mcts-leading", "mcts-adaptive", "apf"]
     beckoning = make_guide("mcts-beckoning", scene1, config)
     assert [b.name for b in beckoning.behaviors] == ["leading", "pointing", "beckoning"]
     for name in VISITORS:
@@ -197,6 +197,7 @@ def test_keys_read_by_someone_in_the_study_are_not_flagged():
     assert unread(["visitor.follower.gap"], ["apf"], "model", True) == {}  # bystanders read it
     assert unread(["apf.k_att", "planner.c"], ["apf", "mcts"], "model", False) == {}
     assert unread(["apf.k_att"], ["pkg.mod:Guide"], "model", False) == {}  # a plug-in may
+    assert unread(["apf.k_att"], ["mcts-adaptive"], "model", False) == {}  # not declared
     assert unread(["prediction.beta_a", "cost.w_d", "world.timestep"], ["apf"], "sfm",
                   False) == {}
     assert set(unread(["bystanders.seed"], ["apf"], "model", False)) == {"bystanders.seed"}

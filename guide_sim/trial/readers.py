@@ -5,7 +5,9 @@ over it (``experiment --set KEY=V1,V2``) runs identical trials under different n
 ``run --set`` of it is a setting that does nothing. :data:`READERS` declares, per family of
 keys, the only parts that read it; every key not listed is read by every trial (the loop,
 the plants, the metrics, the paper's cost of the walk). A plug-in guide is handed the whole
-configuration (``from_scene(scene, config)``) and may read any key.
+configuration (``from_scene(scene, config)``) and may read any key, and so may a guide or
+visitor this table does not name (DECLARED_GUIDES, DECLARED_VISITORS): with one of them in a
+study, no key is flagged.
 """
 
 from __future__ import annotations
@@ -15,6 +17,10 @@ from dataclasses import dataclass
 
 MCTS_GUIDES = frozenset({"mcts", "mcts-beckoning", "mcts-leading"})
 SFM = frozenset({"sfm", "follower"})
+DECLARED_GUIDES = MCTS_GUIDES | {"apf"}
+DECLARED_VISITORS = SFM | {"model", "mismatched"}
+"""The guides and visitors whose reading READERS declares; any other (a plug-in, a guide or
+visitor added since) counts as reading every key."""
 
 
 @dataclass(frozen=True)
@@ -71,9 +77,9 @@ def unread(keys: Iterable[str], guides: Iterable[str], visitor: str, bystanders:
            ) -> dict[str, str]:
     """Of ``keys``, those that no trial of these ``guides`` with this ``visitor`` reads
     (``bystanders``: whether the halls hold any), each with who would read it. Empty when a
-    guide is a plug-in (it may read any key)."""
+    guide or the visitor is one READERS does not declare (a plug-in may read any key)."""
     guides = list(guides)
-    if any(":" in g for g in guides):
+    if not set(guides) <= DECLARED_GUIDES or visitor not in DECLARED_VISITORS:
         return {}
     out = {}
     for key in keys:
