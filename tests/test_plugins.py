@@ -222,7 +222,8 @@ def test_from_scene_gets_the_scene_and_the_configuration(in_plugin_dir, scene1):
     ("pg_good:MethodFromScene", "from_scene must be a classmethod"),
     ("pg_good:", "a plug-in is named package.module:Class"),
     ("pg-good:StandStill", "a plug-in is named package.module:Class"),
-    ("nope", "unknown 'nope' (choose mcts, mcts-beckoning, mcts-leading, apf, or a plug-in"),
+    ("nope", "unknown 'nope' (choose mcts, mcts-beckoning, mcts-leading, mcts-adaptive, apf, "
+             "or a plug-in"),
 ])
 def test_run_refuses_a_plugin_naming_it_and_what_is_missing(
         in_plugin_dir, capsys: pytest.CaptureFixture[str], spec: str, missing: str) -> None:
