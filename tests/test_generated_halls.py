@@ -105,3 +105,18 @@ def test_trials_that_touched_a_generated_hall_touch_nothing(hall, planner, visit
     s = run_trial(generated_scene(hall), planner, seed, visitor=visitor).summary
     assert s.valid, s.invalid_reason
     assert s.collisions["robot_obstacle"] == 0, s.collisions
+
+
+@pytest.mark.hostile
+@pytest.mark.parametrize("seed", [-1, 2**32, 2.5, True, "7"])
+def test_a_seed_that_is_no_seed_is_refused_naming_it(seed):
+    """Both generators refuse a seed numpy would (or would silently round) with one line
+    naming the seed and what a seed is."""
+    from guide_sim.common.errors import GuideSimError
+    from guide_sim.scene.halls import generate
+
+    for make, prefix in ((generate_hall, "generate_hall"), (generate, "generated")):
+        with pytest.raises(GuideSimError) as e:
+            make(seed)
+        assert str(e.value).startswith(f"{prefix}:{seed!r}:"), e.value
+        assert "whole number 0 to 4294967295" in str(e.value)

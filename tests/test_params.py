@@ -15,13 +15,22 @@ import pytest
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig, config_leaves
-from guide_sim.trial.keys import Leaf
+from guide_sim.trial.keys import PRINTED_DIGITS, Leaf
 from planner.behaviors import POINTING, Behavior
 from planner.mcts_guide import MCTSParams
 from planner.params import ParameterError
 
 LEAVES = config_leaves(DEFAULT_CONFIG)
 NUMERIC = [leaf for leaf in LEAVES.values() if leaf.kind in ("float", "int", "tuple")]
+
+
+def _beyond(bound: float, direction: float) -> float:
+    """The nearest number past a closed bound that is not the bound typed back: two units in
+    its last printed digit (guide_sim.trial.keys.typed_back takes one unit as the bound)."""
+    if bound == 0:
+        return math.nextafter(bound, direction * math.inf)
+    unit = 10.0 ** (math.floor(math.log10(abs(bound))) - (PRINTED_DIGITS - 1))
+    return bound + direction * 2 * unit
 
 
 def _outside(leaf: Leaf) -> list[float]:
@@ -31,10 +40,10 @@ def _outside(leaf: Leaf) -> list[float]:
     out = [math.nan, math.inf, -math.inf]
     if r.low > -math.inf:
         out.append(r.low if r.low_open else (r.low - 1 if leaf.kind == "int"
-                                             else math.nextafter(r.low, -math.inf)))
+                                             else _beyond(r.low, -1.0)))
     if r.high < math.inf:
         out.append(r.high if r.high_open else (r.high + 1 if leaf.kind == "int"
-                                               else math.nextafter(r.high, math.inf)))
+                                               else _beyond(r.high, 1.0)))
     return out
 
 

@@ -55,3 +55,9 @@ def main(args: argparse.Namespace) -> int:
     print(f"{out}: {len(halls)} halls ({redrawn} drawn again after a refusal), generated in "
           f"{seconds:.2f} s ({seconds / len(halls) * 1e3:.0f} ms per hall)")
     return 0
+
+
+if __name__ == "__main__":  # python -m guide_sim.cli.halls ARGS is guide-sim halls ARGS
+    from guide_sim.cli import run_as_script
+
+    run_as_script("halls")

@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.scene.hall_params import check_seed
 from guide_sim.scene.loader import scene_from_bytes
 from guide_sim.scene.model import Scene
 
@@ -176,6 +177,7 @@ def generate_hall(seed: int) -> str:
     """The TOML text of a valid random hall for ``seed`` (drawn again until the loader accepts
     it and the destination lies at least 6 m from the visitor's start, across the row of
     partitions)."""
+    seed = check_seed(seed, "generate_hall")
     rng = np.random.default_rng([seed, 2026])
     for _ in range(ATTEMPTS):
         text = _draw(rng, seed)

@@ -11,7 +11,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from guide_sim.common.errors import GuideSimError
 from planner.params import Checked, param, require
+
+MAX_SEED = 2**32 - 1
+"""The largest seed a hall is drawn from (numpy's SeedSequence takes 32-bit words)."""
+
+
+def check_seed(seed: object, what: str = "generated") -> int:
+    """``seed`` as a hall's seed: a whole number 0 to MAX_SEED, else GuideSimError naming it
+    (numpy's own refusal names no seed)."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) \
+            or not 0 <= int(seed) <= MAX_SEED:
+        raise GuideSimError(f"{what}:{seed!r}: a hall's seed is a whole number 0 to {MAX_SEED}")
+    return int(seed)
 
 
 @dataclass(frozen=True)

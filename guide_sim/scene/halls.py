@@ -26,7 +26,7 @@ import numpy as np
 
 from guide_sim.common.errors import GuideSimError, SceneError
 from guide_sim.scene.hall_checks import hall_refusal, route_cells, straight_route
-from guide_sim.scene.hall_params import HallParams
+from guide_sim.scene.hall_params import HallParams, check_seed
 from guide_sim.scene.loader import scene_from_bytes
 from guide_sim.scene.model import Scene
 
@@ -315,6 +315,7 @@ def generate(seed: int, params: HallParams | None = None) -> GeneratedHall:
     """The guiding hall of ``seed``: draws from the seed's stream until one passes the loader
     and :func:`~guide_sim.scene.hall_checks.hall_refusal`; GuideSimError naming the seed
     after :data:`DRAWS` refusals."""
+    seed = check_seed(seed)
     params = params if params is not None else HallParams()
     rng = np.random.default_rng([seed, SALT])
     refusals = []

@@ -15,13 +15,12 @@ from pathlib import Path
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.scene import loader
-from guide_sim.scene.hall_params import HallParams
+from guide_sim.scene.hall_params import MAX_SEED, HallParams
 from guide_sim.scene.model import Scene
 
 GENERATED = "generated:"
 MAX_HALLS = 10_000
 """A range names at most this many halls (a typo rather than a benchmark)."""
-MAX_SEED = 2**32 - 1
 _SEEDS = re.compile(r"(\d+)(?:-(\d+))?")
 
 
