@@ -89,6 +89,7 @@ def test_the_planner_picks_beckoning_for_a_visitor_walking_away(scene1):
     assert "beckoning" not in picks["mcts"]
 
 
+@pytest.mark.physics
 def test_in_physics_the_robot_turns_to_the_visitor_waves_towards_its_body_and_calls(scene1):
     scene = trial_scene(scene1, DEFAULT_CONFIG)
     plant = make_plant(scene, DEFAULT_CONFIG, kinematic=False)
@@ -118,6 +119,7 @@ def test_in_physics_the_robot_turns_to_the_visitor_waves_towards_its_body_and_ca
     assert raised > 100  # the arm stays up through the wave
 
 
+@pytest.mark.physics
 def test_a_call_is_said_once_and_counts_as_beckoning(scene1):
     loop = ClosedLoop(scene1, 0, config=FAST, kinematic=True)
     guide = _Beckon(FAST)
@@ -129,6 +131,7 @@ def test_a_call_is_said_once_and_counts_as_beckoning(scene1):
 
 
 @pytest.mark.parametrize("robot_xy, why", [((0.6, 5.0), "a wall"), ((2.3, 6.0), "the visitor")])
+@pytest.mark.physics
 def test_without_room_for_the_arm_it_still_calls_and_beckons(scene1, robot_xy, why):
     """0.6 m from the west wall the arm has no room; 0.8 m from the visitor it would touch
     it: the arms stay down, the call is made, the step is beckoning."""
@@ -184,6 +187,8 @@ def test_visitor_lost_ratio_on_a_built_trajectory(scene1):
     assert compute_metrics(scene1, traj, 0.02, far).visitor_lost_ratio == 0.25
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_mcts_beckoning_runs_wherever_mcts_does(tmp_path, scene1):
     out = tmp_path / "s.json"
     assert cli.main(["run", "scene1", "--planner", "mcts-beckoning", "--kinematic", "--seed",

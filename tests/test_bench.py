@@ -34,6 +34,7 @@ def test_the_command_line_names_every_group():
     assert tuple(GROUPS) == GROUP_NAMES
 
 
+@pytest.mark.physics
 def test_the_physics_timer_sees_every_step_and_puts_mj_step_back():
     import mujoco
 

@@ -103,6 +103,7 @@ def _kinematic_trial(seed: int, n: int, **more: object):
                      config=crowd_config(n, **more))
 
 
+@pytest.mark.physics
 def test_bystanders_move_deterministically() -> None:
     a, b = _kinematic_trial(3, 4), _kinematic_trial(3, 4)
     c = _kinematic_trial(3, 4, **{"bystanders.seed": 1})
@@ -116,6 +117,7 @@ def test_bystanders_move_deterministically() -> None:
     assert a.summary.bystanders == 4 and a.summary.min_bystander_distance is not None
 
 
+@pytest.mark.physics
 def test_no_bystanders_leaves_the_summary_without_them() -> None:
     r = _kinematic_trial(0, 0)
     assert r.trajectory.bystanders_xy is None
@@ -157,6 +159,7 @@ def test_robot_goes_round_a_standing_bystander_kinematic() -> None:
     assert np.linalg.norm(plant.robot_xy() - goal) < 0.1  # and it got past
 
 
+@pytest.mark.physics
 def test_robot_does_not_drive_into_a_standing_bystander_physics(scene1) -> None:
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
@@ -195,6 +198,7 @@ def test_contacts_split_by_who_moved(scene1) -> None:
     assert m.bystander_intrusions == 0
 
 
+@pytest.mark.physics
 def test_bystanders_in_the_recording(tmp_path) -> None:
     """A scene's own [bystanders] count, in physics: their bodies under world/bystanders/,
     posed every tick."""

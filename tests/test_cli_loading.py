@@ -29,6 +29,7 @@ def _loaded_by(argv: list[str]) -> set[str]:
     (["experiment", "--help"], {"matplotlib", "mujoco", "guide_sim.gesture_bench.report"}),
     (["--version"], set(HEAVY)),
 ])
+@pytest.mark.processes
 def test_a_named_command_loads_its_module_alone(argv, must_not):
     assert not _loaded_by(argv) & must_not
 
@@ -41,6 +42,7 @@ def test_help_and_a_mistyped_command_list_every_subcommand():
     assert list(sub.choices) == ["show"]
 
 
+@pytest.mark.processes
 def test_the_console_script_runs_a_command_parsed_alone(tmp_path):
     res = subprocess.run([sys.executable, "-m", "guide_sim", "run", "scene1", "--kinematic",
                           "--seed", "1", "--summary", str(tmp_path / "s.json")],

@@ -40,6 +40,7 @@ def _cli(*args, cwd=None):
 
 
 @pytest.mark.parametrize("planner", ["mcts", "mcts-leading", "apf"])
+@pytest.mark.physics
 def test_short_physics_trial_has_every_field_in_range(short_scene, planner):
     s = run_trial(short_scene, planner, 3).summary.to_dict()
     for f in FIELDS:
@@ -60,6 +61,7 @@ def test_short_physics_trial_has_every_field_in_range(short_scene, planner):
         assert s["mcts_iterations"] == 300
 
 
+@pytest.mark.physics
 def test_same_seed_same_summary_different_seed_differs(short_scene):
     def strip(d):
         return {k: v for k, v in d.items() if k not in WALL_CLOCK_FIELDS}
@@ -71,6 +73,7 @@ def test_same_seed_same_summary_different_seed_differs(short_scene):
     assert a != c
 
 
+@pytest.mark.physics
 def test_pointing_axis_hits_its_target_and_arms_rest_while_leading(short_scene):
     """While a gesture is executed (servo targets at the IK solution, arm joints still,
     the base not turning: one turning to its facing has the arm solved for where it will
@@ -112,6 +115,7 @@ def test_pointing_axis_hits_its_target_and_arms_rest_while_leading(short_scene):
     assert rest_dev and max(rest_dev) < 0.05
 
 
+@pytest.mark.processes
 def test_run_records_an_rrd_that_reads_back(tmp_path, short_scene):
     rrd, js = tmp_path / "t.rrd", tmp_path / "t.json"
     out = _cli("run", short_scene.path, "--seed", "1", "--record", str(rrd), "--summary", str(js))
@@ -156,6 +160,7 @@ def test_run_records_an_rrd_that_reads_back(tmp_path, short_scene):
     (["run", "scene1", "--record", "/nonexistent/dir/x.rrd"], "--record"),
     (["run", "scene1", "--summary", "/nonexistent/dir/x.json"], "--summary"),
 ])
+@pytest.mark.processes
 def test_bad_input_exits_2_with_one_line(args, needle):
     out = _cli(*args)
     assert out.returncode == 2
@@ -163,6 +168,7 @@ def test_bad_input_exits_2_with_one_line(args, needle):
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in out.stderr
 
 
+@pytest.mark.processes
 def test_broken_scene_leaves_no_partial_files(tmp_path):
     bad = tmp_path / "broken.toml"
     bad.write_text("[hall\nsize = [1, 2]\n")
@@ -172,6 +178,7 @@ def test_broken_scene_leaves_no_partial_files(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.toml"]
 
 
+@pytest.mark.processes
 def test_export_mjcf_and_gesture_commands(tmp_path):
     out = _cli("export-mjcf", "scene1", "-o", str(tmp_path / "s.xml"))
     assert out.returncode == 0 and Path(tmp_path / "s.xml").exists()
@@ -197,6 +204,7 @@ def test_speech_says_a_sentence_once_per_gesture():
                                     (4.0, "Follow me.")]
 
 
+@pytest.mark.physics
 def test_pointing_steps_point_right_and_report_it(short_scene):
     """With the base kept on its heading the arm holds its target: the summary's pointing
     fields, measured on the executed ray, meet issue 19's targets on these trials, and the
@@ -214,6 +222,7 @@ def test_pointing_steps_point_right_and_report_it(short_scene):
     assert k.pointing_error_deg is k.pointing_within_5deg is k.gesture_onset_s is None
 
 
+@pytest.mark.physics
 def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
     """The ablation (execution.arm_gestures false): the robot still stops and speaks at its
     pointing steps, its arms stay down, and the model visitor, perceiving no pointing ray,
@@ -242,6 +251,7 @@ def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
     assert np.mean(worse) > 0.05 and sum(w > 0 for w in worse) >= 4 and min(worse) >= 0, worse
 
 
+@pytest.mark.processes
 def test_a_bad_arm_gestures_value_is_one_line_naming_the_key(tmp_path):
     out = _cli("run", "scene1", "--kinematic", "--set", "execution.arm_gestures=maybe",
                "--summary", str(tmp_path / "s.json"))

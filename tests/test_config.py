@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import json
 
 import pytest
 
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.guides import GUIDES, make_guide
-from guide_sim.trial.visitors import VISITORS, make_visitor
+from guide_sim.trial.visitors import NEEDS_NAVGROUND, VISITORS, make_visitor
 from planner.mcts_guide import MCTSPlanner
 
 
@@ -47,4 +48,6 @@ def test_registries_build_what_the_config_says(scene1):
     beckoning = make_guide("mcts-beckoning", scene1, config)
     assert [b.name for b in beckoning.behaviors] == ["leading", "pointing", "beckoning"]
     for name in VISITORS:
+        if name in NEEDS_NAVGROUND and not importlib.util.find_spec("navground"):
+            continue  # the sfm extra is not installed: its refusal is tested in test_pedestrian
         assert make_visitor(name, scene1, config, 0) is not None

@@ -61,6 +61,7 @@ def _decision_walk(result: TrialResult, ticks: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("plant", ["kinematic", "physics"])
+@pytest.mark.physics
 def test_check_env_passes(plant):
     env = _make(time_limit=5.0, plant=plant)
     with warnings.catch_warnings(record=True) as caught:
@@ -72,6 +73,7 @@ def test_check_env_passes(plant):
         messages
 
 
+@pytest.mark.physics
 def test_the_same_seed_gives_the_same_episode_and_another_seed_another():
     def run(seed: int):
         env = _make(time_limit=8.0)
@@ -90,6 +92,7 @@ def test_the_same_seed_gives_the_same_episode_and_another_seed_another():
                                                                             strict=True))
 
 
+@pytest.mark.physics
 def test_an_unseeded_reset_draws_the_trial_seed_from_the_seeded_generator():
     env = _make()
     env.reset(seed=11)
@@ -106,6 +109,7 @@ def _fixed_actions(n: int) -> list[dict]:
 
 
 @pytest.mark.parametrize("vector", [SyncVectorEnv, AsyncVectorEnv])
+@pytest.mark.physics
 def test_vector_envs_step_each_trial_as_a_single_env_would(vector):
     actions = _fixed_actions(4)
     seeds = [1, 2]
@@ -136,6 +140,7 @@ def test_vector_envs_step_each_trial_as_a_single_env_would(vector):
     assert list(info["summary"]["seed"]) == seeds
 
 
+@pytest.mark.physics
 def test_return_is_minus_the_guide_cost_of_the_visitors_walk(scene1):
     env = _make(config=CONFIG, planner="mcts")
     policy = GuidePolicy.from_registry("mcts", env)
@@ -150,6 +155,7 @@ def test_return_is_minus_the_guide_cost_of_the_visitors_walk(scene1):
     assert all(r < 0 for r in rewards)
 
 
+@pytest.mark.physics
 def test_truncated_at_the_time_limit_with_the_summary():
     env = _make(time_limit=3.0)
     env.reset(seed=0)
@@ -164,6 +170,7 @@ def test_truncated_at_the_time_limit_with_the_summary():
 @pytest.mark.parametrize("planner, seed, plant", [
     ("mcts", 0, "kinematic"), ("mcts", 4, "kinematic"), ("apf", 1, "kinematic"),
     ("mcts-beckoning", 0, "kinematic"), ("mcts", 0, "physics")])
+@pytest.mark.physics
 def test_a_guide_through_the_env_is_the_same_trial_as_guide_sim_run(planner, seed, plant):
     env = _make(config=CONFIG, planner=planner, plant=plant,
                 time_limit=6.0 if plant == "physics" else None)
@@ -185,6 +192,7 @@ def test_a_guide_through_the_env_is_the_same_trial_as_guide_sim_run(planner, see
         assert ref["behavior_time"].get("beckoning", 0.0) > 0  # and calls
 
 
+@pytest.mark.physics
 def test_observation_units_and_the_local_grid(scene1):
     env = _make()
     obs, info = env.reset(seed=0)
@@ -219,6 +227,7 @@ def test_observation_units_and_the_local_grid(scene1):
     ({"behavior": 0}, "keys 'behavior' and 'target'"),
     (np.zeros(3), "keys 'behavior' and 'target'"),
 ])
+@pytest.mark.physics
 def test_an_action_outside_the_space_is_refused(action, what):
     env = GuideEnv("scene1", "kinematic")
     env.reset(seed=0)
@@ -234,11 +243,13 @@ def test_an_action_outside_the_space_is_refused(action, what):
     ({"time_limit": 0.0}, "time_limit"),
     ({"render_mode": "human"}, "render_mode"),
 ])
+@pytest.mark.physics
 def test_bad_arguments_are_refused_with_their_name(kw, message):
     with pytest.raises(GuideSimError, match=message):
         GuideEnv(**({"scene": "scene1", "plant": "kinematic"} | kw))
 
 
+@pytest.mark.physics
 def test_step_before_reset_is_refused():
     with pytest.raises(ResetNeeded):
         GuideEnv("scene1", "kinematic").step({"behavior": 0, "target": np.zeros(2)})
@@ -272,6 +283,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.processes
 def test_physics_and_kinematic_render_headless_and_pass_check_env_with_rendering():
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
     proc = subprocess.run([sys.executable, "-c", RENDER_SCRIPT], capture_output=True, text=True,

@@ -101,7 +101,10 @@ def test_the_visitor_body_yields_to_the_robot_and_walks_round_it():
     (3, "apf", "model", 0),  # the visitor's body shoved the robot into a partition
     (19, "mcts-leading", "model", 1),  # a turn at a corner took the servos' force from braking
 ])
+@pytest.mark.physics
 def test_trials_that_touched_a_generated_hall_touch_nothing(hall, planner, visitor, seed):
+    if visitor == "sfm":
+        pytest.importorskip("navground")
     s = run_trial(generated_scene(hall), planner, seed, visitor=visitor).summary
     assert s.valid, s.invalid_reason
     assert s.collisions["robot_obstacle"] == 0, s.collisions

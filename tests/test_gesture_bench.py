@@ -57,6 +57,7 @@ def _lateral(scene, xyz) -> float:
     return -math.sin(h) * (xyz[0] - x) + math.cos(h) * (xyz[1] - y)
 
 
+@pytest.mark.physics
 def test_front_sweep_points_within_3_deg_with_the_arm_on_the_targets_side(scene, front):
     _, records = front
     assert len(records) == 6 * 3 * 3 + len(scene.boards)
@@ -80,6 +81,7 @@ def test_front_sweep_points_within_3_deg_with_the_arm_on_the_targets_side(scene,
         assert r["target"] == pytest.approx(list(scene.panel_center(r["board"])))
 
 
+@pytest.mark.physics
 def test_grid_targets_are_where_their_angles_say(scene, front):
     _, records = front
     sweep = GestureSweep(scene, SweepSpec(azimuth=AngleRange(0, 0, 1),
@@ -125,6 +127,7 @@ def _recount(lines: list[dict], group: str) -> list[str]:
             str(sum(r["settle_time"] is None for r in ok))]
 
 
+@pytest.mark.physics
 def test_report_numbers_equal_a_recount_of_gestures_jsonl(front):
     out, _ = front
     lines = [json.loads(x) for x in (out / GESTURES_FILE).read_text().splitlines()]
@@ -173,6 +176,7 @@ def test_view_angle_to_a_ray_matches_dense_sampling():
     assert ang[1] == pytest.approx(180.0 - math.degrees(math.atan2(1, 3)) - 45.0, abs=1e-6)
 
 
+@pytest.mark.physics
 def test_another_robot_model_runs_the_bench(scene):
     spec = SweepSpec(azimuth=AngleRange(-60.0, 60.0, 40.0),
                      elevation=AngleRange(0.0, 20.0, 20.0), distances=(2.0, 10.0), boards=True,
@@ -215,6 +219,7 @@ def _run(capsys, *argv) -> tuple[int, list[str], str]:
     return code, out.err.strip().splitlines(), out.out
 
 
+@pytest.mark.processes
 def test_a_robot_missing_names_is_refused_with_one_line_listing_them(tmp_path, capsys):
     bad = _robot_without(tmp_path, r'<site name="gaze"', r'<position name="left_elbow"')
     out = tmp_path / "out"
@@ -253,6 +258,7 @@ def test_a_robot_missing_names_is_refused_with_one_line_listing_them(tmp_path, c
     (["--distance", ""], "--distance"),
     (["--azimuth", "-180:180:0.01"], "more than"),
 ])
+@pytest.mark.processes
 def test_bad_sweep_arguments_exit_2_with_one_line(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
     code, err, _ = _run(capsys, "gestures", "scene1", "--out", str(out), *args)
@@ -261,6 +267,7 @@ def test_bad_sweep_arguments_exit_2_with_one_line(tmp_path, capsys, args, needle
     assert not out.exists()
 
 
+@pytest.mark.processes
 def test_bad_scene_or_output_directory_exit_2(tmp_path, capsys):
     afile = tmp_path / "afile"
     afile.write_text("x")
@@ -273,6 +280,7 @@ def test_bad_scene_or_output_directory_exit_2(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 
 
+@pytest.mark.processes
 def test_gestures_command_writes_the_sweep_and_report(tmp_path):
     out = tmp_path / "g"
     res = subprocess.run([sys.executable, "-m", "guide_sim", "gestures", "scene1", "--azimuth",
@@ -292,6 +300,7 @@ def test_gestures_command_writes_the_sweep_and_report(tmp_path):
                                                SETTLE_MAP}
 
 
+@pytest.mark.processes
 def test_run_and_gesture_take_another_robot(tmp_path):
     text = (SCENES_DIR / "scene1.toml").read_text().replace("time_limit = 90.0",
                                                             "time_limit = 4.0")
@@ -319,6 +328,7 @@ def test_gesture_commands_live_in_modules_named_for_what_they_run():
     assert sub.choices["gestures"].get_default("func") is gesture_sweep.main
 
 
+@pytest.mark.physics
 def test_the_documented_reference_sweep_is_the_code_s(scene):
     """docs/gestures.md quotes `guide-sim gestures scene1 --boards` and docs/cli.md the gesture
     at board C: the numbers are those of a sweep run now."""

@@ -128,6 +128,7 @@ def test_pointing_error_detects_wrong_direction(model, solver, home) -> None:
     assert pointing_error_deg(model, d, g.arm, np.array([x - 4.0, y + 3.0, 1.5])) > 40.0
 
 
+@pytest.mark.physics
 def test_pointing_settles_in_physics(model, solver, home) -> None:
     robot = solver.robot
     targets = _targets(home, robot, 30, seed=2)
@@ -253,6 +254,7 @@ def test_gaze_closed_form_within_range(model, solver, home) -> None:
         checked += 1
 
 
+@pytest.mark.physics
 def test_gaze_in_physics(model, solver) -> None:
     d = world.make_data(model)
     robot = solver.robot
@@ -280,6 +282,7 @@ def test_run_gesture_points_at_each_board(scene) -> None:
     assert point["arm"] == "right" and point["pointing_error_deg"] <= 3.0
 
 
+@pytest.mark.physics
 def test_gesture_runner_is_the_plant_driven_directly(scene) -> None:
     """The runner adds no servo loop of its own: its numbers are those of a MujocoPlant
     commanded by hand (face the start heading, point, look at the target) and advanced to the
@@ -330,6 +333,7 @@ def test_gesture_runner_resets_between_gestures(scene) -> None:
     assert again == fresh
 
 
+@pytest.mark.physics
 def test_plant_counts_self_contacts(scene) -> None:
     """An arm servoed into the torso: the plant's self-contacts are the robot-robot pairs of
     every step's contacts (gestures.robot_self_contacts), and no collision is counted."""

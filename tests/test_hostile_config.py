@@ -104,6 +104,7 @@ def test_run_set_refuses_before_anything_runs(workdir, case, text, needle):
 
 
 @pytest.mark.parametrize("case, text, needle", BAD_SETS[::3], ids=[c for c, _, _ in BAD_SETS[::3]])
+@pytest.mark.processes
 def test_experiment_set_refuses_before_anything_runs(workdir, case, text, needle):
     code, _, err = run_cli(["experiment", "--kinematic", "--scenes", "scene1", "--planners",
                             "apf", "--trials", "1", "--workers", "1", "--out", "o",
@@ -168,11 +169,13 @@ def test_run_set_changes_the_result_and_is_recorded_in_the_summary(workdir):
     ({"overrides": {"planner.iteration": 30}}, "did you mean planner.iterations"),
     ({"overrides": "planner.iterations=30"}, "expected a list"),
 ])
+@pytest.mark.physics
 def test_environment_arguments_refused(kw, needle):
     with pytest.raises(GuideSimError, match=needle.replace(".", r"\.").replace("(", r"\(")):
         GuideEnv(**({"scene": "scene1", "plant": "kinematic"} | kw))
 
 
+@pytest.mark.physics
 def test_human_render_mode_through_make_is_refused_not_wrapped():  # N40
     with pytest.raises(GuideSimError, match="render_mode: unknown 'human'"):
         gymnasium.make("guide_sim/Guide-v0", scene="scene1", plant="kinematic",
@@ -180,6 +183,7 @@ def test_human_render_mode_through_make_is_refused_not_wrapped():  # N40
 
 
 @pytest.mark.parametrize("seed", [True, False, -1, 2**63, 1.5, "0", np.float64(2.0)])
+@pytest.mark.physics
 def test_reset_seed_must_be_an_integer(seed):  # N21
     env = GuideEnv("scene1", "kinematic")
     with pytest.raises(GuideSimError, match="reset: seed"):
@@ -197,6 +201,7 @@ def test_reset_seed_must_be_an_integer(seed):  # N21
     [[1.0, 2.0]],
     np.array([np.inf, 0.0]),
 ])
+@pytest.mark.physics
 def test_action_targets_of_the_wrong_type_are_invalid(target):
     env = GuideEnv("scene1", "kinematic")
     env.reset(seed=0)
@@ -204,6 +209,7 @@ def test_action_targets_of_the_wrong_type_are_invalid(target):
         env.step({"behavior": 0, "target": target})
 
 
+@pytest.mark.physics
 def test_environment_overrides_reach_the_trial_and_its_summary():
     env = gymnasium.make("guide_sim/Guide-v0", scene="scene1", plant="kinematic",
                          time_limit=3.0, overrides={"planner.iterations": 30,

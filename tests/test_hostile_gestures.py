@@ -189,11 +189,13 @@ def _assert_invalid(rec: dict, *needles: str) -> None:
     ("giant", "overlap by 24"), ("giant_5m", "floor and left_hand_collision overlap"),
     ("giant_upper", "overlap by"),
 ])
+@pytest.mark.processes
 def test_unstable_or_giant_robot_gives_an_invalid_gesture(capsys, robots, variant, needle):
     rec, _ = _gesture_json(capsys, robots[variant])
     _assert_invalid(rec, needle, "the gesture is not run")
 
 
+@pytest.mark.physics
 def test_servo_stability_boundary_is_where_the_servo_starts_to_chatter(scene, robots):
     """kp dt^2 / (4 M + 2 dt b) crosses 1 between a wrist gain of 1e4 (it holds still: a
     disturbance dies out) and 3e4 (it grows into an oscillation), as the criterion says."""
@@ -216,6 +218,7 @@ def test_servo_stability_boundary_is_where_the_servo_starts_to_chatter(scene, ro
 
 @pytest.mark.parametrize(("variant", "servo"), [("stiff", "head_pan"),
                                              ("stiff_wrist", "left_wrist_yaw")])
+@pytest.mark.processes
 def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
         tmp_path, capsys, robots, variant, servo):
     """``run --robot`` with a servo unstable at the physics step: the trial is recorded
@@ -234,6 +237,7 @@ def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
     assert s["min_distance"] is None
 
 
+@pytest.mark.physics
 def test_a_robot_with_stable_servos_is_usable(scene, robots):
     from guide_sim.sim.mujoco_plant import MujocoPlant
     from guide_sim.sim.params import WorldParams
@@ -245,6 +249,7 @@ def test_a_robot_with_stable_servos_is_usable(scene, robots):
     assert "left_wrist_yaw" in MujocoPlant(scene, world=unstable).unusable
 
 
+@pytest.mark.processes
 def test_stiff_robot_sweep_counts_every_gesture_invalid(tmp_path, capsys, robots):
     """R10: the sweep's rows and report say invalid, with the reason; no speeds or margins."""
     out = tmp_path / "o"
@@ -263,6 +268,7 @@ def test_stiff_robot_sweep_counts_every_gesture_invalid(tmp_path, capsys, robots
     assert "all: 7 targets, 7 invalid, 0 unreachable" in text
 
 
+@pytest.mark.processes
 def test_giant_robot_sweep_writes_valid_json_and_no_measurements(tmp_path, capsys, robots):
     """R30: 25 m forearms; every line parses as strict JSON (no NaN)."""
     out = tmp_path / "o"
@@ -283,6 +289,7 @@ def test_giant_robot_sweep_writes_valid_json_and_no_measurements(tmp_path, capsy
     ("nan_right_quat", "D", "site right_hand of the robot model not finite"),
     ("far_site", "C", "site left_hand at [9.89e+299"),  # finite, but its distance overflows
 ])
+@pytest.mark.processes
 def test_non_finite_hand_site_is_invalid_not_zero_degrees(capsys, robots, variant, target,
                                                           needle):
     rec, _ = _gesture_json(capsys, robots[variant], target)
@@ -294,11 +301,13 @@ def test_non_finite_hand_site_is_invalid_not_zero_degrees(capsys, robots, varian
     assert sum("MuJoCo" in line for line in err) <= 1  # the parser's NaN note, once
 
 
+@pytest.mark.processes
 def test_the_other_arm_of_a_nan_site_robot_still_measures(capsys, robots):
     rec, _ = _gesture_json(capsys, robots["nan_site"], "D")  # D is on the right
     assert rec["valid"] and rec["arm"] == "right" and rec["pointing_error_deg"] < 3.0
 
 
+@pytest.mark.processes
 def test_nan_gaze_site_is_invalid_in_gesture_and_gives_strict_json_rows(tmp_path, capsys,
                                                                        robots):
     rec, _ = _gesture_json(capsys, robots["nan_gaze"])
@@ -331,6 +340,7 @@ def test_nan_gaze_site_is_invalid_in_gesture_and_gives_strict_json_rows(tmp_path
     ("narrow_elbow", ("joint left_elbow: range [0.1, 0.2] is not wider than twice",
                       "gesture.limit_margin")),
 ])
+@pytest.mark.processes
 def test_unusable_robot_file_is_one_line_exit_2_in_every_command(tmp_path, capsys, robots,
                                                                  variant, needles):
     out = tmp_path / "o"
@@ -345,6 +355,7 @@ def test_unusable_robot_file_is_one_line_exit_2_in_every_command(tmp_path, capsy
 
 
 @pytest.mark.parametrize("kind", ["directory", "fifo", "device"])
+@pytest.mark.processes
 def test_robot_path_of_the_wrong_kind_says_so(tmp_path, capsys, kind):
     """R05, R24, R28: never read (a FIFO would block), never 'no such file'."""
     path = tmp_path / "r.xml"
@@ -391,6 +402,7 @@ def test_a_qp_without_solution_keeps_the_best_iterate(scene, monkeypatch):
     assert math.isfinite(g.ik_error_deg)
 
 
+@pytest.mark.processes
 def test_robot_with_include_measures_as_the_shipped_one(capsys, robots):
     """The with_include fixture of the QA round is a usable robot: same numbers."""
     rec, _ = _gesture_json(capsys, robots["with_include"])
@@ -475,6 +487,7 @@ def test_nan_target_is_invalid_without_physics(scene):
     (["--distance", ",".join(["2"] * 6000)], "more than 5000"),
     (["--azimuth", "0:10:5:1"], "START:STOP:STEP"),
 ])
+@pytest.mark.processes
 def test_bad_ranges_are_one_line_and_nothing_written(tmp_path, capsys, args, needle):
     out = tmp_path / "o"
     code, err, _ = _run(capsys, "gestures", "scene1", "--out", out, *args)
@@ -502,6 +515,7 @@ def test_targets_are_counted_before_anything_is_allocated(scene):
     assert AngleRange(-180, 180, 0.01).count() == len(AngleRange(-180, 180, 0.01).values())
 
 
+@pytest.mark.processes
 def test_huge_sweep_is_refused_under_a_memory_limit(tmp_path):
     """G06 as the QA round ran it: in a process limited to 4 GB of address space, one line and
     exit 2 (the old code allocated three 7.45 GiB arrays first)."""

@@ -326,6 +326,7 @@ def _restore(p: Path) -> None:
 
 
 @pytest.mark.parametrize("target", ["file", "directory"])
+@pytest.mark.processes
 def test_output_onto_unwritable(scene_copy, target):
     workdir = scene_copy.parent
     locked = workdir / ("s.json" if target == "file" else "ro")
@@ -393,6 +394,7 @@ time_limit = 600.0
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
                          ids=["SIGTERM", "SIGHUP", "SIGINT"])
+@pytest.mark.processes
 def test_signal_during_record_leaves_no_file(workdir, sig):
     """A signal mid-work: no recording, no summary, no temporary file; the exit status says
     which signal (128 + its number; 130 for Ctrl-C)."""
@@ -416,6 +418,7 @@ def test_signal_during_record_leaves_no_file(workdir, sig):
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
                          ids=["SIGTERM", "SIGHUP", "SIGINT"])
 @pytest.mark.parametrize("delay", [0.4, 1.0])
+@pytest.mark.processes
 def test_signal_while_the_command_line_loads_is_one_line(workdir, sig, delay):
     """A signal while guide-sim is still importing MuJoCo, numba and matplotlib ends it like
     one later: one line, 128 + its number, nothing written."""
@@ -447,6 +450,7 @@ def _limit_file_size(limit: int):
     ("summary", ["run", "S.toml", "--kinematic", "--summary", "out.json"], 100),
     ("export", ["export-mjcf", "S.toml", "-o", "out.xml"], 1000),
 ], ids=["record", "summary", "export"])
+@pytest.mark.processes
 def test_full_disk_leaves_no_partial_file(workdir, case, args, limit):
     """Writes fail part-way (the file-size limit stands in for a full disk): one line, exit 2,
     no partial output and no temporary file."""
@@ -459,6 +463,7 @@ def test_full_disk_leaves_no_partial_file(workdir, case, args, limit):
     assert listing(workdir) == {"S.toml"}
 
 
+@pytest.mark.processes
 def test_concurrent_runs_writing_the_same_summary(workdir):
     """Two runs race to one output: the file is one of the two summaries, whole; no temp files."""
     (workdir / "S.toml").write_text(_sub("time_limit = 90.0", "time_limit = 3.0"))
@@ -472,6 +477,7 @@ def test_concurrent_runs_writing_the_same_summary(workdir):
     assert listing(workdir) == {"S.toml", "out.json"}
 
 
+@pytest.mark.processes
 def test_traceback_free_in_a_real_process(workdir):
     """The in-process cases above, checked once end to end: a real interpreter, a real exit."""
     proc = _popen(["predict", "scene1", "--robot", "nan", "3"], workdir)
@@ -497,6 +503,7 @@ class G:
 
 
 @pytest.mark.parametrize("shadow", ["planner.py", "guide_sim.py", "planner/__init__.py"])
+@pytest.mark.processes
 def test_a_study_with_a_plugin_beside_a_module_named_like_guide_sims_own(workdir, shadow):
     """The study found its plug-in in the current directory; a planner.py (or guide_sim.py,
     or a planner/ package) there must not hide guide-sim's own packages in the worker

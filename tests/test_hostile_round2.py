@@ -396,6 +396,7 @@ def test_plugin_timeout_out_of_range_is_refused(plugins, value):
 
 @pytest.mark.parametrize("module", ["p_exit0", "p_osexit", "p_raise", "p_fast", "p_sleep",
                                     "p_import_exit"])
+@pytest.mark.processes
 def test_a_study_with_a_failing_plugin_is_not_a_success(plugins, module):
     """P41, P21b, P39: the other planners' trials are recorded, the plug-in's are not, and the
     study ends with one line and exit 2 (never "0 trials" and exit 0)."""
@@ -462,6 +463,7 @@ STUDY_DAMAGE = {
 
 
 @pytest.mark.parametrize("case", list(STUDY_DAMAGE))
+@pytest.mark.processes
 def test_a_damaged_study_directory_is_one_line_before_anything_is_created(workdir, case):
     o = workdir / "o"
     o.mkdir()
@@ -474,6 +476,7 @@ def test_a_damaged_study_directory_is_one_line_before_anything_is_created(workdi
 
 
 @pytest.mark.parametrize("part", [TRIALS_FILE, "trajectories", "scenes"])
+@pytest.mark.processes
 def test_a_part_of_the_study_that_cannot_be_written_is_refused_before_any_trial(workdir, part):
     from tests.test_hostile_inputs import _make_unwritable, _restore
 
@@ -488,6 +491,7 @@ def test_a_part_of_the_study_that_cannot_be_written_is_refused_before_any_trial(
     assert listing(workdir) == before
 
 
+@pytest.mark.processes
 def test_a_truncated_tail_is_still_cut_off_and_the_study_resumes(workdir):
     assert run_cli(STUDY)[0] == 0
     f = workdir / "o" / TRIALS_FILE
@@ -497,6 +501,7 @@ def test_a_truncated_tail_is_still_cut_off_and_the_study_resumes(workdir):
     assert [json.loads(x)["seed"] for x in f.read_text().splitlines()] == [0, 1, 2]
 
 
+@pytest.mark.processes
 def test_an_input_of_the_study_that_it_would_overwrite_is_refused(workdir):
     (workdir / "o").mkdir()
     shutil.copy(workdir / "S.toml", workdir / "o" / TRIALS_FILE)
@@ -560,6 +565,7 @@ NPZ_DAMAGE = {
 
 
 @pytest.mark.parametrize("case", list(NPZ_DAMAGE))
+@pytest.mark.processes
 def test_report_over_a_damaged_trajectory_is_one_warning_and_no_stale_figure(
         study_copy, case):
     write, needle = NPZ_DAMAGE[case]
@@ -585,6 +591,7 @@ def test_report_over_a_damaged_trajectory_is_one_warning_and_no_stale_figure(
     ("too large", lambda p: p.write_bytes(b"#" * (2 << 20)), "at most"),
     ("a FIFO", lambda p: (p.unlink(), os.mkfifo(p)), "not a regular file"),
 ], ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.processes
 def test_report_over_a_damaged_scene_copy_is_one_warning_and_no_stale_figure(
         study_copy, case, damage, needle):
     damage(study_copy / "scenes" / "scene1.toml")
@@ -604,6 +611,7 @@ def test_report_over_a_damaged_scene_copy_is_one_warning_and_no_stale_figure(
     ("a figure a directory", lambda o: (o / "metrics_kinematic.png").unlink()
      or (o / "metrics_kinematic.png").mkdir(), "metrics_kinematic.png"),
 ], ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.processes
 def test_report_refuses_before_writing_anything(study_copy, case, damage, needle):
     """RP08, RP09, RP16: one line and every file as it was (no figure rewritten first)."""
     damage(study_copy)
@@ -615,6 +623,7 @@ def test_report_refuses_before_writing_anything(study_copy, case, damage, needle
     assert after == before
 
 
+@pytest.mark.processes
 def test_report_into_a_read_only_directory_is_one_line(study_copy):
     """D15: a directory the report cannot write (read-only for a user; immutable for root)."""
     from tests.test_hostile_inputs import _make_unwritable, _restore

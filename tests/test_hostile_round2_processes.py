@@ -107,6 +107,7 @@ needs_gl = pytest.mark.skipif("not _gl_works()", reason="no OpenGL backend (EGL)
                                "--summary", "s.json"], 60_000),
     ("D20 gesture video", ["gesture", "S.toml", "--target", "C", "--video", "g.mp4"], 30_000),
 ], ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.processes
 def test_a_full_disk_leaves_no_truncated_video(workdir, case, args, limit):
     """One line (no ffmpeg messages), exit 2, no .mp4 and no temporary file."""
     proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=limit)
@@ -114,6 +115,7 @@ def test_a_full_disk_leaves_no_truncated_video(workdir, case, args, limit):
     assert listing(workdir) == {"S.toml", "tmp"}
 
 
+@pytest.mark.processes
 def test_a_full_disk_leaves_no_partial_gesture_set(workdir):
     """D06, D18: gestures.jsonl, gestures.md and the heat maps all appear or none does; an
     --out directory the run created is removed again."""
@@ -135,6 +137,7 @@ def test_a_full_disk_leaves_no_partial_gesture_set(workdir):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
                          ids=["SIGTERM", "SIGHUP", "SIGINT"])
+@pytest.mark.processes
 def test_a_signal_during_gestures_leaves_no_new_directory(workdir, sig):
     """SG05, SG06: the new, empty --out directory is removed with the temporary files."""
     proc = _popen(["gestures", "S.toml", "--out", "o", "--no-progress"], workdir)
@@ -188,6 +191,7 @@ STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "mcts,
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT],
                          ids=["SIGKILL", "SIGTERM", "SIGINT"])
+@pytest.mark.processes
 def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(workdir, sig):
     """E50, E55, E57, SG: no pymp-* listener, no scene copy, no worker left, whatever stops
     the study (SIGKILL of the parent alone included); the resumed study completes, and leaves
@@ -208,6 +212,7 @@ def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(workdir, sig):
     assert list(tmpdir.iterdir()) == []
 
 
+@pytest.mark.processes
 def test_a_killed_worker_names_its_trial_and_the_others_finish(workdir):
     proc = _popen(STUDY, workdir, tmpdir=workdir / "tmp")
     _wait_for_lines(workdir / "o", 3, proc)
@@ -246,6 +251,7 @@ class Sleep:
 
 @pytest.mark.parametrize(("cls", "needle"), [("Exit", "ended the plug-in's process"),
                                               ("Sleep", "took longer than 1 s")])
+@pytest.mark.processes
 def test_a_plugin_cannot_end_or_hang_a_real_run(workdir, cls, needle):
     """P19, P14: a real `guide-sim run` exits 2 with one line, its plug-in's process gone."""
     (workdir / "pp.py").write_text(PLUGIN)
@@ -282,6 +288,7 @@ DASK_STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "
 @pytest.mark.parametrize("address", [
     "not an address", "http://127.0.0.1:80", "inproc://nothing", "tcp://127.0.0.1:99999",
     "tcp://127.0.0.1", "tcp://:8786", "ws://127.0.0.1:8786", "tcp://127.0.0.1:0", " "])
+@pytest.mark.processes
 def test_a_malformed_dask_address_is_refused_before_anything(workdir, address, monkeypatch):
     """E02, E09, E10 and variants: refused by its form, before any connection."""
     pytest.importorskip("distributed")
@@ -293,6 +300,7 @@ def test_a_malformed_dask_address_is_refused_before_anything(workdir, address, m
 
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:9", "tls://127.0.0.1:8786", "SILENT"])
+@pytest.mark.processes
 def test_a_bad_dask_address_is_one_line_and_exit_2(workdir, address):
     """E04, E05 and a port where something silent listens: one line, exit 2, no
     Client.__del__ traceback afterwards, nothing written (the process must end on its own
@@ -312,6 +320,7 @@ def test_a_bad_dask_address_is_one_line_and_exit_2(workdir, address):
     assert list((workdir / "tmp").iterdir()) == []
 
 
+@pytest.mark.processes
 def test_a_dask_study_with_a_plugin_leaves_no_scratch_space(workdir):
     """E08, X04, E52: a LocalCluster study with a plug-in from the current directory runs;
     Dask's scratch space (dask-scratch-space/global.lock) is not left in TMPDIR, and a stale
@@ -342,6 +351,7 @@ class Stand:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+@pytest.mark.processes
 def test_a_signal_while_a_plugin_blocks_stops_the_run_and_its_process(workdir, sig):
     """The plug-in's process ignores the signal (it is guide-sim's); guide-sim stops it."""
     (workdir / "pp.py").write_text(PLUGIN)

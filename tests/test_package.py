@@ -102,6 +102,7 @@ def _without_wall_clock(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in WALL_CLOCK_FIELDS}
 
 
+@pytest.mark.processes
 def test_sdist_and_wheel_carry_the_package_data_licence_and_metadata(
         dist: dict[str, Path]) -> None:
     wheel = zipfile.ZipFile(dist["wheel"]).namelist()
@@ -124,6 +125,8 @@ def test_sdist_and_wheel_carry_the_package_data_licence_and_metadata(
         assert not files - sdist, f"tracked files missing from the sdist: {files - sdist}"
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_the_wheel_runs_trials_and_exports_from_another_directory(
         venv: Path, tmp_path: Path) -> None:
     where = subprocess.run([str(venv), "-c", "import guide_sim, planner; "
@@ -166,6 +169,8 @@ def test_the_wheel_runs_trials_and_exports_from_another_directory(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["k.json", "p.json", "scene1.xml"]
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_a_dask_study_runs_on_workers_that_have_only_the_wheel(
         venv: Path, tmp_path: Path) -> None:
     pytest.importorskip("distributed", reason="the dask extra (make test) is not installed")

@@ -176,6 +176,7 @@ def test_records_refuse_bad_values_when_built_directly():
         TrialConfig(planner=None)  # type: ignore[arg-type]
 
 
+@pytest.mark.processes
 def test_importing_the_configuration_loads_neither_mujoco_nor_mink():
     code = ("import sys; import guide_sim.trial.config, guide_sim.trial.loop, "
             "guide_sim.study.report, guide_sim.env; "
@@ -197,6 +198,7 @@ def test_the_summary_records_every_key_and_the_digest_follows_overrides():
     assert c.digest() != DEFAULT_CONFIG.digest()
 
 
+@pytest.mark.physics
 def test_hall_geometry_override_moves_the_aim_the_room_and_the_model(scene1):
     from guide_sim.trial.loop import ClosedLoop
 

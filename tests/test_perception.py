@@ -123,6 +123,7 @@ def test_ray_hit_floor_board_and_wall(scene1):
     assert hit.surface == "wall" and hit.xyz[0] == pytest.approx(scene1.hall_size[0])
 
 
+@pytest.mark.physics
 def test_the_mujoco_plant_poses_its_arms_as_the_gesture_bench_measures_them(scene1):
     """An independent reference: the ray of the posed arm has the pointing error that
     guide_sim.sim.gestures measures on the simulated state, and resting arms are not raised."""

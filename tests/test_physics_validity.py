@@ -27,6 +27,7 @@ def _with_task(scene, **task):
     return dataclasses.replace(scene, task=dataclasses.replace(scene.task, **task))
 
 
+@pytest.mark.physics
 def test_huge_heading_is_an_invalid_trial_not_a_success(scene1, tmp_path, monkeypatch):
     """A heading of 1e10 rad (refused by the loader, possible from Python) makes MuJoCo reset
     the state; before, the trial ran on from the reset and was reported SUCCESS."""
@@ -45,6 +46,7 @@ def test_huge_heading_is_an_invalid_trial_not_a_success(scene1, tmp_path, monkey
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in cast")  # one tick of NaN
 @pytest.mark.parametrize("field", ["qpos", "qvel"])
+@pytest.mark.physics
 def test_injected_nan_stops_the_trial(scene1, tmp_path, monkeypatch, field):
     monkeypatch.chdir(tmp_path)
     plant = MujocoPlant(_with_task(scene1, time_limit=8.0))
@@ -62,6 +64,7 @@ def test_injected_nan_stops_the_trial(scene1, tmp_path, monkeypatch, field):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.physics
 def test_monitor_catches_reset_and_nonfinite_state(scene1):
     plant = MujocoPlant(scene1)
     monitor = StabilityMonitor(plant.data)
@@ -76,6 +79,7 @@ def test_monitor_catches_reset_and_nonfinite_state(scene1):
         monitor.check(plant.data)
 
 
+@pytest.mark.physics
 def test_valid_trial_is_marked_valid(scene1):
     s = run_trial(_with_task(scene1, time_limit=3.0), "apf", 0).summary
     assert s.valid and s.invalid_reason is None
@@ -109,6 +113,7 @@ def test_base_guard_brakes_towards_a_wall_and_keeps_sliding(scene1):
 
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
+@pytest.mark.physics
 def test_physics_mcts_trials_touch_no_obstacle(scenes, name):
     """Seeds that touched an obstacle or a board before the fix (the pointing hand on the
     destination's panel, the base on a partition after a turn at speed) touch nothing now."""

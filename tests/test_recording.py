@@ -99,6 +99,7 @@ def trial(tmp_path_factory: pytest.TempPathFactory, scene: Scene
     return read_recording(path), {k: np.array(v) for k, v in truth.items()}
 
 
+@pytest.mark.physics
 def test_static_scene_entities(trial: tuple[RecordingContents, dict], scene: Scene) -> None:
     rec, _ = trial
     for e in ["world", "world/hall/floor", "world/hall/walls", "world/avoid/0",
@@ -120,6 +121,7 @@ def test_static_scene_entities(trial: tuple[RecordingContents, dict], scene: Sce
     assert rec.blueprints == 1
 
 
+@pytest.mark.physics
 def test_one_row_per_tick_per_moving_body(trial: tuple[RecordingContents, dict]) -> None:
     rec, _ = trial
     for body in ["world/bodies/agent", "world/bodies/arm"]:
@@ -134,6 +136,7 @@ def test_one_row_per_tick_per_moving_body(trial: tuple[RecordingContents, dict])
     assert rec.values("world/bodies/agent/wheel", "Cylinders3D:fill_mode") == [[1]]  # wire
 
 
+@pytest.mark.physics
 def test_logged_poses_reproduce_mujoco_geom_poses(trial: tuple[RecordingContents, dict],
                                                    model: mujoco.MjModel) -> None:
     """Body transform (per tick) composed with the static geom transform and the capsule's
@@ -157,6 +160,7 @@ def test_logged_poses_reproduce_mujoco_geom_poses(trial: tuple[RecordingContents
     np.testing.assert_allclose(arm, truth["arm_xpos"], atol=1e-5)
 
 
+@pytest.mark.physics
 def test_utterances_scalars_plan(trial: tuple[RecordingContents, dict]) -> None:
     rec, _ = trial
     assert rec.values("log/speech", "TextLog:text") == [[t] for t in UTTERANCES.values()]
@@ -266,6 +270,7 @@ def test_close_is_idempotent_and_recorders_are_isolated(tmp_path: Path, model: m
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.rrd", "b.rrd"]
 
 
+@pytest.mark.physics
 def test_blueprint_has_3d_top_down_one_plot_per_metric_and_speech(
         trial: tuple[RecordingContents, dict]) -> None:
     rec, _ = trial
@@ -294,6 +299,7 @@ def scene_recording(tmp_path_factory: pytest.TempPathFactory, scene: Scene
     return read_recording(path), model
 
 
+@pytest.mark.physics
 def test_robot_and_visitor_parts_form_a_tree(
         scene_recording: tuple[RecordingContents, mujoco.MjModel]) -> None:
     rec, model = scene_recording

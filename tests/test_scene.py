@@ -83,6 +83,7 @@ def test_missing_file_lists_builtin_scenes(tmp_path):
         load_scene(tmp_path / "nope.toml")
 
 
+@pytest.mark.processes
 def test_cli_bad_scene_exits_2_with_one_line(tmp_path):
     path = _write(tmp_path, GOOD.replace('destination = "C"', 'destination = "Z"'))
     out = subprocess.run([sys.executable, "-m", "guide_sim", "predict", str(path)],

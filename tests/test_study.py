@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import json
 import os
 import random
@@ -64,6 +65,7 @@ def _lines(path: Path) -> list[dict]:
     return [json.loads(x) for x in path.read_text().splitlines()]
 
 
+@pytest.mark.processes
 def test_study_writes_trials_tables_figures_and_trajectories(study: Path) -> None:
     rows = _lines(study / TRIALS_FILE)
     assert len(rows) == 8
@@ -83,6 +85,7 @@ def test_study_writes_trials_tables_figures_and_trajectories(study: Path) -> Non
         assert (study / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.processes
 def test_rerun_redoes_nothing(study: Path) -> None:
     before = (study / TRIALS_FILE).read_bytes()
     npz = {p: p.stat().st_mtime_ns for p in (study / "trajectories").iterdir()}
@@ -125,6 +128,7 @@ def _wilson_by_roots(k: int, n: int) -> tuple[float, float]:
     return float(max(0.0, roots.min())), float(min(1.0, roots.max()))
 
 
+@pytest.mark.processes
 def test_report_numbers_equal_an_independent_recount(study: Path) -> None:
     rows = _lines(study / TRIALS_FILE)
     md = (study / "tables.md").read_text()
@@ -177,6 +181,7 @@ def test_report_numbers_equal_an_independent_recount(study: Path) -> None:
         assert float(arrival) == pytest.approx(np.mean(ok), abs=0.05)
 
 
+@pytest.mark.processes
 def test_report_is_independent_of_line_order(study: Path, tmp_path: Path) -> None:
     copy = tmp_path / study.name
     copy.mkdir()
@@ -261,6 +266,8 @@ def _assert_each_once(out: Path, expected: set[tuple[str, str, int]]) -> list[di
     return rows
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_interrupt_and_kill_lose_nothing_and_duplicate_nothing(
         tmp_path: Path, scenes: dict[str, Scene]) -> None:
     out, trials = tmp_path / "study", 25
@@ -305,6 +312,7 @@ def _children(pid: int) -> list[int]:
     return out
 
 
+@pytest.mark.processes
 def test_a_killed_worker_keeps_finished_trials_and_names_the_lost_ones(tmp_path: Path) -> None:
     out, trials = tmp_path / "study", 25
     expected = {(s, "apf", k) for s in ("scene1", "scene2") for k in range(trials)}
@@ -348,6 +356,7 @@ def test_memory_stays_flat_over_a_long_run(tmp_path: Path) -> None:
     ({"--visitor": "nobody"}, "--visitor"),
     ({"--scenes": "scene1,no_such_scene"}, "no such scene file"),
 ])
+@pytest.mark.processes
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], override: dict[str, str],
         message: str) -> None:
@@ -368,6 +377,8 @@ def test_report_of_a_directory_without_trials_exits_2(
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_an_edited_scene_is_refused_on_resume(study: Path, tmp_path: Path) -> None:
     out = tmp_path / "s"
     shutil.copytree(study, out)
@@ -428,6 +439,7 @@ def test_set_values_are_parsed_by_the_fields_type() -> None:
     ("planner.iterations=30,,100", "empty value"),
     ("planner.iterations", "expected KEY=V1,V2"),
 ])
+@pytest.mark.processes
 def test_bad_set_exits_2_with_one_line_naming_the_key_and_runs_nothing(
         study: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str,
         message: str) -> None:
@@ -441,6 +453,7 @@ def test_bad_set_exits_2_with_one_line_naming_the_key_and_runs_nothing(
     assert (out / TRIALS_FILE).read_bytes() == before
 
 
+@pytest.mark.processes
 def test_the_same_key_twice_is_refused(tmp_path: Path, capsys) -> None:
     argv = _experiment_argv(tmp_path / "s", "scene1", "apf", 1) + [
         "--set", "planner.iterations=5", "--set", "planner.iterations=10"]
@@ -449,6 +462,7 @@ def test_the_same_key_twice_is_refused(tmp_path: Path, capsys) -> None:
     assert not (tmp_path / "s").exists()
 
 
+@pytest.mark.processes
 def test_sweep_runs_every_cell_on_the_same_seeds_and_reports_each_factor(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     argv = _experiment_argv(out, "scene1", "mcts", 2) + [
@@ -521,6 +535,7 @@ def _rewrite(path: Path, edit) -> None:
     path.write_text("".join(json.dumps(edit(i, d)) + "\n" for i, d in enumerate(lines)))
 
 
+@pytest.mark.processes
 def test_resuming_trials_of_other_code_is_refused_unless_allow_mixed(
         study: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "s"
@@ -542,6 +557,7 @@ def test_resuming_trials_of_other_code_is_refused_unless_allow_mixed(
     assert "| 0.1.0 | 0123456789abcdef | 4 |" in md or "0123456789abcdef | 4 |" in md
 
 
+@pytest.mark.processes
 def test_resuming_with_another_configuration_is_refused(
         study: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "s"
@@ -557,6 +573,7 @@ def test_resuming_with_another_configuration_is_refused(
     assert len(rows) == 10 and sum(r["config"]["apf"]["k_att"] == 1.0 for r in rows) == 2
 
 
+@pytest.mark.processes
 def test_a_worker_running_other_code_is_refused(monkeypatch, tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     from guide_sim.study import dispatch
@@ -573,6 +590,7 @@ def test_a_worker_running_other_code_is_refused(monkeypatch, tmp_path: Path,
 # --- the report's checks -------------------------------------------------------------------
 
 
+@pytest.mark.processes
 def test_report_skips_and_names_invalid_lines_and_counts_invalid_trials(
         study: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "s"
@@ -617,6 +635,7 @@ def test_report_without_a_single_valid_trial_exits_2(tmp_path: Path, capsys) -> 
     assert cli.main(["report", ""]) == 2
 
 
+@pytest.mark.processes
 def test_empty_out_is_refused(tmp_path: Path, capsys, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     argv = ["experiment", "--scenes", "scene1", "--planners", "apf", "--trials", "1",
@@ -632,6 +651,7 @@ def test_empty_out_is_refused(tmp_path: Path, capsys, monkeypatch) -> None:
     (["--trials", "1000000000"], "--trials: must be an integer in [1, 100000]"),
     (["--workers", "100000"], "--workers: must be an integer in [1, 512]"),
 ])
+@pytest.mark.processes
 def test_bad_executor_options_exit_2(tmp_path: Path, capsys, option, message) -> None:
     out = tmp_path / "s"
     assert cli.main(_experiment_argv(out, "scene1", "apf", 1) + option) == 2
@@ -663,6 +683,7 @@ def _no_unrecorded_trajectories(out: Path) -> None:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.processes
 def test_sigterm_and_sighup_stop_cleanly_like_ctrl_c(tmp_path: Path, sig: int) -> None:
     out, trials = tmp_path / "study", 25
     proc = _run_cli(out, trials)
@@ -683,6 +704,7 @@ def test_sigterm_and_sighup_stop_cleanly_like_ctrl_c(tmp_path: Path, sig: int) -
     _no_unrecorded_trajectories(out)
 
 
+@pytest.mark.processes
 def test_workers_die_with_a_killed_parent(tmp_path: Path) -> None:
     out, trials = tmp_path / "study", 25
     expected = {(s, "apf", k) for s in ("scene1", "scene2") for k in range(trials)}
@@ -727,6 +749,7 @@ def _strip(rows: list[dict]) -> dict[tuple, dict]:
             for r in rows}
 
 
+@pytest.mark.processes
 def test_dask_executor_gives_the_local_results_bit_for_bit(
         dask_scheduler: str, tmp_path: Path) -> None:
     sweep = ["--set", "planner.iterations=20"]
@@ -745,6 +768,7 @@ def test_dask_executor_gives_the_local_results_bit_for_bit(
         assert np.array_equal(x.robot_xy, y.robot_xy) and x.behavior == y.behavior
 
 
+@pytest.mark.processes
 def test_dask_study_resumes_after_a_kill_with_each_trial_once(
         dask_scheduler: str, tmp_path: Path) -> None:
     out, trials = tmp_path / "study", 15
@@ -768,6 +792,7 @@ def test_dask_study_resumes_after_a_kill_with_each_trial_once(
         row_trajectory_name(r) for r in rows)
 
 
+@pytest.mark.processes
 def test_dask_executor_without_dask_or_a_scheduler_exits_2(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch) -> None:
     from guide_sim.study import executors
@@ -776,10 +801,11 @@ def test_dask_executor_without_dask_or_a_scheduler_exits_2(
     monkeypatch.setattr(executors, "CONNECT_TIMEOUT_S", 1.0)
     argv = _experiment_argv(out, "scene1", "apf", 1) + ["--executor", "dask", "--address",
                                                          "tcp://127.0.0.1:9"]
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1 and "cannot reach a Dask scheduler" in err, err
-    assert not out.exists()
+    if importlib.util.find_spec("distributed"):  # the dask extra is installed
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "cannot reach a Dask scheduler" in err, err
+        assert not out.exists()
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
@@ -787,6 +813,8 @@ def test_dask_executor_without_dask_or_a_scheduler_exits_2(
     assert not out.exists()
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_dask_executor_without_an_address_runs_on_its_own_local_cluster(tmp_path: Path) -> None:
     pytest.importorskip("distributed", reason="the dask extra (make test) is not installed")
     out = tmp_path / "s"

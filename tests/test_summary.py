@@ -38,7 +38,7 @@ from guide_sim.trial.summary_fields import (
     Text,
 )
 from guide_sim.trial.summary_text import EXAMPLE, report_columns, summary_markdown
-from guide_sim.trial.visitors import VISITORS
+from guide_sim.trial.visitors import NEEDS_NAVGROUND, VISITORS
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "summary.md"
 SPECS = {f.name: f for f in SUMMARY_FIELDS}
@@ -61,7 +61,8 @@ def real_summaries(scene1: Scene, tmp_path_factory: pytest.TempPathFactory) -> l
     """Summaries of real trials: mcts for every visitor (sfm where navground is installed),
     kinematic and physics, an apf trial, and a whole kinematic trial through the CLI."""
     scene = _short(scene1)
-    visitors = [v for v in VISITORS if v != "sfm" or importlib.util.find_spec("navground")]
+    visitors = [v for v in VISITORS
+                if v not in NEEDS_NAVGROUND or importlib.util.find_spec("navground")]
     out = [_strict(run_trial(scene, "mcts", 1, visitor=v, kinematic=k).summary.to_json())
            for v in visitors for k in (True, False)]
     out.append(_strict(run_trial(scene, "apf", 1, kinematic=False).summary.to_json()))
@@ -83,6 +84,7 @@ def _doc_row(doc: str, name: str) -> str:
     return rows[0]
 
 
+@pytest.mark.physics
 def test_every_key_of_a_real_summary_is_declared_checked_and_documented(
         real_summaries: list[dict]) -> None:
     doc = DOC.read_text(encoding="utf-8")
@@ -109,6 +111,7 @@ def test_every_key_of_a_real_summary_is_declared_checked_and_documented(
     assert any(s["mcts_iterations"] is None for s in real_summaries if s["planner"] == "apf")
 
 
+@pytest.mark.physics
 def test_the_documented_example_has_the_keys_of_a_real_summary(
         real_summaries: list[dict]) -> None:
     real = next(s for s in real_summaries if s["kinematic"] and s["planner"] == "mcts")
@@ -144,6 +147,7 @@ def test_declarations_agree_with_the_python_types() -> None:
     assert set(WALL_CLOCK_FIELDS) == {"wall_time", "plan_latency_ms"}
 
 
+@pytest.mark.physics
 def test_the_schema_is_the_declarations(real_summaries: list[dict]) -> None:
     assert set(REQUIRED) | set(OPTIONAL) == set(SPECS) and not set(REQUIRED) & set(OPTIONAL)
     line = real_summaries[0]
@@ -174,6 +178,7 @@ def test_report_columns_are_declared_fields_labelled_with_their_units() -> None:
     assert report_columns(Table.SOCIAL)["social_space_ratio"] == "social-space ratio (d < 3.6 m)"
 
 
+@pytest.mark.physics
 def test_the_report_reads_typed_records_and_uses_the_declared_labels(
         real_summaries: list[dict], tmp_path: Path) -> None:
     kinematic = [s for s in real_summaries if s["kinematic"] and s["scene"] == "scene1"]
@@ -199,6 +204,7 @@ def _diverging_plant(make_plant: typing.Callable) -> typing.Callable:
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in cast")
+@pytest.mark.physics
 def test_a_trial_that_diverges_in_its_first_control_period_writes_valid_json(
         scene1: Scene, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
@@ -243,6 +249,7 @@ class InlineExecutor:
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in cast")
+@pytest.mark.processes
 def test_a_study_whose_trials_diverge_at_once_records_them_and_finishes(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
     """Before, the NaN distance of such a trial failed the study's own schema: exit 1, 0

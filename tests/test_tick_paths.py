@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.motion import MinimumJerk
@@ -176,6 +177,7 @@ def test_line_of_sight_of_one_segment_on_floats_is_the_array_path(scenes):
         assert 0.1 < want.mean() < 0.9  # both answers occur
 
 
+@pytest.mark.physics
 def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
     """The posed bodies (and robot_xy, visitor_xy) are read once per state: the same objects
     until a control period moves the bodies, then new ones with the values read field by
@@ -235,6 +237,7 @@ def test_the_compiled_visitor_command_is_the_tracker_then_yield_to():
     assert hits > 100  # the yielding changed many commands
 
 
+@pytest.mark.physics
 def test_the_observation_hands_the_guide_arrays_of_its_own(scene1):
     """The plant hands out read-only arrays (read once per state); a guide's observation gets
     writable copies: compiled code types read-only arrays apart, and compiling the planner's

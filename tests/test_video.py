@@ -81,6 +81,7 @@ def filmed(gl: None, tmp_path_factory: pytest.TempPathFactory, short_scene: Scen
 
 
 @needs_gl
+@pytest.mark.processes
 def test_video_has_30_frames_per_simulated_second_and_decodes(filmed: dict) -> None:
     meta, frames = filmed["video"]
     duration = filmed["summary"]["duration"]
@@ -96,6 +97,7 @@ def test_video_has_30_frames_per_simulated_second_and_decodes(filmed: dict) -> N
 
 
 @needs_gl
+@pytest.mark.processes
 def test_still_is_the_video_frame_of_its_time(filmed: dict) -> None:
     _, frames = filmed["video"]
     still = np.asarray(Image.open(filmed["dir"] / "t3.png").convert("RGB")).astype(int)
@@ -105,6 +107,7 @@ def test_still_is_the_video_frame_of_its_time(filmed: dict) -> None:
 
 
 @needs_gl
+@pytest.mark.processes
 def test_stills_without_a_video_are_the_same_frames(filmed: dict, short_scene: Scene,
                                                     tmp_path: Path) -> None:
     out = _cli("run", short_scene.path, "--seed", "1", "--still", "3", str(tmp_path / "a.png"),
@@ -121,6 +124,7 @@ def test_stills_without_a_video_are_the_same_frames(filmed: dict, short_scene: S
 
 
 @needs_gl
+@pytest.mark.processes
 def test_filming_does_not_change_the_trial(filmed: dict, short_scene: Scene,
                                             tmp_path: Path) -> None:
     out = _cli("run", short_scene.path, "--seed", "1", "--summary", str(tmp_path / "u.json"))
@@ -133,6 +137,7 @@ def test_filming_does_not_change_the_trial(filmed: dict, short_scene: Scene,
 
 
 @needs_gl
+@pytest.mark.processes
 def test_gesture_video_covers_the_motion_and_a_held_second(tmp_path: Path) -> None:
     out = _cli("gesture", "scene1", "--target", "C", "--json", "--video",
                str(tmp_path / "g.mp4"))
@@ -227,6 +232,7 @@ def test_bad_video_input_exits_2_with_one_line_and_no_files(
 
 @pytest.mark.parametrize("command", [["run", "scene1", "--summary", "{d}/x.json"],
                                      ["gesture", "scene1", "--target", "C", "--json"]])
+@pytest.mark.processes
 def test_no_gl_backend_is_one_line_before_the_run(tmp_path: Path, command: list[str]) -> None:
     env = {**os.environ, "MUJOCO_GL": "disable"}  # MuJoCo then loads no OpenGL backend
     args = [a.format(d=tmp_path) for a in command]

@@ -34,6 +34,7 @@ def short_scene3(tmp_path_factory):
     return load_scene(path)
 
 
+@pytest.mark.physics
 def test_the_physical_visitor_reaches_its_commanded_cells(short_scene3):
     """At the end of each step the body is within 5 cm of the cell the model chose, but for
     the steps after sharp reversals (measured: 417 steps of 18 physics trials, mean 2.1 cm,

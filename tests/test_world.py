@@ -146,6 +146,7 @@ def test_rotated_start_keeps_world_aligned_base_axes(all_scenes) -> None:
 
 
 @pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.stem)
+@pytest.mark.physics
 def test_zero_controls_stable_for_3s(path: Path, models, all_scenes) -> None:
     m, scene = models[path.stem], all_scenes[path.stem]
     d = world.make_data(m)
@@ -165,6 +166,7 @@ def test_zero_controls_stable_for_3s(path: Path, models, all_scenes) -> None:
 
 
 @pytest.mark.parametrize("path", SCENE_FILES, ids=lambda p: p.stem)
+@pytest.mark.physics
 def test_noisy_controls_no_warnings(path: Path, models) -> None:
     """menagerie-style: random commands inside the control ranges for 1 s."""
     m = models[path.stem]
@@ -179,6 +181,7 @@ def test_noisy_controls_no_warnings(path: Path, models) -> None:
     assert [w.number for w in d.warning] == [0] * len(d.warning)
 
 
+@pytest.mark.physics
 def test_base_reaches_commanded_pose_with_realistic_motion(models) -> None:
     m = models["scene1"]
     d = world.make_data(m)
@@ -201,6 +204,7 @@ def test_base_reaches_commanded_pose_with_realistic_motion(models) -> None:
     assert [w.number for w in d.warning] == [0] * len(d.warning)
 
 
+@pytest.mark.physics
 def test_visitor_reaches_commanded_position(models) -> None:
     m = models["scene1"]
     d = world.make_data(m)
