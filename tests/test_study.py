@@ -507,24 +507,16 @@ def test_sweep_runs_every_cell_on_the_same_seeds_and_reports_each_factor(tmp_pat
     assert sum(r["config"]["planner"]["iterations"] == 20 for r in rows) == 4
 
 
-def test_configuration_doc_lists_every_key_with_its_type_and_default() -> None:
-    from guide_sim.study.sweep import config_leaves, format_value
-
-    doc = (REPO / "docs" / "configuration.md").read_text()
-    rows = {}
-    for line in doc.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if line.startswith("| `") and len(cells) >= 3:
-            rows[cells[0].strip("`")] = (cells[1], cells[2].strip("`"), cells[3])
-    stale = []
-    for leaf in config_leaves().values():
-        if rows.get(leaf.key) != (leaf.type_name, format_value(leaf.default),
-                                  leaf.accepted()):
-            stale.append(leaf.key)
-    assert not stale, (f"docs/configuration.md is missing or out of date for {stale}: "
-                       "regenerate it with `guide-sim experiment --list-keys --markdown > "
-                       "docs/configuration.md`")
-    assert set(rows) == set(config_leaves()), "docs/configuration.md lists keys that are gone"
+def test_configuration_doc_is_what_list_keys_prints(capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/configuration.md compared whole (rows' meanings and the prose too), as summary.md."""
+    assert cli.main(["experiment", "--list-keys", "--markdown"]) == 0
+    printed = capsys.readouterr().out
+    doc = (REPO / "docs" / "configuration.md").read_text(encoding="utf-8")
+    stale = sorted(set(doc.splitlines()) ^ set(printed.splitlines()))
+    assert doc == printed, (
+        f"docs/configuration.md is stale ({len(stale)} lines differ, e.g. {stale[:2]}): "
+        "regenerate it with `guide-sim experiment --list-keys --markdown > "
+        "docs/configuration.md` (or `make docs`)")
 
 
 # --- provenance -------------------------------------------------------------------------------

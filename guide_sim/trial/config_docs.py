@@ -96,7 +96,7 @@ def configuration_markdown() -> str:
         "",
         "This file is generated from the code: after adding or changing a parameter, run",
         "`guide-sim experiment --list-keys --markdown > docs/configuration.md`",
-        "(the test suite fails while a key is missing or its type, default or range is stale).",
+        "(`make docs` does it too; the test suite fails while this page differs from its output).",
         "",
         *configuration_table(),
         "",
