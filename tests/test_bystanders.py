@@ -18,7 +18,7 @@ from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.crowd_metrics import crowd_metrics
 from guide_sim.trial.results import WALL_CLOCK_FIELDS
 from guide_sim.visitors.bystanders import effective_count, start_slots
-from tests.test_hostile_inputs import assert_refused, run_cli
+from tests.hostile import assert_refused, run_cli
 
 pytest.importorskip("navground")
 

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from guide_sim.cli import COMMANDS, build_parser
+from tests.hostile import REPO, listing
 
 HEAVY = ("matplotlib", "mujoco", "dask", "navground", "guide_sim.study.calibration",
          "guide_sim.gesture_bench.report")
@@ -82,3 +87,59 @@ def test_a_signal_inside_an_extension_modules_initialisation_is_still_one_line(
     finally:  # the entry point leaves its handlers to the process it ends
         for s, handler in handlers.items():
             signal.signal(s, handler)
+
+
+# --- hostile: a signal while the command line loads -------------------------------------------
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    """An empty current directory; the test checks that nothing appears in it."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _default_sigint() -> None:
+    """In the child: SIGINT as a terminal delivers it (a test runner started in the background
+    inherits it ignored, and Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _popen(args: list[str], cwd: Path, *, preexec_fn=None, **kw) -> subprocess.Popen:
+    def setup() -> None:
+        _default_sigint()
+        if preexec_fn is not None:
+            preexec_fn()
+
+    return subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd, env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=setup, **kw)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
+                         ids=["SIGTERM", "SIGHUP", "SIGINT"])
+@pytest.mark.parametrize("delay", [0.4, 1.0])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_signal_while_the_command_line_loads_is_one_line(workdir, sig, delay):
+    """A signal while guide-sim is still importing MuJoCo, numba and matplotlib ends it like
+    one later: one line, 128 + its number, nothing written."""
+    proc = _popen(["run", "scene1", "--kinematic", "--summary", "out.json"], workdir)
+    try:
+        time.sleep(delay)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    if proc.returncode == 0:  # it finished first: nothing to interrupt
+        return
+    assert proc.returncode == (130 if sig == signal.SIGINT else 128 + sig), err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert listing(workdir) == set()

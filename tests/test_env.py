@@ -4,6 +4,7 @@ shipped guides acting through it exactly as in `guide-sim run`."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -298,3 +299,80 @@ def test_physics_and_kinematic_render_headless_and_pass_check_env_with_rendering
         assert r["changed"] > 0.0  # the bodies moved between the frames
         assert r["in_space"] and r["reward"] < 0
     assert out["physics"]["robot"][0] > 2.6  # the base drove towards its target
+
+
+# --- hostile: arguments, seeds and actions the environment refuses ----------------------------
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"time_limit": math.inf}, "time_limit"),            # N28
+    ({"time_limit": 1e9}, "time_limit"),                 # N29
+    ({"time_limit": "10"}, "time_limit"),                # N30
+    ({"time_limit": 1e-9}, "time_limit"),                # N31
+    ({"time_limit": True}, "time_limit"),
+    ({"time_limit": math.nan}, "time_limit"),
+    ({"render_mode": "human"}, "render_mode"),           # N40 (direct)
+    ({"config": {"planner.iterations": 30}}, "config: expected"),
+    ({"overrides": ["world.timestep=1"]}, "overrides world.timestep=1"),
+    ({"overrides": {"planner.iterations": 1e9}}, "overrides planner.iterations"),
+    ({"overrides": {"planner.iteration": 30}}, "did you mean planner.iterations"),
+    ({"overrides": "planner.iterations=30"}, "expected a list"),
+])
+@pytest.mark.physics
+@pytest.mark.hostile
+def test_environment_arguments_refused(kw, needle):
+    with pytest.raises(GuideSimError, match=needle.replace(".", r"\.").replace("(", r"\(")):
+        GuideEnv(**({"scene": "scene1", "plant": "kinematic"} | kw))
+
+
+@pytest.mark.physics
+@pytest.mark.hostile
+def test_human_render_mode_through_make_is_refused_not_wrapped():  # N40
+    with pytest.raises(GuideSimError, match="render_mode: unknown 'human'"):
+        gymnasium.make("guide_sim/Guide-v0", scene="scene1", plant="kinematic",
+                       render_mode="human")
+
+
+@pytest.mark.parametrize("seed", [True, False, -1, 2**63, 1.5, "0", np.float64(2.0)])
+@pytest.mark.physics
+@pytest.mark.hostile
+def test_reset_seed_must_be_an_integer(seed):  # N21
+    env = GuideEnv("scene1", "kinematic")
+    with pytest.raises(GuideSimError, match="reset: seed"):
+        env.reset(seed=seed)
+    assert env.reset(seed=np.int64(3))[1]["trial_seed"] == 3
+
+
+@pytest.mark.parametrize("target", [
+    ["1", "2"],                                   # N10
+    np.array(["1", "2"]),
+    np.array([1 + 2j, 0.0]),                      # N11
+    [1 + 2j, 0.0],
+    [True, False],
+    np.array([True, False]),
+    [[1.0, 2.0]],
+    np.array([np.inf, 0.0]),
+])
+@pytest.mark.physics
+@pytest.mark.hostile
+def test_action_targets_of_the_wrong_type_are_invalid(target):
+    env = GuideEnv("scene1", "kinematic")
+    env.reset(seed=0)
+    with pytest.raises(InvalidAction, match=r"action\['target'\]"):
+        env.step({"behavior": 0, "target": target})
+
+
+@pytest.mark.physics
+@pytest.mark.hostile
+def test_environment_overrides_reach_the_trial_and_its_summary():
+    env = gymnasium.make("guide_sim/Guide-v0", scene="scene1", plant="kinematic",
+                         time_limit=3.0, overrides={"planner.iterations": 30,
+                                                    "behaviors.pointing.legibility_gain": "8"})
+    inner = env.unwrapped
+    assert inner.config.planner.iterations == 30
+    assert inner.config.behaviors.pointing.legibility_gain == 8.0
+    env.reset(seed=0)
+    while True:
+        *_, term, trunc, info = env.step({"behavior": 1, "target": np.array([1.0, 0.0])})
+        if term or trunc:
+            break
+    assert info["summary"]["config"]["behaviors"]["pointing"]["legibility_gain"] == 8.0

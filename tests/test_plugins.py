@@ -3,9 +3,15 @@ end to end, and plug-ins in a study next to the built-in guides."""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import resource
+import signal
+import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +27,7 @@ from guide_sim.trial.results import Trajectory
 from planner.cost import GuidingMap
 from planner.guide import Observation
 from planner.mcts_guide import pointing_cue
+from tests.hostile import GOOD, REPO, assert_refused, guarded, listing, run_cli
 
 EXAMPLE = "guide_sim.examples.next_turn:NextTurnGuide"
 
@@ -283,3 +290,402 @@ def _scene1():
     from guide_sim.scene import load_scene
 
     return load_scene("scene1")
+
+
+# --- hostile: plug-ins beside, behind or shadowing guide-sim's own modules --------------------
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    """An empty current directory; the test checks that nothing appears in it."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _sub(old: str, new: str) -> str:
+    assert old in GOOD, old
+    return GOOD.replace(old, new)
+
+
+PLUGIN = """
+import numpy as np
+from planner.behaviors import LEADING
+from planner.guide import Command
+
+
+class G:
+    name = "g"
+
+    def __init__(self, layout):
+        pass
+
+    def command(self, obs):
+        return Command(LEADING, np.asarray(obs.robot_xy, float) + 0.5)
+"""
+
+
+@pytest.mark.parametrize("shadow", ["planner.py", "guide_sim.py", "planner/__init__.py"])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_study_with_a_plugin_beside_a_module_named_like_guide_sims_own(workdir, shadow):
+    """The study found its plug-in in the current directory; a planner.py (or guide_sim.py,
+    or a planner/ package) there must not hide guide-sim's own packages in the worker
+    processes (they died with a traceback: 'planner' is not a package)."""
+    (workdir / "S.toml").write_text(_sub("time_limit = 90.0", "time_limit = 3.0"))
+    (workdir / "my_guides.py").write_text(PLUGIN)
+    (workdir / shadow).parent.mkdir(exist_ok=True)
+    (workdir / shadow).write_text("raise ImportError('not the project module')\n")
+    script = Path(sys.executable).parent / "guide-sim"  # as a user runs it: not python -m
+    proc = subprocess.run([str(script), "experiment", "--kinematic", "--scenes", "S.toml",
+                           "--planners", "apf,my_guides:G", "--trials", "1", "--workers", "1",
+                           "--out", "o", "--no-progress"], cwd=workdir, env=os.environ,
+                          capture_output=True, text=True, timeout=300)
+    err = proc.stderr
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    rows = [json.loads(x) for x in (workdir / "o" / "trials.jsonl").read_text().splitlines()]
+    assert sorted(r["planner"] for r in rows) == ["apf", "my_guides:G"]
+
+
+# --- hostile: plug-ins that misbehave behind the boundary -------------------------------------
+
+SHORT = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
+
+
+MISBEHAVING_HEADER = """
+import os, signal, sys, time
+from dataclasses import replace
+import numpy as np
+from planner.behaviors import LEADING, POINTING, Behavior
+from planner.guide import Command, PlanSummary
+"""
+
+
+def _guide(body: str, ctor: str = "def __init__(self, layout): pass") -> str:
+    return (f"class G:\n    name = 'g'\n    {ctor}\n    def command(self, obs):\n"
+            + textwrap.indent(textwrap.dedent(body).strip(), " " * 8) + "\n")
+
+
+HERE = "np.asarray(obs.robot_xy, float)"
+
+
+PLUGINS = {
+    # module -> (source, what the one line says)
+    "p_str": (_guide("return 'leading'"), "returned a str, not a planner.guide.Command"),
+    "p_none": (_guide("return None"), "returned None"),
+    "p_tuple": (_guide(f"return (LEADING, {HERE})"), "returned a tuple"),
+    "p_shape5": (_guide("return Command(LEADING, np.zeros(5))"),
+                 "target_xy has shape (5,), expected (2,)"),
+    "p_shape22": (_guide("return Command(LEADING, np.zeros((2, 2)))"),
+                  "target_xy has shape (2, 2)"),
+    "p_here": (_guide("return Command('leading', 'here')"), "behavior is a str"),
+    "p_strtarget": (_guide("return Command(LEADING, 'here')"), "target_xy is a str"),
+    "p_strlist": (_guide("return Command(LEADING, ['1', '2'])"), "target_xy is a list"),
+    "p_complex": (_guide("return Command(LEADING, np.array([1 + 2j, 3]))"),
+                  "target_xy is a ndarray of complex128"),
+    "p_bool": (_guide("return Command(LEADING, np.array([True, False]))"),
+               "target_xy is an array of booleans"),
+    "p_nan": (_guide("return Command(LEADING, np.array([np.nan, np.nan]))"),
+              "target_xy is not finite"),
+    "p_inf": (_guide("return Command(LEADING, np.array([np.inf, 1.0]))"),
+              "target_xy is not finite"),
+    "p_far": (_guide("return Command(LEADING, np.array([1e300, 1.0]))"), "more than 10000 m"),
+    "p_point_nan": (_guide(f"return Command(POINTING, {HERE}, np.array([np.nan, 1.0]))"),
+                    "point_at_xy is not finite"),
+    "p_fast": (_guide(f"return Command(replace(LEADING, speed=1e6), {HERE})"),
+               "speed=1000000.0: accepted: a number in (0, 5] m/s"),
+    "p_fast2": (_guide(f"return Command(replace(POINTING, speed=1.6), {HERE})"),
+                "speed 1.6 m/s is outside (0, 1.5]"),
+    "p_zero_speed": (_guide(f"return Command(replace(LEADING, speed=0.0), {HERE})"),
+                     "speed=0.0: accepted"),
+    "p_nan_speed": (_guide(f"return Command(replace(LEADING, speed=float('nan')), {HERE})"),
+                    "speed=nan: accepted"),
+    "p_unknown": (_guide(f"return Command(Behavior('waving', 2.0, 1.0, 1.0), {HERE})"),
+                  "'waving' is not one of the trial's behaviors"),
+    "p_gestures": (_guide(f"return Command(replace(LEADING, kind='drive-then-gesture'), {HERE})"),
+                   "kind is 'drive-then-gesture', the trial's leading behavior has 'drive'"),
+    "p_xi": (_guide(f"return Command(replace(LEADING, legibility_gain=50.0), {HERE})"),
+             "legibility_gain is 50.0"),
+    "p_utter_int": (_guide(f"return Command(LEADING, {HERE}, utterance=3)"),
+                    "utterance is a int"),
+    "p_utter_nl": (_guide(f"return Command(LEADING, {HERE}, utterance='a\\nb')"),
+                   "utterance is not one printable line"),
+    "p_utter_long": (_guide(f"return Command(LEADING, {HERE}, utterance='x' * 10000)"),
+                     "longer than 500 characters"),
+    "p_plan_str": (_guide(f"return Command(LEADING, {HERE}, plan='plan')"), "plan is a str"),
+    "p_plan_bad": (_guide(f"""
+        p = np.zeros((2, 2))
+        plan = PlanSummary(('leading',), p, p, 1.0, p, -1, False)
+        return Command(LEADING, {HERE}, plan=plan)"""), "plan.iterations"),
+    "p_plan_nan": (_guide(f"""
+        p = np.full((2, 2), np.nan)
+        plan = PlanSummary(('leading',), p, p, 1.0, p, 3, False)
+        return Command(LEADING, {HERE}, plan=plan)"""), "plan.robot_path is not finite"),
+    "p_raise": (_guide("raise ValueError('the plug-in\\'s own bug')"),
+                "raised ValueError: the plug-in's own bug"),
+    "p_recursion": (_guide("return self.command(obs)"), "raised RecursionError"),
+    "p_kbd": (_guide("raise KeyboardInterrupt"), "raised KeyboardInterrupt"),
+    "p_exit0": (_guide("sys.exit(0)"), "called sys.exit(0)"),
+    "p_exit3": (_guide("sys.exit(3)"), "called sys.exit(3)"),
+    "p_osexit": (_guide("os._exit(0)"), "ended the plug-in's process (exit status 0)"),
+    "p_kill": (_guide("os.kill(os.getpid(), signal.SIGKILL)"), "killed by SIGKILL"),
+    "p_later": (_guide("""
+        self.n = getattr(self, 'n', 0) + 1
+        if self.n > 2:
+            raise RuntimeError('tired')
+        return Command(LEADING, np.asarray(obs.robot_xy, float))"""),
+                "command() at t = 2.00 s raised RuntimeError: tired"),
+    "p_sleep": (_guide("time.sleep(1000)"), "took longer than 1 s, the plug-in time limit"),
+    "p_spin": (_guide("while True: pass"), "took longer than 1 s"),
+    "p_ctor": (_guide("pass", "def __init__(self, layout): raise OSError('no')"),
+               "its constructor raised OSError: no"),
+    "p_ctor_exit": (_guide("pass", "def __init__(self, layout): sys.exit(0)"),
+                    "its constructor called sys.exit(0)"),
+    "p_from_scene": (_guide("pass", "@classmethod\n    def from_scene(cls, scene, config): "
+                                    "raise RuntimeError('no scene for me')"),
+                     "from_scene raised RuntimeError: no scene for me"),
+    "p_ctor_sleep": (_guide("pass", "def __init__(self, layout): time.sleep(1000)"),
+                     "building it took longer than 1 s"),
+    "p_import_exit": ("sys.exit(0)\n" + _guide("pass"), "cannot import p_import_exit "
+                                                        "(called sys.exit(0))"),
+    "p_import_osexit": ("os._exit(0)\n" + _guide("pass"),
+                        "importing it ended the plug-in's process (exit status 0)"),
+    "p_import_kbd": ("raise KeyboardInterrupt\n" + _guide("pass"),
+                     "cannot import p_import_kbd (KeyboardInterrupt)"),
+    "p_import_sleep": ("time.sleep(1000)\n" + _guide("pass"),
+                       "importing it took longer than 1 s"),
+    "p_getattr": ("def __getattr__(k):\n    raise ValueError('no ' + k)\n",
+                  "checking it raised ValueError: no G"),
+    "p_name_raises": ("class G:\n    @property\n    def name(self):\n"
+                      "        raise RuntimeError('nameless')\n"
+                      "    def __init__(self, layout): pass\n    def command(self, obs): pass\n",
+                      "its attribute name raised RuntimeError: nameless"),
+    "p_name_int": ("class G:\n    name: str\n    def __init__(self, layout): self.name = 3\n"
+                   "    def command(self, obs): pass\n", "the built guide has no attribute name"),
+    "p_good": (_guide(f"return Command(LEADING, {HERE} + 0.5)"), None),
+}
+
+
+@pytest.fixture
+def plugins(tmp_path, monkeypatch):
+    """The plug-ins in the current directory (not on sys.path: found as `python -m` would)."""
+    d = tmp_path / "pl"
+    d.mkdir()
+    for name, (body, _) in PLUGINS.items():
+        (d / f"{name}.py").write_text(MISBEHAVING_HEADER + body)
+    (d / "S.toml").write_text(SHORT)
+    monkeypatch.chdir(d)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(d))])
+    load_plugin.cache_clear()
+    yield d
+    load_plugin.cache_clear()
+
+
+BAD_PLUGINS = [k for k, (_, needle) in PLUGINS.items() if needle]
+
+
+@pytest.mark.parametrize("module", BAD_PLUGINS)
+@pytest.mark.hostile
+def test_a_misbehaving_plugin_is_one_line_naming_it(plugins, module):
+    """P02-P27, P39, P41, P43: whatever a plug-in does, the run ends with one line naming it
+    and what was wrong, exit 2, nothing written; no process of it survives."""
+    before, children = listing(plugins), set(_children(os.getpid()))
+    code, out, err = guarded(["run", "S.toml", "--kinematic", "--planner", f"{module}:G",
+                              "--summary", "s.json", "--plugin-timeout", "1"])
+    line = assert_refused(code, err, f"{module}:G", PLUGINS[module][1])
+    assert len(line) < 500, line
+    assert out == "" and listing(plugins) == before
+    assert set(_children(os.getpid())) <= children
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        for c in (task / "children").read_text().split():
+            with contextlib.suppress(FileNotFoundError):
+                if Path(f"/proc/{c}/stat").read_text().split()[2] != "Z":
+                    out.append(int(c))
+    return out
+
+
+@pytest.mark.hostile
+def test_a_good_plugin_still_runs_and_its_source_is_an_input(plugins):
+    code, _out, err = run_cli(["run", "S.toml", "--kinematic", "--planner", "p_good:G",
+                              "--summary", "s.json"])
+    assert code == 0, err
+    assert json.loads((plugins / "s.json").read_text())["planner"] == "p_good:G"
+    before = (plugins / "p_good.py").read_text()
+    assert_refused(*run_cli(["run", "S.toml", "--kinematic", "--planner", "p_good:G",
+                             "--summary", "p_good.py"])[::2], "p_good.py", "input")  # X15
+    assert (plugins / "p_good.py").read_text() == before
+
+
+@pytest.mark.hostile
+def test_a_module_hidden_by_a_package_of_the_same_name_says_so(plugins):
+    """P28: ./planner.py is hidden by guide-sim's own package planner."""
+    (plugins / "planner.py").write_text(MISBEHAVING_HEADER + _guide("pass"))
+    code, _, err = run_cli(["run", "S.toml", "--kinematic", "--planner", "planner:G"])
+    assert_refused(code, err, "module planner has no G", "hides planner.py",
+                   "rename your module")
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "1e9", "x"])
+@pytest.mark.hostile
+def test_plugin_timeout_out_of_range_is_refused(plugins, value):
+    for cmd in (["run", "S.toml", "--kinematic", "--planner", "p_good:G"],
+                ["experiment", "--kinematic", "--scenes", "S.toml", "--planners", "p_good:G",
+                 "--trials", "1", "--out", "o"]):
+        assert_refused(*run_cli([*cmd, "--plugin-timeout", value])[::2], "--plugin-timeout")
+    assert not (plugins / "o").exists()
+
+
+@pytest.mark.parametrize("module", ["p_exit0", "p_osexit", "p_raise", "p_fast", "p_sleep",
+                                    "p_import_exit"])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_study_with_a_failing_plugin_is_not_a_success(plugins, module):
+    """P41, P21b, P39: the other planners' trials are recorded, the plug-in's are not, and the
+    study ends with one line and exit 2 (never "0 trials" and exit 0)."""
+    argv = ["experiment", "--kinematic", "--scenes", "S.toml", "--planners", f"apf,{module}:G",
+            "--trials", "2", "--workers", "1", "--out", "o", "--no-progress",
+            "--plugin-timeout", "1"]
+    code, _, err = guarded(argv, 120)
+    assert_refused(code, err, f"{module}:G")
+    if module == "p_import_exit":  # refused before anything runs
+        assert not (plugins / "o").exists()
+        return
+    rows = [json.loads(x) for x in (plugins / "o" / TRIALS_FILE).read_text().splitlines()]
+    assert sorted((r["planner"], r["seed"]) for r in rows) == [("apf", 0), ("apf", 1)]
+    assert "not recorded" in err
+
+
+# --- hostile: plug-ins that end or block a real process ---------------------------------------
+
+_STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _kill_leftovers():
+    yield
+    while _STARTED:
+        proc = _STARTED.pop()
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _env(tmpdir: Path | None = None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    if tmpdir is not None:
+        env["TMPDIR"] = str(tmpdir)
+    return env
+
+
+def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
+           limit: int | None = None) -> subprocess.Popen:
+    def setup() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if limit is not None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
+                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=setup, start_new_session=True)
+    _STARTED.append(proc)
+    return proc
+
+
+def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
+    _, err = proc.communicate(timeout=timeout)
+    lines = err.strip().splitlines()
+    assert proc.returncode == code, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+@pytest.fixture
+def tmpdir_workdir(tmp_path):
+    (tmp_path / "S.toml").write_text(SHORT)
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    return tmp_path
+
+
+def _children_of(pid: int) -> list[int]:
+    out = []
+    with contextlib.suppress(FileNotFoundError):
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+def _gone(pids: list[int], timeout: float = 15) -> bool:
+    deadline = time.monotonic() + timeout
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return not any(_alive(p) for p in pids)
+
+
+ENDING_PLUGIN = """
+import os, sys, time
+import numpy as np
+from planner.behaviors import LEADING
+from planner.guide import Command
+
+class Exit:
+    name = "exit"
+    def __init__(self, layout):
+        pass
+    def command(self, obs):
+        os._exit(0)
+
+class Sleep:
+    name = "sleep"
+    def __init__(self, layout):
+        pass
+    def command(self, obs):
+        time.sleep(1000)
+"""
+
+
+@pytest.mark.parametrize(("cls", "needle"), [("Exit", "ended the plug-in's process"),
+                                              ("Sleep", "took longer than 1 s")])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_plugin_cannot_end_or_hang_a_real_run(tmpdir_workdir, cls, needle):
+    """P19, P14: a real `guide-sim run` exits 2 with one line, its plug-in's process gone."""
+    (tmpdir_workdir / "pp.py").write_text(ENDING_PLUGIN)
+    proc = _popen(["run", "S.toml", "--kinematic", "--planner", f"pp:{cls}", "--summary",
+                   "s.json", "--plugin-timeout", "1"], tmpdir_workdir)
+    _one_line(proc, 2, f"pp:{cls}", needle)
+    assert not (tmpdir_workdir / "s.json").exists()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_signal_while_a_plugin_blocks_stops_the_run_and_its_process(tmpdir_workdir, sig):
+    """The plug-in's process ignores the signal (it is guide-sim's); guide-sim stops it."""
+    (tmpdir_workdir / "pp.py").write_text(ENDING_PLUGIN)
+    proc = _popen(["run", "S.toml", "--kinematic", "--planner", "pp:Sleep", "--summary",
+                   "s.json", "--plugin-timeout", "600"], tmpdir_workdir)
+    deadline = time.monotonic() + 60
+    while not _children_of(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(2.0)  # past the check of the import: the trial's plug-in process blocks
+    hosts = _children_of(proc.pid)
+    assert hosts, proc.communicate()
+    os.killpg(proc.pid, sig)  # the whole group, as a terminal or a service manager does
+    _one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
+    assert _gone(hosts)
+    assert not (tmpdir_workdir / "s.json").exists()

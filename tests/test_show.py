@@ -14,6 +14,7 @@ from guide_sim.plots.scene_map import path_length, scene_map_figure, visitor_sho
 from guide_sim.scene import SCENES_DIR, Scene, load_scene
 from planner.cost import GuidingMap
 from planner.paths import resample
+from tests.hostile import GOOD, run_cli
 
 
 def _dense(points: np.ndarray) -> np.ndarray:
@@ -96,3 +97,27 @@ def test_show_bad_output_exits_2_with_one_line(tmp_path: Path, capsys: pytest.Ca
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+# --- hostile: names the font cannot draw ------------------------------------------------------
+
+SHORT = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "S.toml").write_text(SHORT)
+    return tmp_path
+
+
+@pytest.mark.hostile
+def test_show_with_names_the_font_cannot_draw_is_one_warning(workdir):
+    """W10: matplotlib's glyph warnings become one line."""
+    (workdir / "u.toml").write_text(GOOD.replace('name = "A"', 'name = "展板A"'))
+    code, _out, err = run_cli(["show", "u.toml", "-o", "u.png"])
+    assert code == 0 and (workdir / "u.png").exists()
+    lines = err.strip().splitlines()
+    assert len(lines) <= 1 and "Traceback" not in err, err  # none if a CJK font is installed
+    if lines:
+        assert lines[0].startswith("guide-sim: warning: u.png:") and "展" in lines[0]

@@ -7,10 +7,13 @@ import importlib.util
 import json
 import os
 import random
+import resource
 import shutil
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,6 +39,7 @@ from guide_sim.study.worker import TrialTask, run_task
 from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.results import WALL_CLOCK_FIELDS, Trajectory
+from tests.hostile import GOOD, assert_refused, guarded, listing, run_cli
 
 REPO = Path(__file__).resolve().parent.parent
 RATIOS = ("ambiguity_ratio", "discomfort_intimate_ratio", "discomfort_personal_ratio")
@@ -840,3 +844,472 @@ def test_each_mcts_variant_is_paired_against_mcts_as_well_as_apf():
     assert len(pairs) == 3 * len(PAPER_METRICS)
     assert pairs[("mcts-beckoning", "mcts", "ambiguity_ratio")].diff.value == pytest.approx(-0.1)
     assert pairs[("mcts-beckoning", "apf", "ambiguity_ratio")].diff.value == pytest.approx(-0.25)
+
+
+# --- hostile: damaged study directories, a report over damaged files --------------------------
+
+SHORT = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "S.toml").write_text(SHORT)
+    return tmp_path
+
+
+STUDY = ["experiment", "--kinematic", "--scenes", "S.toml", "--planners", "apf", "--trials",
+         "2", "--workers", "1", "--out", "o", "--no-progress"]
+
+
+def _fifo(p: Path) -> None:
+    p.parent.mkdir(parents=True, exist_ok=True)
+    os.mkfifo(p)
+
+
+def _zero(p: Path) -> None:
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.symlink_to("/dev/zero")
+
+
+STUDY_DAMAGE = {
+    # case -> (damage to DIR=o before the run, what the line says)
+    "E16 scenes is a file": (lambda o: (o / "scenes").touch(), "o/scenes"),
+    "E17 scene copy is a directory": (
+        lambda o: (o / "scenes" / "scene1.toml").mkdir(parents=True), "o/scenes/scene1.toml"),
+    "scene copy is a FIFO": (lambda o: _fifo(o / "scenes" / "scene1.toml"), "FIFO"),
+    "scene copy is /dev/zero": (lambda o: _zero(o / "scenes" / "scene1.toml"),
+                                "character device"),
+    "E18 trajectories is a file": (lambda o: (o / "trajectories").touch(), "o/trajectories"),
+    "trajectories is a FIFO": (lambda o: _fifo(o / "trajectories"), "FIFO"),
+    "a trajectory is a directory": (
+        lambda o: (o / "trajectories" / "S__apf__0__kinematic__x.npz").mkdir(parents=True),
+        "is a directory"),
+    "E25 the lock is a directory": (lambda o: (o / ".experiment.lock").mkdir(parents=True),
+                                    ".experiment.lock"),
+    "the lock is a FIFO": (lambda o: _fifo(o / ".experiment.lock"), "FIFO"),
+    "E20 trials.jsonl is a FIFO": (lambda o: _fifo(o / TRIALS_FILE), "FIFO"),
+    "E21 trials.jsonl is /dev/zero": (lambda o: _zero(o / TRIALS_FILE), "character device"),
+    "trials.jsonl is a directory": (lambda o: (o / TRIALS_FILE).mkdir(parents=True),
+                                    "directory"),
+    "E22 bad UTF-8 tail": (lambda o: (o / TRIALS_FILE).write_bytes(b"\xff\xfe{"),
+                           "not UTF-8"),
+    "bad UTF-8 in a whole line": (lambda o: (o / TRIALS_FILE).write_bytes(b"{\xff}\n"),
+                                  "not UTF-8"),
+    "UTF-16 file": (lambda o: (o / TRIALS_FILE).write_bytes('{"a": 1}\n'.encode("utf-16")),
+                    "line 1"),
+    "an overlong line": (lambda o: (o / TRIALS_FILE).write_bytes(b"[" * (2 << 20) + b"\n"),
+                         "longer than"),
+    "tables.md is a directory": (lambda o: (o / "tables.md").mkdir(parents=True), "tables.md"),
+    "a figure is a FIFO": (lambda o: _fifo(o / "metrics_kinematic.png"), "FIFO"),
+}
+
+
+@pytest.mark.parametrize("case", list(STUDY_DAMAGE))
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_damaged_study_directory_is_one_line_before_anything_is_created(workdir, case):
+    o = workdir / "o"
+    o.mkdir()
+    damage, needle = STUDY_DAMAGE[case]
+    damage(o)
+    before = listing(workdir)
+    code, _out, err = guarded(STUDY)
+    assert_refused(code, err, needle)
+    assert listing(workdir) == before
+
+
+@pytest.mark.parametrize("part", [TRIALS_FILE, "trajectories", "scenes"])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_part_of_the_study_that_cannot_be_written_is_refused_before_any_trial(workdir, part):
+    from tests.hostile import _make_unwritable, _restore
+
+    assert run_cli(STUDY)[0] == 0
+    locked = workdir / "o" / part
+    before = listing(workdir)
+    _make_unwritable(locked)
+    try:
+        assert_refused(*run_cli([*STUDY[:7], "3", *STUDY[8:]])[::2], part, "not writable")
+    finally:
+        _restore(locked)
+    assert listing(workdir) == before
+
+
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_truncated_tail_is_still_cut_off_and_the_study_resumes(workdir):
+    assert run_cli(STUDY)[0] == 0
+    f = workdir / "o" / TRIALS_FILE
+    f.write_bytes(f.read_bytes() + b'{"scene": "S", "plan')
+    code, _, err = run_cli([*STUDY[:7], "3", *STUDY[8:]])
+    assert code == 0, err
+    assert [json.loads(x)["seed"] for x in f.read_text().splitlines()] == [0, 1, 2]
+
+
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_an_input_of_the_study_that_it_would_overwrite_is_refused(workdir):
+    (workdir / "o").mkdir()
+    shutil.copy(workdir / "S.toml", workdir / "o" / TRIALS_FILE)
+    before = (workdir / "o" / TRIALS_FILE).read_bytes()
+    argv = [*STUDY[:3], f"o/{TRIALS_FILE}", *STUDY[4:]]
+    assert_refused(*run_cli(argv)[::2], "would be overwritten")
+    assert (workdir / "o" / TRIALS_FILE).read_bytes() == before
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    """A finished kinematic study (2 trials of apf in scene1)."""
+    d = tmp_path_factory.mktemp("finished") / "o"
+    code, _, err = run_cli(["experiment", "--kinematic", "--scenes", "scene1", "--planners",
+                            "apf", "--trials", "2", "--workers", "1", "--out", str(d),
+                            "--no-progress"])
+    assert code == 0, err
+    return d
+
+
+@pytest.fixture
+def study_copy(finished, tmp_path) -> Path:
+    o = tmp_path / "o"
+    shutil.copytree(finished, o, symlinks=True)
+    return o
+
+
+def _each_npz(o: Path, write) -> None:
+    for f in sorted((o / "trajectories").glob("*.npz")):
+        f.unlink()
+        write(f)
+
+
+def _savez(**arrays):
+    def write(f: Path) -> None:
+        with open(f, "wb") as fh:
+            np.savez(fh, **arrays)
+    return write
+
+
+NPZ_DAMAGE = {
+    "RP10 random bytes": (lambda f: f.write_bytes(os.urandom(3000)), "not a .npz archive"),
+    "a truncated archive": (lambda f: f.write_bytes(b"PK\x03\x04" + os.urandom(100)),
+                            "not a trajectory file"),
+    "RP12 wrong shapes": (_savez(t=np.zeros(3), visitor_xy=np.zeros((4, 2)),
+                                 robot_xy=np.zeros((3, 2)), behavior=np.array(["a"] * 3)),
+                          "shapes"),
+    "RP13 an object array": (_savez(t=np.arange(3.0), visitor_xy=np.zeros((3, 2)),
+                                    robot_xy=np.zeros((3, 2)),
+                                    behavior=np.array([{}, 1, "c"], dtype=object)),
+                             "Object arrays cannot be loaded"),
+    "another program's npz": (_savez(x=np.zeros(3)), "holds x"),
+    "NaN positions": (_savez(t=np.arange(3.0), visitor_xy=np.full((3, 2), np.nan),
+                             robot_xy=np.zeros((3, 2)), behavior=np.array(["a"] * 3)),
+                      "not finite"),
+    "a FIFO": (lambda f: os.mkfifo(f), "FIFO"),
+}
+
+
+@pytest.mark.parametrize("case", list(NPZ_DAMAGE))
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_report_over_a_damaged_trajectory_is_one_warning_and_no_stale_figure(
+        study_copy, case):
+    write, needle = NPZ_DAMAGE[case]
+    if case == "a FIFO":  # a FIFO in trajectories/ is refused outright, before any write
+        _each_npz(study_copy, write)
+        before = listing(study_copy)
+        assert_refused(*guarded(["report", str(study_copy)])[::2], needle)
+        assert listing(study_copy) == before
+        return
+    _each_npz(study_copy, write)
+    code, _out, err = guarded(["report", str(study_copy)])
+    lines = err.strip().splitlines()
+    assert code == 0 and len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("guide-sim: warning: ") and needle in lines[0], lines[0]
+    assert not (study_copy / "scene1_trajectories_kinematic.png").exists()  # not left stale
+    assert (study_copy / "tables.md").exists()
+
+
+@pytest.mark.parametrize(("case", "damage", "needle"), [
+    ("RP14 garbage", lambda p: p.write_text("garbage = = ="), "TOML syntax error"),
+    ("RP15 a directory", lambda p: (p.unlink(), p.mkdir()), "not a regular file"),
+    ("not UTF-8", lambda p: p.write_bytes(b"\xff" * 10), "not UTF-8"),
+    ("too large", lambda p: p.write_bytes(b"#" * (2 << 20)), "at most"),
+    ("a FIFO", lambda p: (p.unlink(), os.mkfifo(p)), "not a regular file"),
+], ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_report_over_a_damaged_scene_copy_is_one_warning_and_no_stale_figure(
+        study_copy, case, damage, needle):
+    damage(study_copy / "scenes" / "scene1.toml")
+    code, _out, err = guarded(["report", str(study_copy)])
+    lines = err.strip().splitlines()
+    assert code == 0 and len(lines) == 1 and needle in lines[0], err
+    assert "scenes/scene1.toml" in lines[0]
+    assert not (study_copy / "scene1_trajectories_kinematic.png").exists()
+
+
+@pytest.mark.parametrize(("case", "damage", "needle"), [
+    ("RP08 a FIFO", lambda o: (o / TRIALS_FILE).unlink() or os.mkfifo(o / TRIALS_FILE), "FIFO"),
+    ("RP09 /dev/zero", lambda o: (o / TRIALS_FILE).unlink()
+     or (o / TRIALS_FILE).symlink_to("/dev/zero"), "character device"),
+    ("RP16 tables.md a directory", lambda o: (o / "tables.md").unlink()
+     or (o / "tables.md").mkdir(), "tables.md"),
+    ("a figure a directory", lambda o: (o / "metrics_kinematic.png").unlink()
+     or (o / "metrics_kinematic.png").mkdir(), "metrics_kinematic.png"),
+], ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_report_refuses_before_writing_anything(study_copy, case, damage, needle):
+    """RP08, RP09, RP16: one line and every file as it was (no figure rewritten first)."""
+    damage(study_copy)
+    before = {p: (p.stat().st_mtime_ns if p.is_file() else None)
+              for p in study_copy.rglob("*") if not p.is_symlink()}
+    assert_refused(*guarded(["report", str(study_copy)])[::2], needle)
+    after = {p: (p.stat().st_mtime_ns if p.is_file() else None)
+             for p in study_copy.rglob("*") if not p.is_symlink()}
+    assert after == before
+
+
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_report_into_a_read_only_directory_is_one_line(study_copy):
+    """D15: a directory the report cannot write (read-only for a user; immutable for root)."""
+    from tests.hostile import _make_unwritable, _restore
+
+    before = listing(study_copy)
+    _make_unwritable(study_copy)
+    try:
+        assert_refused(*run_cli(["report", str(study_copy)])[::2], "not writable")
+    finally:
+        _restore(study_copy)
+    assert listing(study_copy) == before
+
+
+# --- hostile: stopped, killed and Dask studies ------------------------------------------------
+
+def _env(tmpdir: Path | None = None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    if tmpdir is not None:
+        env["TMPDIR"] = str(tmpdir)
+    return env
+
+
+def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
+           limit: int | None = None) -> subprocess.Popen:
+    def setup() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if limit is not None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
+                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=setup, start_new_session=True)
+    _STARTED.append(proc)
+    return proc
+
+
+def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
+    _, err = proc.communicate(timeout=timeout)
+    lines = err.strip().splitlines()
+    assert proc.returncode == code, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+@pytest.fixture
+def tmpdir_workdir(tmp_path):
+    (tmp_path / "S.toml").write_text(SHORT)
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    return tmp_path
+
+
+def _wait_for_trials(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
+    f = out / TRIALS_FILE
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if f.exists() and f.read_bytes().count(b"\n") >= n:
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    raise AssertionError(f"fewer than {n} trials after {timeout} s")
+
+
+def _children_of(pid: int) -> list[int]:
+    out = []
+    with contextlib.suppress(FileNotFoundError):
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def _alive_pid(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+def _gone(pids: list[int], timeout: float = 15) -> bool:
+    deadline = time.monotonic() + timeout
+    while any(_alive_pid(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return not any(_alive_pid(p) for p in pids)
+
+
+KILLED_STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "mcts,apf",
+         "--trials", "12", "--workers", "2", "--out", "o", "--no-progress"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT],
+                         ids=["SIGKILL", "SIGTERM", "SIGINT"])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(tmpdir_workdir, sig):
+    """E50, E55, E57, SG: no pymp-* listener, no scene copy, no worker left, whatever stops
+    the study (SIGKILL of the parent alone included); the resumed study completes, and leaves
+    nothing either."""
+    tmpdir = tmpdir_workdir / "tmp"
+    proc = _popen(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
+    _wait_for_trials(tmpdir_workdir / "o", 3, proc)
+    workers = _children_of(proc.pid)
+    assert workers
+    os.kill(proc.pid, sig)  # the parent only
+    proc.communicate(timeout=60)
+    assert _gone(workers)
+    assert list(tmpdir.iterdir()) == []
+    proc = _popen(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert (tmpdir_workdir / "o" / TRIALS_FILE).read_bytes().count(b"\n") == 24
+    assert list(tmpdir.iterdir()) == []
+
+
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_killed_worker_names_its_trial_and_the_others_finish(tmpdir_workdir):
+    proc = _popen(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir_workdir / "tmp")
+    _wait_for_trials(tmpdir_workdir / "o", 3, proc)
+    victim = _children_of(proc.pid)[0]
+    os.kill(victim, signal.SIGKILL)
+    line = _one_line(proc, 2, "a worker process died (killed by SIGKILL)", "rerun")
+    assert "1 trials lost (scene" in line
+    lines = (tmpdir_workdir / "o" / TRIALS_FILE).read_bytes().count(b"\n")
+    assert lines >= 3
+    assert list((tmpdir_workdir / "tmp").iterdir()) == []
+
+
+PLUGIN = """
+import os, sys, time
+import numpy as np
+from planner.behaviors import LEADING
+from planner.guide import Command
+
+class Exit:
+    name = "exit"
+    def __init__(self, layout):
+        pass
+    def command(self, obs):
+        os._exit(0)
+
+class Sleep:
+    name = "sleep"
+    def __init__(self, layout):
+        pass
+    def command(self, obs):
+        time.sleep(1000)
+"""
+
+
+def _silent_server() -> tuple[socket.socket, int]:
+    """A TCP port that accepts connections and never answers (not a Dask scheduler)."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    held: list[socket.socket] = []
+
+    def accept() -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                held.append(srv.accept()[0])
+
+    threading.Thread(target=accept, daemon=True).start()
+    return srv, srv.getsockname()[1]
+
+
+DASK_STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "apf",
+              "--trials", "1", "--workers", "1", "--out", "o", "--no-progress", "--executor",
+              "dask"]
+
+
+@pytest.mark.parametrize("address", [
+    "not an address", "http://127.0.0.1:80", "inproc://nothing", "tcp://127.0.0.1:99999",
+    "tcp://127.0.0.1", "tcp://:8786", "ws://127.0.0.1:8786", "tcp://127.0.0.1:0", " "])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_malformed_dask_address_is_refused_before_anything(tmpdir_workdir, address, monkeypatch):
+    """E02, E09, E10 and variants: refused by its form, before any connection."""
+    pytest.importorskip("distributed")
+    from tests.hostile import assert_refused, run_cli
+
+    monkeypatch.chdir(tmpdir_workdir)
+    assert_refused(*run_cli([*DASK_STUDY, "--address", address])[::2], "--address")
+    assert listing(tmpdir_workdir) == {"S.toml", "tmp"}
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:9", "tls://127.0.0.1:8786", "SILENT"])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_bad_dask_address_is_one_line_and_exit_2(tmpdir_workdir, address):
+    """E04, E05 and a port where something silent listens: one line, exit 2, no
+    Client.__del__ traceback afterwards, nothing written (the process must end on its own
+    well within the timeout)."""
+    pytest.importorskip("distributed")
+    srv = None
+    if address == "SILENT":
+        srv, port = _silent_server()
+        address = f"tcp://127.0.0.1:{port}"
+    try:
+        proc = _popen([*DASK_STUDY, "--address", address], tmpdir_workdir,
+                      tmpdir=tmpdir_workdir / "tmp")
+        _one_line(proc, 2, "--address", timeout=60)
+    finally:
+        if srv is not None:
+            srv.close()
+    assert listing(tmpdir_workdir) == {"S.toml", "tmp"}
+    assert list((tmpdir_workdir / "tmp").iterdir()) == []
+
+
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_dask_study_with_a_plugin_leaves_no_scratch_space(tmpdir_workdir):
+    """E08, X04, E52: a LocalCluster study with a plug-in from the current directory runs;
+    Dask's scratch space (dask-scratch-space/global.lock) is not left in TMPDIR, and a stale
+    one of a killed run is removed."""
+    pytest.importorskip("distributed")
+    tmpdir = tmpdir_workdir / "tmp"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmpdir / f"guide-sim-dask-{dead.pid}-abc"
+    (stale / "dask-scratch-space").mkdir(parents=True)
+    (stale / "dask-scratch-space" / "global.lock").touch()
+    (tmpdir_workdir / "pp.py").write_text(PLUGIN + """
+class Stand:
+    name = "stand"
+    def __init__(self, layout):
+        pass
+    def command(self, obs):
+        return Command(LEADING, np.asarray(obs.robot_xy, float) + 0.5)
+""")
+    argv = [*DASK_STUDY[:5], "apf,pp:Stand", *DASK_STUDY[6:]]
+    argv[argv.index("--scenes") + 1] = str(SCENES_DIR / "scene1.toml")
+    proc = _popen(argv, tmpdir_workdir, tmpdir=tmpdir)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    rows = (tmpdir_workdir / "o" / TRIALS_FILE).read_text().splitlines()
+    assert len(rows) == 2 and any('"planner": "pp:Stand"' in r for r in rows)
+    assert list(tmpdir.iterdir()) == []
