@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import importlib.util
 import json
 import os
@@ -26,7 +27,7 @@ from guide_sim.common.provenance import bytes_sha256
 from guide_sim.scene import SCENES_DIR, Scene, load_scene
 from guide_sim.study.paper_results import PAPER_REAL_WORLD, PAPER_SIMULATION
 from guide_sim.study.report import write_report
-from guide_sim.study.runner import ExperimentConfig, run_experiment
+from guide_sim.study.runner import ExperimentConfig, plan_tasks, run_experiment, validate
 from guide_sim.study.statistics import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci, wilson_interval
 from guide_sim.study.store import (
     TRIALS_FILE,
@@ -1313,3 +1314,51 @@ class Stand:
     rows = (tmpdir_workdir / "o" / TRIALS_FILE).read_text().splitlines()
     assert len(rows) == 2 and any('"planner": "pp:Stand"' in r for r in rows)
     assert list(tmpdir.iterdir()) == []
+
+
+# --- scheduling: the longest trials first -------------------------------------------------------
+
+
+def test_trials_go_out_longest_first_and_each_kind_seed_by_seed(tmp_path: Path) -> None:
+    from guide_sim.study.schedule import estimated_cost
+
+    scene = load_scene("scene1")
+    config = ExperimentConfig(scenes=("scene1", "scene3"), planners=("apf", "mcts-leading",
+                                                                      "mcts"),
+                              trials=3, out=str(tmp_path / "s"))
+    tasks = plan_tasks(config, validate(config))
+    assert [(t.planner, t.scene, t.seed) for t in tasks] == [
+        (p, s, seed) for p in ("mcts", "mcts-leading", "apf") for seed in range(3)
+        for s in ("scene1", "scene3")]
+    physics = {t.planner: estimated_cost(t, scene) for t in tasks}
+    kinematic = {t.planner: estimated_cost(dataclasses.replace(t, kinematic=True), scene)
+                 for t in tasks}
+    assert physics["mcts"] > physics["apf"] > kinematic["mcts"] > kinematic["apf"] > 0
+    plugin = dataclasses.replace(tasks[0], planner="guide_sim.examples.next_turn:NextTurnGuide")
+    assert estimated_cost(plugin, scene) > physics["apf"]  # a plug-in's unknown cost: early
+    cheap = dataclasses.replace(tasks[0], config=DEFAULT_CONFIG.with_overrides(
+        ["planner.iterations=30"]))
+    assert estimated_cost(cheap, scene) < physics["mcts"]
+
+
+@pytest.mark.parametrize("kinematic", [True, pytest.param(False, marks=pytest.mark.physics)])
+def test_the_order_trials_run_in_changes_no_trial(tmp_path: Path, kinematic: bool) -> None:
+    """One worker's trials in the planned order and reversed: the same summaries and
+    trajectories (a worker keeps nothing from one trial that changes the next)."""
+    config = ExperimentConfig(scenes=("scene1", "scene3"), planners=("mcts", "apf"), trials=2,
+                              out=str(tmp_path / "s"), kinematic=kinematic)
+    tasks = plan_tasks(config, validate(config))
+
+    def run(order: list[TrialTask]) -> dict[tuple, tuple[dict, np.ndarray]]:
+        out = {}
+        for t in order:
+            line, traj = run_task(t)
+            summary = {k: v for k, v in json.loads(line).items() if k not in WALL_CLOCK_FIELDS}
+            out[t.key] = (summary, traj.robot_xy)
+        return out
+
+    forward, backward = run(tasks), run(tasks[::-1])
+    assert forward.keys() == backward.keys() and len(forward) == 8
+    for key, (summary, robot_xy) in forward.items():
+        assert backward[key][0] == summary, key
+        assert np.array_equal(backward[key][1], robot_xy), key

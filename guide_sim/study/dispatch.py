@@ -57,13 +57,15 @@ def recover_trajectories(traj_dir: Path, rows: list[dict[str, Any]]) -> None:
             tmp.unlink()
 
 
-def checked_line(line: str, task: TrialTask, allow_mixed: bool) -> str:
-    """A worker's summary line, checked against the schema and this run's code."""
+def checked_line(line: str, task: TrialTask, allow_mixed: bool,
+                 here: tuple[str, str] | None = None) -> str:
+    """A worker's summary line, checked against the schema and this run's code (``here``:
+    (package_version(), source_hash()), looked up once per study by :func:`run_tasks`)."""
     d = json.loads(line)
     problem = check_summary(d)
     if problem:
         raise RuntimeError(f"{task.label()}: the worker's summary is invalid: {problem}")
-    here = (package_version(), source_hash())
+    here = here or (package_version(), source_hash())
     theirs = (d.get("code_version"), d.get("source_hash"))
     if theirs != here and not allow_mixed:
         raise GuideSimError(
@@ -142,6 +144,7 @@ def run_tasks(tasks: list[TrialTask], out: Path, total: int, executor: Executor,
     queue = iter(tasks)
     pending: dict[Any, TrialTask] = {}
     in_flight = max(2, 2 * executor.slots)
+    here = (package_version(), source_hash())  # once per study, not per trial
 
     def fill() -> None:
         while not outcome.crashed and not outcome.refused and len(pending) < in_flight:
@@ -176,7 +179,7 @@ def run_tasks(tasks: list[TrialTask], out: Path, total: int, executor: Executor,
                     outcome.failed.append((task, e))
                 continue
             try:
-                _store(out, task, checked_line(line, task, allow_mixed), traj, log)
+                _store(out, task, checked_line(line, task, allow_mixed, here), traj, log)
             except OSError as e:
                 raise GuideSimError(f"{trials_file}: cannot record {task.label()}: "
                                     f"{e.strerror or e}; finished trials are kept") from None

@@ -51,6 +51,7 @@ from guide_sim.study.executors import (
     dask_available,
     make_executor,
 )
+from guide_sim.study.schedule import longest_first
 from guide_sim.study.schema import NAME
 from guide_sim.study.signals import InterruptOnStop
 from guide_sim.study.store import (
@@ -293,7 +294,8 @@ def _check_inputs(out: Path, inputs: list[str]) -> None:
 
 
 def plan_tasks(config: ExperimentConfig, plan: StudyPlan) -> list[TrialTask]:
-    """The trials still to run, seed-major so that paired trials finish close together."""
+    """The trials still to run, the longest first (guide_sim.study.schedule); trials of one
+    kind (scene, guide, setting, cell) seed by seed."""
     tasks = []
     for seed in range(config.trials):
         for cell in plan.cells:
@@ -307,7 +309,7 @@ def plan_tasks(config: ExperimentConfig, plan: StudyPlan) -> list[TrialTask]:
                                   config.plugin_timeout)
                     if t.key not in plan.done:
                         tasks.append(t)
-    return tasks
+    return longest_first(tasks, {name: s.scene for name, s in plan.scenes.items()})
 
 
 @contextlib.contextmanager
