@@ -119,7 +119,6 @@ def test_in_physics_the_robot_turns_to_the_visitor_waves_towards_its_body_and_ca
     assert raised > 100  # the arm stays up through the wave
 
 
-@pytest.mark.physics
 def test_a_call_is_said_once_and_counts_as_beckoning(scene1):
     loop = ClosedLoop(scene1, 0, config=FAST, kinematic=True)
     guide = _Beckon(FAST)
@@ -131,7 +130,6 @@ def test_a_call_is_said_once_and_counts_as_beckoning(scene1):
 
 
 @pytest.mark.parametrize("robot_xy, why", [((0.6, 5.0), "a wall"), ((2.3, 6.0), "the visitor")])
-@pytest.mark.physics
 def test_without_room_for_the_arm_it_still_calls_and_beckons(scene1, robot_xy, why):
     """0.6 m from the west wall the arm has no room; 0.8 m from the visitor it would touch
     it: the arms stay down, the call is made, the step is beckoning."""

@@ -63,7 +63,6 @@ def test_the_shipped_kinds_each_have_an_executor():
     assert TrialConfig().behaviors["beckoning"].kind == "drive-then-beckon"
 
 
-@pytest.mark.physics
 def test_a_behavior_that_only_changes_numbers_is_one_registration(scene1, hurrying):
     config = TrialConfig()
     assert list(config.behaviors) == ["leading", "pointing", "beckoning", "hurrying"]
@@ -109,8 +108,6 @@ def _run(scene, config, guide, visitor="model", steps=3):
     return loop, cues
 
 
-@pytest.mark.processes
-@pytest.mark.physics
 def test_a_new_kind_is_its_executor_and_the_record(scene1, waiting_kind):
     behavior, started = waiting_kind
     config = TrialConfig()
@@ -124,8 +121,6 @@ def test_a_new_kind_is_its_executor_and_the_record(scene1, waiting_kind):
         Behavior("flying", kind="fly")  # a kind without an executor is not a kind
 
 
-@pytest.mark.processes
-@pytest.mark.physics
 def test_the_visitor_takes_the_behavior_from_the_configuration(scene1):
     """A plug-in's Command carries the module's POINTING (xi = 4); the configuration says 8:
     the visitor perceives 8, the ideal (kinematic) arm on the gesture's aim, and a drive kind

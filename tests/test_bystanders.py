@@ -103,7 +103,6 @@ def _kinematic_trial(seed: int, n: int, **more: object):
                      config=crowd_config(n, **more))
 
 
-@pytest.mark.physics
 def test_bystanders_move_deterministically() -> None:
     a, b = _kinematic_trial(3, 4), _kinematic_trial(3, 4)
     c = _kinematic_trial(3, 4, **{"bystanders.seed": 1})
@@ -117,7 +116,6 @@ def test_bystanders_move_deterministically() -> None:
     assert a.summary.bystanders == 4 and a.summary.min_bystander_distance is not None
 
 
-@pytest.mark.physics
 def test_no_bystanders_leaves_the_summary_without_them() -> None:
     r = _kinematic_trial(0, 0)
     assert r.trajectory.bystanders_xy is None

@@ -74,7 +74,6 @@ def test_check_env_passes(plant):
         messages
 
 
-@pytest.mark.physics
 def test_the_same_seed_gives_the_same_episode_and_another_seed_another():
     def run(seed: int):
         env = _make(time_limit=8.0)
@@ -93,7 +92,6 @@ def test_the_same_seed_gives_the_same_episode_and_another_seed_another():
                                                                             strict=True))
 
 
-@pytest.mark.physics
 def test_an_unseeded_reset_draws_the_trial_seed_from_the_seeded_generator():
     env = _make()
     env.reset(seed=11)
@@ -110,7 +108,7 @@ def _fixed_actions(n: int) -> list[dict]:
 
 
 @pytest.mark.parametrize("vector", [SyncVectorEnv, AsyncVectorEnv])
-@pytest.mark.physics
+@pytest.mark.processes
 def test_vector_envs_step_each_trial_as_a_single_env_would(vector):
     actions = _fixed_actions(4)
     seeds = [1, 2]
@@ -141,7 +139,6 @@ def test_vector_envs_step_each_trial_as_a_single_env_would(vector):
     assert list(info["summary"]["seed"]) == seeds
 
 
-@pytest.mark.physics
 def test_return_is_minus_the_guide_cost_of_the_visitors_walk(scene1):
     env = _make(config=CONFIG, planner="mcts")
     policy = GuidePolicy.from_registry("mcts", env)
@@ -156,7 +153,6 @@ def test_return_is_minus_the_guide_cost_of_the_visitors_walk(scene1):
     assert all(r < 0 for r in rewards)
 
 
-@pytest.mark.physics
 def test_truncated_at_the_time_limit_with_the_summary():
     env = _make(time_limit=3.0)
     env.reset(seed=0)
@@ -193,7 +189,6 @@ def test_a_guide_through_the_env_is_the_same_trial_as_guide_sim_run(planner, see
         assert ref["behavior_time"].get("beckoning", 0.0) > 0  # and calls
 
 
-@pytest.mark.physics
 def test_observation_units_and_the_local_grid(scene1):
     env = _make()
     obs, info = env.reset(seed=0)
@@ -228,7 +223,6 @@ def test_observation_units_and_the_local_grid(scene1):
     ({"behavior": 0}, "keys 'behavior' and 'target'"),
     (np.zeros(3), "keys 'behavior' and 'target'"),
 ])
-@pytest.mark.physics
 def test_an_action_outside_the_space_is_refused(action, what):
     env = GuideEnv("scene1", "kinematic")
     env.reset(seed=0)
@@ -244,13 +238,11 @@ def test_an_action_outside_the_space_is_refused(action, what):
     ({"time_limit": 0.0}, "time_limit"),
     ({"render_mode": "human"}, "render_mode"),
 ])
-@pytest.mark.physics
 def test_bad_arguments_are_refused_with_their_name(kw, message):
     with pytest.raises(GuideSimError, match=message):
         GuideEnv(**({"scene": "scene1", "plant": "kinematic"} | kw))
 
 
-@pytest.mark.physics
 def test_step_before_reset_is_refused():
     with pytest.raises(ResetNeeded):
         GuideEnv("scene1", "kinematic").step({"behavior": 0, "target": np.zeros(2)})
@@ -317,14 +309,12 @@ def test_physics_and_kinematic_render_headless_and_pass_check_env_with_rendering
     ({"overrides": {"planner.iteration": 30}}, "did you mean planner.iterations"),
     ({"overrides": "planner.iterations=30"}, "expected a list"),
 ])
-@pytest.mark.physics
 @pytest.mark.hostile
 def test_environment_arguments_refused(kw, needle):
     with pytest.raises(GuideSimError, match=needle.replace(".", r"\.").replace("(", r"\(")):
         GuideEnv(**({"scene": "scene1", "plant": "kinematic"} | kw))
 
 
-@pytest.mark.physics
 @pytest.mark.hostile
 def test_human_render_mode_through_make_is_refused_not_wrapped():  # N40
     with pytest.raises(GuideSimError, match="render_mode: unknown 'human'"):
@@ -333,7 +323,6 @@ def test_human_render_mode_through_make_is_refused_not_wrapped():  # N40
 
 
 @pytest.mark.parametrize("seed", [True, False, -1, 2**63, 1.5, "0", np.float64(2.0)])
-@pytest.mark.physics
 @pytest.mark.hostile
 def test_reset_seed_must_be_an_integer(seed):  # N21
     env = GuideEnv("scene1", "kinematic")
@@ -352,7 +341,6 @@ def test_reset_seed_must_be_an_integer(seed):  # N21
     [[1.0, 2.0]],
     np.array([np.inf, 0.0]),
 ])
-@pytest.mark.physics
 @pytest.mark.hostile
 def test_action_targets_of_the_wrong_type_are_invalid(target):
     env = GuideEnv("scene1", "kinematic")
@@ -361,7 +349,6 @@ def test_action_targets_of_the_wrong_type_are_invalid(target):
         env.step({"behavior": 0, "target": target})
 
 
-@pytest.mark.physics
 @pytest.mark.hostile
 def test_environment_overrides_reach_the_trial_and_its_summary():
     env = gymnasium.make("guide_sim/Guide-v0", scene="scene1", plant="kinematic",

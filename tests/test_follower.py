@@ -174,7 +174,6 @@ def template(scene1) -> dict:
     return run_trial(scene1, "apf", 0, kinematic=True).summary.to_dict()
 
 
-@pytest.mark.physics
 def test_the_calibration_ranks_the_cell_that_matches_the_papers_apf_rows_first(template):
     paper = {m: PAPER_REAL_WORLD[m]["apf"] for m in TOLERANCE}
     rows = []
@@ -199,7 +198,6 @@ def test_the_calibration_ranks_the_cell_that_matches_the_papers_apf_rows_first(t
     assert best.set_flags() == "--set visitor.follower.side_offset=0.4"
 
 
-@pytest.mark.physics
 def test_the_calibration_reads_only_apf_physics_trials_of_the_independent_visitor(
         template, tmp_path, capsys):
     rows = [_record(template, side=0.4, ambiguity=0.027, t_dp=0.25),

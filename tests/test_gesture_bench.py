@@ -238,7 +238,6 @@ def _run(capsys, *argv) -> tuple[int, list[str], str]:
     return code, out.err.strip().splitlines(), out.out
 
 
-@pytest.mark.processes
 def test_a_robot_missing_names_is_refused_with_one_line_listing_them(tmp_path, capsys):
     bad = _robot_without(tmp_path, r'<site name="gaze"', r'<position name="left_elbow"')
     out = tmp_path / "out"
@@ -277,7 +276,6 @@ def test_a_robot_missing_names_is_refused_with_one_line_listing_them(tmp_path, c
     (["--distance", ""], "--distance"),
     (["--azimuth", "-180:180:0.01"], "more than"),
 ])
-@pytest.mark.processes
 def test_bad_sweep_arguments_exit_2_with_one_line(tmp_path, capsys, args, needle):
     out = tmp_path / "out"
     code, err, _ = _run(capsys, "gestures", "scene1", "--out", str(out), *args)
@@ -286,7 +284,6 @@ def test_bad_sweep_arguments_exit_2_with_one_line(tmp_path, capsys, args, needle
     assert not out.exists()
 
 
-@pytest.mark.processes
 def test_bad_scene_or_output_directory_exit_2(tmp_path, capsys):
     afile = tmp_path / "afile"
     afile.write_text("x")
@@ -522,7 +519,6 @@ def _assert_invalid(rec: dict, *needles: str) -> None:
     ("giant", "overlap by 24"), ("giant_5m", "floor and left_hand_collision overlap"),
     ("giant_upper", "overlap by"),
 ])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_unstable_or_giant_robot_gives_an_invalid_gesture(capsys, robots, variant, needle):
     rec, _ = _gesture_json(capsys, robots[variant])
@@ -553,7 +549,6 @@ def test_servo_stability_boundary_is_where_the_servo_starts_to_chatter(scene, ro
 
 @pytest.mark.parametrize(("variant", "servo"), [("stiff", "head_pan"),
                                              ("stiff_wrist", "left_wrist_yaw")])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
         tmp_path, capsys, robots, variant, servo):
@@ -573,7 +568,6 @@ def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
     assert s["min_distance"] is None
 
 
-@pytest.mark.physics
 @pytest.mark.hostile
 def test_a_robot_with_stable_servos_is_usable(scene, robots):
     from guide_sim.sim.mujoco_plant import MujocoPlant
@@ -586,7 +580,6 @@ def test_a_robot_with_stable_servos_is_usable(scene, robots):
     assert "left_wrist_yaw" in MujocoPlant(scene, world=unstable).unusable
 
 
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_stiff_robot_sweep_counts_every_gesture_invalid(tmp_path, capsys, robots):
     """R10: the sweep's rows and report say invalid, with the reason; no speeds or margins."""
@@ -606,7 +599,6 @@ def test_stiff_robot_sweep_counts_every_gesture_invalid(tmp_path, capsys, robots
     assert "all: 7 targets, 7 invalid, 0 unreachable" in text
 
 
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_giant_robot_sweep_writes_valid_json_and_no_measurements(tmp_path, capsys, robots):
     """R30: 25 m forearms; every line parses as strict JSON (no NaN)."""
@@ -626,7 +618,6 @@ def test_giant_robot_sweep_writes_valid_json_and_no_measurements(tmp_path, capsy
     ("nan_right_quat", "D", "site right_hand of the robot model not finite"),
     ("far_site", "C", "site left_hand at [9.89e+299"),  # finite, but its distance overflows
 ])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_non_finite_hand_site_is_invalid_not_zero_degrees(capsys, robots, variant, target,
                                                           needle):
@@ -678,7 +669,6 @@ def test_nan_gaze_site_is_invalid_in_gesture_and_gives_strict_json_rows(tmp_path
     ("narrow_elbow", ("joint left_elbow: range [0.1, 0.2] is not wider than twice",
                       "gesture.limit_margin")),
 ])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_unusable_robot_file_is_one_line_exit_2_in_every_command(tmp_path, capsys, robots,
                                                                  variant, needles):
@@ -694,7 +684,6 @@ def test_unusable_robot_file_is_one_line_exit_2_in_every_command(tmp_path, capsy
 
 
 @pytest.mark.parametrize("kind", ["directory", "fifo", "device"])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_robot_path_of_the_wrong_kind_says_so(tmp_path, capsys, kind):
     """R05, R24, R28: never read (a FIFO would block), never 'no such file'."""
@@ -829,7 +818,6 @@ def test_nan_target_is_invalid_without_physics(scene):
     (["--distance", ",".join(["2"] * 6000)], "more than 5000"),
     (["--azimuth", "0:10:5:1"], "START:STOP:STEP"),
 ])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_bad_ranges_are_one_line_and_nothing_written(tmp_path, capsys, args, needle):
     out = tmp_path / "o"

@@ -59,7 +59,7 @@ def kinematic_study():
 
 
 @pytest.mark.parametrize("scene", ["scene1", "scene3"])
-@pytest.mark.physics
+@pytest.mark.processes
 def test_mcts_beats_leading_only_and_apf_in_kinematic_trials(kinematic_study, scene):
     """Measured (30 seeds 0-29, kinematic): success mcts 1.00, mcts-leading 1.00, apf 0.97
     in both scenes; ambiguity scene1: mcts 0.073, mcts-leading 0.130, apf 0.127;

@@ -244,7 +244,6 @@ class _TouchyPlant(KinematicPlant):
         return {"robot_obstacle": 0, "robot_human": self.n}
 
 
-@pytest.mark.physics
 def test_the_loop_classifies_the_plants_contact_onsets(scenes: dict[str, Scene]) -> None:
     scene = scenes["scene2"]
     for seed in range(6):  # apf in scene2: the visitor walks into the waiting robot
@@ -261,7 +260,6 @@ def test_the_loop_classifies_the_plants_contact_onsets(scenes: dict[str, Scene])
     assert kin["visitor_into_robot"] == c["visitor_into_robot"]
 
 
-@pytest.mark.physics
 def test_guide_cost_is_the_papers_cost_of_the_period_end_positions(scene1: Scene) -> None:
     result = run_trial(scene1, "apf", 2, kinematic=True)
     traj, s = result.trajectory, result.summary
@@ -277,7 +275,6 @@ def test_guide_cost_is_the_papers_cost_of_the_period_end_positions(scene1: Scene
         DEFAULT_CONFIG.cost.C_0 * scene1.in_avoid(ends).sum())
 
 
-@pytest.mark.physics
 def test_summary_records_provenance_and_the_whole_configuration(scene1: Scene) -> None:
     s = run_trial(scene1, "apf", 0, kinematic=True).summary.to_dict()
     assert s["config"] == DEFAULT_CONFIG.to_dict()

@@ -199,7 +199,6 @@ def test_the_summary_records_every_key_and_the_digest_follows_overrides():
     assert c.digest() != DEFAULT_CONFIG.digest()
 
 
-@pytest.mark.physics
 def test_hall_geometry_override_moves_the_aim_the_room_and_the_model(scene1):
     from guide_sim.trial.loop import ClosedLoop
 
@@ -281,7 +280,6 @@ def test_run_set_refuses_before_anything_runs(workdir, case, text, needle):
 
 
 @pytest.mark.parametrize("case, text, needle", BAD_SETS[::3], ids=[c for c, _, _ in BAD_SETS[::3]])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_experiment_set_refuses_before_anything_runs(workdir, case, text, needle):
     code, _, err = run_cli(["experiment", "--kinematic", "--scenes", "scene1", "--planners",

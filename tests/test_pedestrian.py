@@ -199,7 +199,6 @@ def test_its_locomotion_keeps_its_personal_distance_from_a_standing_robot(scene1
     assert min(gaps) >= DEFAULT_CONFIG.visitor.personal_distance - 0.1, min(gaps)
 
 
-@pytest.mark.physics
 def test_same_seed_same_trial_and_the_independent_visitor_arrives(scene1):
     def strip(s):
         return {k: v for k, v in s.to_dict().items() if k not in WALL_CLOCK_FIELDS}
@@ -271,7 +270,6 @@ def test_a_leader_waiting_next_to_a_board_it_has_looked_at_shows_nothing(scene1)
         assert (w.intended == 3) == shown or not shown
 
 
-@pytest.mark.physics
 def test_the_summary_records_the_person_the_seed_drew(scene1):
     s = run_trial(scene1, "apf", 5, visitor="sfm", kinematic=True).summary
     drawn = sample_individual(PARAMS, EXHIBITS, 5).as_dict()

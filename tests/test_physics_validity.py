@@ -64,7 +64,6 @@ def test_injected_nan_stops_the_trial(scene1, tmp_path, monkeypatch, field):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.physics
 def test_monitor_catches_reset_and_nonfinite_state(scene1):
     plant = MujocoPlant(scene1)
     monitor = StabilityMonitor(plant.data)

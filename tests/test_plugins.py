@@ -193,7 +193,6 @@ def test_a_guide_that_never_sets_its_name_is_refused_when_built(
     assert len(err) == 1 and "the built guide has no attribute name" in err[0]
 
 
-@pytest.mark.processes
 def test_experiment_refuses_a_bad_plugin_before_writing_anything(
         in_plugin_dir, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "study"
@@ -206,7 +205,6 @@ def test_experiment_refuses_a_bad_plugin_before_writing_anything(
     assert not out.exists()
 
 
-@pytest.mark.physics
 def test_the_example_guide_points_at_the_next_turn_every_step(scene1, tmp_path: Path):
     decisions = []
     hooks = TrialHooks(on_decision=lambda plant, cmd, history, ms: decisions.append(
@@ -255,7 +253,7 @@ def test_the_example_guide_takes_its_behavior_from_the_trials_configuration(scen
     assert line["valid"] and set(line["behavior_time"]) == {"pointing"}
 
 
-@pytest.mark.physics
+@pytest.mark.processes
 def test_plugins_run_in_a_study_with_paired_seeds_and_tables(
         plugin_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The example guide (shipped in the package) and a plug-in from a directory the

@@ -361,7 +361,6 @@ def test_memory_stays_flat_over_a_long_run(tmp_path: Path) -> None:
     ({"--visitor": "nobody"}, "--visitor"),
     ({"--scenes": "scene1,no_such_scene"}, "no such scene file"),
 ])
-@pytest.mark.processes
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], override: dict[str, str],
         message: str) -> None:
@@ -458,7 +457,6 @@ def test_bad_set_exits_2_with_one_line_naming_the_key_and_runs_nothing(
     assert (out / TRIALS_FILE).read_bytes() == before
 
 
-@pytest.mark.processes
 def test_the_same_key_twice_is_refused(tmp_path: Path, capsys) -> None:
     argv = _experiment_argv(tmp_path / "s", "scene1", "apf", 1) + [
         "--set", "planner.iterations=5", "--set", "planner.iterations=10"]
@@ -632,7 +630,6 @@ def test_report_without_a_single_valid_trial_exits_2(tmp_path: Path, capsys) -> 
     assert cli.main(["report", ""]) == 2
 
 
-@pytest.mark.processes
 def test_empty_out_is_refused(tmp_path: Path, capsys, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     argv = ["experiment", "--scenes", "scene1", "--planners", "apf", "--trials", "1",
@@ -648,7 +645,6 @@ def test_empty_out_is_refused(tmp_path: Path, capsys, monkeypatch) -> None:
     (["--trials", "1000000000"], "--trials: must be an integer in [1, 100000]"),
     (["--workers", "100000"], "--workers: must be an integer in [1, 512]"),
 ])
-@pytest.mark.processes
 def test_bad_executor_options_exit_2(tmp_path: Path, capsys, option, message) -> None:
     out = tmp_path / "s"
     assert cli.main(_experiment_argv(out, "scene1", "apf", 1) + option) == 2
@@ -789,7 +785,6 @@ def test_dask_study_resumes_after_a_kill_with_each_trial_once(
         row_trajectory_name(r) for r in rows)
 
 
-@pytest.mark.processes
 def test_dask_executor_without_dask_or_a_scheduler_exits_2(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch) -> None:
     from guide_sim.study import executors
@@ -907,7 +902,6 @@ STUDY_DAMAGE = {
 
 
 @pytest.mark.parametrize("case", list(STUDY_DAMAGE))
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_a_damaged_study_directory_is_one_line_before_anything_is_created(workdir, case):
     o = workdir / "o"
@@ -948,7 +942,6 @@ def test_a_truncated_tail_is_still_cut_off_and_the_study_resumes(workdir):
     assert [json.loads(x)["seed"] for x in f.read_text().splitlines()] == [0, 1, 2]
 
 
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_an_input_of_the_study_that_it_would_overwrite_is_refused(workdir):
     (workdir / "o").mkdir()
@@ -1250,7 +1243,6 @@ DASK_STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "
 @pytest.mark.parametrize("address", [
     "not an address", "http://127.0.0.1:80", "inproc://nothing", "tcp://127.0.0.1:99999",
     "tcp://127.0.0.1", "tcp://:8786", "ws://127.0.0.1:8786", "tcp://127.0.0.1:0", " "])
-@pytest.mark.processes
 @pytest.mark.hostile
 def test_a_malformed_dask_address_is_refused_before_anything(tmpdir_workdir, address, monkeypatch):
     """E02, E09, E10 and variants: refused by its form, before any connection."""

@@ -237,7 +237,6 @@ def test_the_compiled_visitor_command_is_the_tracker_then_yield_to():
     assert hits > 100  # the yielding changed many commands
 
 
-@pytest.mark.physics
 def test_the_observation_hands_the_guide_arrays_of_its_own(scene1):
     """The plant hands out read-only arrays (read once per state); a guide's observation gets
     writable copies: compiled code types read-only arrays apart, and compiling the planner's
