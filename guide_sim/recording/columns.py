@@ -59,8 +59,12 @@ class _Rows:
             batches.append(batch)
 
     def columns(self) -> list[Any]:
+        """The rows' columns: one ``archetype.columns`` call per archetype with all its
+        fields (each field's arrow array is converted on its own whatever else is given),
+        each column partitioned into the rows' batches."""
         n = len(self.times)
-        out: list[Any] = []
+        by_archetype: dict[type, dict[str, Any]] = {}
+        lengths: dict[str, list[int]] = {}
         for (archetype, name), batches in self.fields.items():
             if len(batches) != n:
                 raise ValueError(f"{archetype.__name__}.{name} given in {len(batches)} of {n} "
@@ -69,7 +73,12 @@ class _Rows:
                 data: Any = np.concatenate(batches)
             else:
                 data = [x for b in batches for x in b]
-            out += archetype.columns(**{name: data}).partition([len(b) for b in batches])
+            by_archetype.setdefault(archetype, {})[name] = data
+            lengths[f"{archetype.__name__}:{name}"] = [len(b) for b in batches]
+        out: list[Any] = []
+        for archetype, fields in by_archetype.items():
+            for column in archetype.columns(**fields):
+                out.append(column.partition(lengths[column.component_descriptor().component]))
         return out
 
 
@@ -97,9 +106,15 @@ class ColumnRows:
 
     def scalar_rows(self, entity: str, times: Any, values: Any) -> None:
         """Many :meth:`scalar` rows at once: ``values`` (n,) at ``times`` (n,) [s]."""
-        for t, v in zip(np.asarray(times, float).tolist(), np.asarray(values, float).tolist(),
-                        strict=True):
-            self.scalar(entity, t, v)
+        t, v = np.asarray(times, float).ravel(), np.asarray(values, float).ravel()
+        if t.size != v.size:
+            raise ValueError(f"{entity}: {t.size} times and {v.size} values")
+        if not t.size:
+            return
+        self.scalar(entity, float(t[0]), float(v[0]))  # the checks of one row
+        rows = self._scalars[entity]
+        rows[0].extend(t[1:].tolist())
+        rows[1].extend(v[1:].tolist())
 
     def add(self, entity: str, sim_time: float, archetype: type, **fields: Any) -> None:
         """One row of ``entity`` at ``sim_time`` [s]: ``archetype``'s ``fields``, each the

@@ -87,6 +87,8 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
                               behaviors=plan.behaviors)
             recorder.log_target_path(t, plan.target_path)
             scalars["plan_cost"] = float(plan.expected_cost)
+        if plan is not None and plan.visitor_type_belief is not None:
+            scalars["p_follower"] = float(plan.visitor_type_belief)
         recorder.log_scalars(t, scalars)
 
     def on_decision(p: MujocoPlant, cmd: Command, history: np.ndarray, latency_ms: float
@@ -104,6 +106,8 @@ def recording_hooks(recorder: Recorder, plant: MujocoPlant,
         recorder.log_scalar_rows("distance", traj.t, _distances(
             np.ascontiguousarray(traj.visitor_xy, float),
             np.ascontiguousarray(traj.robot_xy, float)))
+        for t in plant.separation.stop_times:
+            recorder.log_protective_stop(t)
 
     def on_utterance(t: float, text: str) -> None:
         recorder.log_utterance(t, text, plant.robot.speaker_position(plant.data))
