@@ -250,6 +250,7 @@ def test_every_visitor_cell_has_a_usable_spot_after_widening(scenes, scene_name)
         assert np.array_equal(rm.arc_ok[kept, cols], paper.arc_ok[kept, cols])
 
 
+@pytest.mark.physics
 def test_the_recording_plots_the_belief_the_summary_reports(tmp_path):
     """metrics/p_follower: one value per decision, whose last and mean are the summary's."""
     from guide_sim.recording.reader import read_recording

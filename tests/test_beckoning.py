@@ -89,6 +89,7 @@ def test_the_planner_picks_beckoning_for_a_visitor_walking_away(scene1):
     assert "beckoning" not in picks["mcts"]
 
 
+@pytest.mark.physics
 def test_in_physics_the_robot_turns_to_the_visitor_waves_towards_its_body_and_calls(scene1):
     scene = trial_scene(scene1, DEFAULT_CONFIG)
     plant = make_plant(scene, DEFAULT_CONFIG, kinematic=False)
@@ -184,6 +185,8 @@ def test_visitor_lost_ratio_on_a_built_trajectory(scene1):
     assert compute_metrics(scene1, traj, 0.02, far).visitor_lost_ratio == 0.25
 
 
+@pytest.mark.processes
+@pytest.mark.physics
 def test_mcts_beckoning_runs_wherever_mcts_does(tmp_path, scene1):
     out = tmp_path / "s.json"
     assert cli.main(["run", "scene1", "--planner", "mcts-beckoning", "--kinematic", "--seed",

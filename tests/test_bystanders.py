@@ -18,7 +18,7 @@ from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.crowd_metrics import crowd_metrics
 from guide_sim.trial.results import WALL_CLOCK_FIELDS
 from guide_sim.visitors.bystanders import effective_count, start_slots
-from tests.test_hostile_inputs import assert_refused, run_cli
+from tests.hostile import assert_refused, run_cli
 
 pytest.importorskip("navground")
 
@@ -157,6 +157,7 @@ def test_robot_goes_round_a_standing_bystander_kinematic() -> None:
     assert np.linalg.norm(plant.robot_xy() - goal) < 0.1  # and it got past
 
 
+@pytest.mark.physics
 def test_robot_does_not_drive_into_a_standing_bystander_physics(scene1) -> None:
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
@@ -195,6 +196,7 @@ def test_contacts_split_by_who_moved(scene1) -> None:
     assert m.bystander_intrusions == 0
 
 
+@pytest.mark.physics
 def test_bystanders_in_the_recording(tmp_path) -> None:
     """A scene's own [bystanders] count, in physics: their bodies under world/bystanders/,
     posed every tick."""

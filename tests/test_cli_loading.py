@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from guide_sim.cli import COMMANDS, build_parser
+from tests.hostile import REPO, listing
 
 HEAVY = ("matplotlib", "mujoco", "dask", "navground", "guide_sim.study.calibration",
          "guide_sim.gesture_bench.report")
@@ -29,6 +34,7 @@ def _loaded_by(argv: list[str]) -> set[str]:
     (["experiment", "--help"], {"matplotlib", "mujoco", "guide_sim.gesture_bench.report"}),
     (["--version"], set(HEAVY)),
 ])
+@pytest.mark.processes
 def test_a_named_command_loads_its_module_alone(argv, must_not):
     assert not _loaded_by(argv) & must_not
 
@@ -41,6 +47,7 @@ def test_help_and_a_mistyped_command_list_every_subcommand():
     assert list(sub.choices) == ["show"]
 
 
+@pytest.mark.processes
 def test_the_console_script_runs_a_command_parsed_alone(tmp_path):
     res = subprocess.run([sys.executable, "-m", "guide_sim", "run", "scene1", "--kinematic",
                           "--seed", "1", "--summary", str(tmp_path / "s.json")],
@@ -82,10 +89,65 @@ def test_a_signal_inside_an_extension_modules_initialisation_is_still_one_line(
             signal.signal(s, handler)
 
 
+# --- hostile: a signal while the command line loads -------------------------------------------
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    """An empty current directory; the test checks that nothing appears in it."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _default_sigint() -> None:
+    """In the child: SIGINT as a terminal delivers it (a test runner started in the background
+    inherits it ignored, and Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _popen(args: list[str], cwd: Path, *, preexec_fn=None, **kw) -> subprocess.Popen:
+    def setup() -> None:
+        _default_sigint()
+        if preexec_fn is not None:
+            preexec_fn()
+
+    return subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd, env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=setup, **kw)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT],
+                         ids=["SIGTERM", "SIGHUP", "SIGINT"])
+@pytest.mark.parametrize("delay", [0.4, 1.0])
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_signal_while_the_command_line_loads_is_one_line(workdir, sig, delay):
+    """A signal while guide-sim is still importing MuJoCo, numba and matplotlib ends it like
+    one later: one line, 128 + its number, nothing written."""
+    proc = _popen(["run", "scene1", "--kinematic", "--summary", "out.json"], workdir)
+    try:
+        time.sleep(delay)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    if proc.returncode == 0:  # it finished first: nothing to interrupt
+        return
+    assert proc.returncode == (130 if sig == signal.SIGINT else 128 + sig), err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert listing(workdir) == set()
+
+
 # --- hostile output streams, missing extras, modules run as scripts --------------------------
 
 import errno  # noqa: E402
-import os  # noqa: E402
 
 from guide_sim import cli  # noqa: E402
 
@@ -103,6 +165,7 @@ def _guide_sim(argv: list[str], *, stdout=subprocess.PIPE, close_stdout: bool = 
                                   ["experiment", "--list-keys", "--markdown"],
                                   ["predict", "scene1", "--json"]],
                          ids=lambda a: " ".join(a))
+@pytest.mark.processes
 def test_stdout_on_a_full_device_is_one_line_and_exit_2(argv):
     with open("/dev/full", "w") as full:
         res = _guide_sim(argv, stdout=full)
@@ -112,6 +175,7 @@ def test_stdout_on_a_full_device_is_one_line_and_exit_2(argv):
 
 @pytest.mark.hostile
 @pytest.mark.parametrize("argv", [["--version"], ["experiment", "--list-keys"]])
+@pytest.mark.processes
 def test_a_closed_stdout_is_one_line_and_exit_2_never_a_silent_0(argv):
     res = _guide_sim(argv, close_stdout=True)
     assert res.returncode == 2
@@ -120,6 +184,7 @@ def test_a_closed_stdout_is_one_line_and_exit_2_never_a_silent_0(argv):
 
 
 @pytest.mark.hostile
+@pytest.mark.processes
 def test_a_reader_that_goes_away_is_the_quiet_closed_pipe_convention():
     proc = subprocess.Popen([sys.executable, "-m", "guide_sim", "experiment", "--list-keys",
                              "--markdown"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -161,6 +226,7 @@ def test_every_command_whose_stdout_fails_says_so_in_one_line(argv, monkeypatch,
     ("guide_sim.study.worker", ["--help"]),
     ("guide_sim.study.worker", ["1", "2", "x"]),
 ])
+@pytest.mark.processes
 def test_a_module_that_looks_like_a_command_line_refuses_arguments(module, argv, tmp_path):
     res = subprocess.run([sys.executable, "-m", module, *argv], capture_output=True,
                          text=True, check=False, timeout=120, cwd=tmp_path)
@@ -170,6 +236,7 @@ def test_a_module_that_looks_like_a_command_line_refuses_arguments(module, argv,
 
 
 @pytest.mark.hostile
+@pytest.mark.processes
 def test_a_module_printing_docs_fails_in_one_line_on_a_full_device():
     with open("/dev/full", "w") as full:
         res = subprocess.run([sys.executable, "-m", "guide_sim.trial.summary_text"],
@@ -202,6 +269,7 @@ def without_extras(tmp_path_factory) -> dict:
     (["experiment", "--kinematic", "--scenes", "scene1", "--planners", "apf", "--trials", "1",
       "--executor", "dask", "--out", "o"], "guide-sim[dask]"),
 ], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
+@pytest.mark.processes
 def test_without_extras_a_command_names_the_extra_it_needs(argv, extra, without_extras,
                                                           tmp_path):
     res = subprocess.run([sys.executable, "-m", "guide_sim", *argv], capture_output=True,
@@ -214,6 +282,7 @@ def test_without_extras_a_command_names_the_extra_it_needs(argv, extra, without_
 @pytest.mark.hostile
 @pytest.mark.parametrize("argv", [["run", "scene1", "--kinematic"], ["--version"],
                                   ["show", "scene1", "-o", "x.png"]])
+@pytest.mark.processes
 def test_without_extras_the_other_commands_work(argv, without_extras, tmp_path):
     res = subprocess.run([sys.executable, "-m", "guide_sim", *argv], capture_output=True,
                          text=True, check=False, timeout=300, env=without_extras, cwd=tmp_path)
@@ -222,6 +291,7 @@ def test_without_extras_the_other_commands_work(argv, without_extras, tmp_path):
 
 @pytest.mark.hostile
 @pytest.mark.parametrize("module", sorted(set(COMMANDS.values())))
+@pytest.mark.processes
 def test_a_command_module_run_as_a_script_is_that_command(module, tmp_path):
     res = subprocess.run([sys.executable, "-m", f"guide_sim.cli.{module}", "--no-such-flag"],
                          capture_output=True, text=True, check=False, timeout=120,

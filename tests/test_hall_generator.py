@@ -230,6 +230,7 @@ def test_run_and_env_take_a_generated_hall(capsys):
     env.close()
 
 
+@pytest.mark.processes
 def test_an_experiment_runs_on_a_range_of_generated_halls(tmp_path: Path):
     out = tmp_path / "study"
     argv = ["experiment", "--scenes", "generated:0-1", "--planners", "mcts,apf", "--trials", "1",

@@ -186,6 +186,7 @@ def test_kinematic_contacts_are_body_overlap_onsets(tmp_path: Path) -> None:
     assert onsets(np.array([True, True, False, True])).tolist() == [0, 3]
 
 
+@pytest.mark.physics
 def test_physics_contact_onsets_are_classified(scene1: Scene, monkeypatch) -> None:
     """A visitor's body walked into the standing robot in MuJoCo: the plant counts one onset
     and the velocities there say the visitor moved. The body yields to the robot

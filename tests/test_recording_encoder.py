@@ -46,6 +46,7 @@ def _values(path: Path) -> dict[tuple[str, str], list[tuple[Any, Any]]]:
 
 
 @pytest.mark.skipif(encoder._memory_file() is None, reason="no memfd here")
+@pytest.mark.physics
 def test_encoded_while_running_reads_back_as_encoded_at_close(tmp_path: Path,
                                                               monkeypatch: pytest.MonkeyPatch
                                                               ) -> None:

@@ -23,7 +23,7 @@ from guide_sim.trial import visitors as visitor_registry
 from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.metrics import overlap_collisions
-from tests.test_hostile_inputs import REPO, assert_refused, run_cli
+from tests.hostile import REPO, assert_refused, run_cli
 
 A, T_R, RADII = 1.0, 0.18, 0.6
 
@@ -87,6 +87,7 @@ def test_every_limit_holds_together() -> None:
             assert out @ n <= allowed + 1e-9
 
 
+@pytest.mark.physics
 def test_the_base_brakes_within_the_monitors_model(scene1) -> None:
     """Measured on the MJCF: the base at speed, commanded to stop, stops within
     v T_r + v^2 / (2 a), the monitor's S_r + S_s (T_r the control period and the servo lag, a
@@ -274,6 +275,7 @@ def test_a_visitor_that_comes_close_touches_only_a_standing_robot_kinematic(
 
 
 @pytest.mark.parametrize("visitor", ["charger", "stopper"])
+@pytest.mark.physics
 def test_a_visitor_that_comes_close_touches_only_a_standing_robot_physics(
         close_visitors, scene1, visitor) -> None:
     s = run_trial(scene1, "mcts", 0, visitor=visitor).summary
@@ -307,6 +309,7 @@ CROWD = ["bystanders.count=16", "bystanders.update_period=1", "bystanders.speed=
 
 
 @pytest.mark.parametrize("kinematic", [True, False])
+@pytest.mark.physics
 def test_a_fast_crowd_never_has_the_robot_move_into_anyone(scene1, kinematic) -> None:
     """The hostile case SW04: 16 bystanders at 1.5 m/s re-planning once a second. Between
     re-plans a bystander yields to the robot's body as the visitor's does, so none walks
@@ -350,6 +353,7 @@ robot_start = [1.8, 3.5]
 
 
 @pytest.mark.parametrize("kinematic", [True, False])
+@pytest.mark.physics
 def test_a_corridor_with_bystanders(tmp_path, kinematic) -> None:
     pytest.importorskip("navground")
     path = tmp_path / "corridor.toml"

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import resource
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -28,6 +31,7 @@ from guide_sim.sim import names
 from guide_sim.sim.render import HallRenderer, RenderingUnavailableError
 from guide_sim.sim.world import build_model, make_data
 from guide_sim.trial.results import WALL_CLOCK_FIELDS
+from tests.hostile import GOOD, REPO, listing
 
 SHORT = 6.0  # s of simulated time per filmed trial
 
@@ -81,6 +85,7 @@ def filmed(gl: None, tmp_path_factory: pytest.TempPathFactory, short_scene: Scen
 
 
 @needs_gl
+@pytest.mark.processes
 def test_video_has_30_frames_per_simulated_second_and_decodes(filmed: dict) -> None:
     meta, frames = filmed["video"]
     duration = filmed["summary"]["duration"]
@@ -96,6 +101,7 @@ def test_video_has_30_frames_per_simulated_second_and_decodes(filmed: dict) -> N
 
 
 @needs_gl
+@pytest.mark.processes
 def test_still_is_the_video_frame_of_its_time(filmed: dict) -> None:
     _, frames = filmed["video"]
     still = np.asarray(Image.open(filmed["dir"] / "t3.png").convert("RGB")).astype(int)
@@ -105,6 +111,7 @@ def test_still_is_the_video_frame_of_its_time(filmed: dict) -> None:
 
 
 @needs_gl
+@pytest.mark.processes
 def test_stills_without_a_video_are_the_same_frames(filmed: dict, short_scene: Scene,
                                                     tmp_path: Path) -> None:
     out = _cli("run", short_scene.path, "--seed", "1", "--still", "3", str(tmp_path / "a.png"),
@@ -121,6 +128,7 @@ def test_stills_without_a_video_are_the_same_frames(filmed: dict, short_scene: S
 
 
 @needs_gl
+@pytest.mark.processes
 def test_filming_does_not_change_the_trial(filmed: dict, short_scene: Scene,
                                             tmp_path: Path) -> None:
     out = _cli("run", short_scene.path, "--seed", "1", "--summary", str(tmp_path / "u.json"))
@@ -133,6 +141,7 @@ def test_filming_does_not_change_the_trial(filmed: dict, short_scene: Scene,
 
 
 @needs_gl
+@pytest.mark.processes
 def test_gesture_video_covers_the_motion_and_a_held_second(tmp_path: Path) -> None:
     out = _cli("gesture", "scene1", "--target", "C", "--json", "--video",
                str(tmp_path / "g.mp4"))
@@ -227,6 +236,7 @@ def test_bad_video_input_exits_2_with_one_line_and_no_files(
 
 @pytest.mark.parametrize("command", [["run", "scene1", "--summary", "{d}/x.json"],
                                      ["gesture", "scene1", "--target", "C", "--json"]])
+@pytest.mark.processes
 def test_no_gl_backend_is_one_line_before_the_run(tmp_path: Path, command: list[str]) -> None:
     env = {**os.environ, "MUJOCO_GL": "disable"}  # MuJoCo then loads no OpenGL backend
     args = [a.format(d=tmp_path) for a in command]
@@ -236,3 +246,79 @@ def test_no_gl_backend_is_one_line_before_the_run(tmp_path: Path, command: list[
     assert len(lines) == 1 and "--video" in lines[0] and "OpenGL" in lines[0], lines
     assert out.stdout == ""  # no trial summary: nothing ran
     assert list(tmp_path.iterdir()) == []
+
+
+# --- hostile: a full disk while filming -------------------------------------------------------
+
+SHORT_TOML = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
+
+
+_STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _kill_leftovers():
+    yield
+    while _STARTED:
+        proc = _STARTED.pop()
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _env(tmpdir: Path | None = None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    if tmpdir is not None:
+        env["TMPDIR"] = str(tmpdir)
+    return env
+
+
+def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
+           limit: int | None = None) -> subprocess.Popen:
+    def setup() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if limit is not None:
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
+                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=setup, start_new_session=True)
+    _STARTED.append(proc)
+    return proc
+
+
+def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
+    _, err = proc.communicate(timeout=timeout)
+    lines = err.strip().splitlines()
+    assert proc.returncode == code, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+@pytest.fixture
+def workdir(tmp_path):
+    (tmp_path / "S.toml").write_text(SHORT_TOML)
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    return tmp_path
+
+
+@needs_gl
+@pytest.mark.parametrize(("case", "args", "limit"), [
+    ("D03 run video", ["run", "S.toml", "--planner", "apf", "--video", "v.mp4"], 60_000),
+    ("D19 video and summary", ["run", "S.toml", "--planner", "apf", "--video", "v.mp4",
+                               "--summary", "s.json"], 60_000),
+    ("D20 gesture video", ["gesture", "S.toml", "--target", "C", "--video", "g.mp4"], 30_000),
+], ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.processes
+@pytest.mark.hostile
+def test_a_full_disk_leaves_no_truncated_video(workdir, case, args, limit):
+    """One line (no ffmpeg messages), exit 2, no .mp4 and no temporary file."""
+    proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=limit)
+    _one_line(proc, 2, "cannot write")
+    assert listing(workdir) == {"S.toml", "tmp"}
