@@ -305,15 +305,18 @@ def test_bystanders_crossing_in_front_kinematic(scene1) -> None:
     assert m.collisions["robot_into_bystander"] == 0, m.collisions
 
 
-CROWD = ["bystanders.count=16", "bystanders.update_period=1", "bystanders.speed=1.5"]
+CROWD = ["bystanders.count=16", "bystanders.update_period=0.32", "bystanders.speed=1.5"]
+"""The fastest crowd the configuration accepts: at 1.5 m/s a bystander may re-plan no less
+often than every 0.32 s (the pair check of bystanders.speed and update_period); SW04's
+update period of 1 s is refused (tests/test_config.py)."""
 
 
 @pytest.mark.parametrize("kinematic", [True, False])
 @pytest.mark.physics
 def test_a_fast_crowd_never_has_the_robot_move_into_anyone(scene1, kinematic) -> None:
-    """The hostile case SW04: 16 bystanders at 1.5 m/s re-planning once a second. Between
-    re-plans a bystander yields to the robot's body as the visitor's does, so none walks
-    into it either."""
+    """The hostile case SW04 at the longest update period still accepted: 16 bystanders at
+    1.5 m/s. Between re-plans a bystander yields to the robot's body as the visitor's does,
+    so none walks into it either."""
     pytest.importorskip("navground")
     config = DEFAULT_CONFIG.with_overrides(CROWD)
     for seed in range(2 if kinematic else 1):
