@@ -169,7 +169,7 @@ def plot_hall_differences(path: str | Path, diffs: Sequence[PooledDiff],
                         fmt="D", color="k", capsize=5, ms=6)
         ax.axhline(0.0, color="0.4", lw=0.8)
         ax.set_xticks(range(len(comparisons)), [f"{p} - {b}" for p, b in comparisons],
-                      fontsize=8)
+                      fontsize=8, rotation=30, ha="right")  # long names side by side
         ax.set_xlim(-0.6, len(comparisons) - 0.2)
         ax.set_ylabel(f"{label}, difference", fontsize=8)
         ax.grid(axis="y", alpha=0.3)
