@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from planner.layout import segment_clear_xy
-from planner.rollouts import _draw, isotropic_sum, mixture
+from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
 from planner.visitor_model import follower_probabilities, perceived_quality
 
 
@@ -111,12 +111,8 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
                     probs[k] = first[a, k]
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
-            tp = min(i + 1, n_g)
-            c += w_d * math.hypot(qx - target_points[tp, 0], qy - target_points[tp, 1]) / k_d
-            if i + 1 > n_g:
-                c += w_t * t_step
-            if avoid[nxt]:
-                c += w_aff * C_0
+            c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0,
+                          t_step)
             for k in range(L - 1):
                 hist[k] = hist[k + 1]
             hist[L - 1] = nxt
@@ -127,7 +123,5 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
                 active = False
                 break
         if active:
-            steps = math.ceil(steps_to_go[hist[L - 1]] / spacing)
-            extra = max(D + steps - n_g, 0) - max(D - n_g, 0)
-            c += w_t * t_step * extra
+            c = cut_cost(c, steps_to_go[hist[L - 1]], spacing, D, n_g, w_t, t_step)
         cost[b] = c

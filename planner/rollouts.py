@@ -215,6 +215,33 @@ def _draw(p, u):  # pragma: no cover
     return n - 1
 
 
+@numba.njit(cache=True, inline="always")
+def step_cost(c, i, qx, qy, target_points, avoided, w_d, k_d, w_t, w_aff, C_0, t_step
+              ):  # pragma: no cover
+    """``c`` plus the paper's C_final terms of the visitor's step ``i`` to (qx, qy): its
+    distance from the target human path's point one step on (over k_d), the time charged past
+    the path's end, and the avoid-area cost if ``avoided`` (eq. 1-4); the adds in this order
+    (both simulations share it, bit for bit)."""
+    n_g = target_points.shape[0] - 1
+    tp = min(i + 1, n_g)
+    c += w_d * math.hypot(qx - target_points[tp, 0], qy - target_points[tp, 1]) / k_d
+    if i + 1 > n_g:
+        c += w_t * t_step
+    if avoided:
+        c += w_aff * C_0
+    return c
+
+
+@numba.njit(cache=True, inline="always")
+def cut_cost(c, steps_to_go, spacing, D, n_g, w_t, t_step):  # pragma: no cover
+    """``c`` plus the time of a simulation cut at depth ``D`` before arrival: the steps still to
+    go (``steps_to_go`` [m] along the path at ``spacing`` [m] a step) beyond the path's
+    ``n_g`` steps, charged as those past its end are."""
+    steps = math.ceil(steps_to_go / spacing)
+    extra = max(D + steps - n_g, 0) - max(D - n_g, 0)
+    return c + w_t * t_step * extra
+
+
 @numba.njit(cache=True)
 def spot_table(centers, clearance, lookahead, arc, radius, clear, destination_xy, scalars
                ):  # pragma: no cover
@@ -314,12 +341,8 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
                     probs[k] = first[a, k]
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
-            tp = min(i + 1, n_g)
-            c += w_d * math.hypot(qx - target_points[tp, 0], qy - target_points[tp, 1]) / k_d
-            if i + 1 > n_g:
-                c += w_t * t_step
-            if avoid[nxt]:
-                c += w_aff * C_0
+            c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0,
+                          t_step)
             for k in range(L - 1):
                 hist[k] = hist[k + 1]
             hist[L - 1] = nxt
@@ -330,7 +353,5 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
                 active = False
                 break
         if active:
-            steps = math.ceil(steps_to_go[hist[L - 1]] / spacing)
-            extra = max(D + steps - n_g, 0) - max(D - n_g, 0)
-            c += w_t * t_step * extra
+            c = cut_cost(c, steps_to_go[hist[L - 1]], spacing, D, n_g, w_t, t_step)
         cost[b] = c
