@@ -31,9 +31,10 @@ from planner.mdp import MotionModel, make_actions
 
 # The keys each table may hold (anything else is refused as an unknown key).
 TOP_KEYS = frozenset({"name", "description", "hall", "obstacles", "boards", "avoid", "task",
-                      "bystanders"})
+                      "bystanders", "group"})
 HALL_KEYS = frozenset({"size"})
 BYSTANDER_KEYS = frozenset({"count"})
+GROUP_KEYS = frozenset({"size"})
 OBSTACLE_KEYS = {"box": frozenset({"shape", "center", "size", "yaw", "height"}),
                  "cylinder": frozenset({"shape", "center", "radius", "height"})}
 """Keys of an [[obstacles]] table, by its shape."""
@@ -57,6 +58,9 @@ MAX_BOARDS = 32
 MAX_BYSTANDERS = 32
 """Most bystanders a hall may hold (``[bystanders] count``, ``bystanders.count``): each is
 walked by navground every update period."""
+MAX_GROUP = 5
+"""Most visitors guided together (``[group] size``, ``group.size``): Moussaid et al. 2010
+(PLoS ONE 5(4):e10047) observed groups of up to 5."""
 MAX_OBSTACLES = 500
 MAX_AVOID_AREAS = 100
 MAX_POLYGON_POINTS = 64
@@ -295,6 +299,13 @@ def _parse(where: str, doc: dict, default_name: str) -> Scene:
         raise crowd.fail("count", f"expected a whole number, got {short(bystanders)}")
     if not 0 <= bystanders <= MAX_BYSTANDERS:
         raise crowd.fail("count", f"must be >= 0 and <= {MAX_BYSTANDERS}, got {bystanders}")
+    group = TableReader(where, top.get("group", {}), "group")
+    group.check_keys(GROUP_KEYS)
+    group_size = group.get("size", 1)
+    if isinstance(group_size, bool) or not isinstance(group_size, int):
+        raise group.fail("size", f"expected a whole number, got {short(group_size)}")
+    if not 1 <= group_size <= MAX_GROUP:
+        raise group.fail("size", f"must be >= 1 and <= {MAX_GROUP}, got {group_size}")
     scene = Scene(
         name=name,
         description=top.string("description", ""),
@@ -305,6 +316,7 @@ def _parse(where: str, doc: dict, default_name: str) -> Scene:
         avoid=avoid,
         task=task,
         bystanders=bystanders,
+        group_size=group_size,
     )
     check_placement(scene)
     return scene

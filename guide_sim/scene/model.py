@@ -110,6 +110,9 @@ class Scene:
     bystanders: int = 0
     """How many other visitors the hall holds (the file's ``[bystanders] count``; the
     configuration's ``bystanders.count`` overrides it)."""
+    group_size: int = 1
+    """How many visitors are guided together (the file's ``[group] size``; the
+    configuration's ``group.size`` overrides it)."""
 
     def with_hall(self, hall: HallGeometry) -> Scene:
         """This scene with its walls and boards built as ``hall`` (itself if they already

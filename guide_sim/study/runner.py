@@ -71,6 +71,7 @@ from guide_sim.study.store import (
 from guide_sim.study.sweep import Cell, grid, parse_sets
 from guide_sim.study.worker import TrialTask
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.trial.group import group_starts
 from guide_sim.trial.guides import check_guide, plugin_sources
 from guide_sim.trial.plugins import DEFAULT_TIMEOUT_S, check_time_limit, plugin_time_limit
 from guide_sim.trial.visitors import check_visitor
@@ -265,6 +266,7 @@ def validate(config: ExperimentConfig) -> StudyPlan:
     for s in scenes.values():  # a crowd that does not fit the hall, before anything runs
         for cell in cells:
             check_bystanders(s.scene.with_hall(cell.config.world.hall), cell.config.bystanders)
+            group_starts(s.scene, cell.config)  # a group that does not fit at the start
     out = Path(config.out)
     if out.exists() and not out.is_dir():
         raise GuideSimError(f"{out}: --out: exists and is not a directory")

@@ -37,6 +37,7 @@ from guide_sim.sim.params import (
     WorldParams,
 )
 from guide_sim.trial import keys
+from guide_sim.visitors.group_params import GroupParams
 from guide_sim.visitors.params import FOLLOWER_RAMP, BystanderParams, VisitorParams
 from planner import beckoning  # noqa: F401  (registers beckoning: behaviors.beckoning.*)
 from planner.apf import APFParams
@@ -223,6 +224,8 @@ class TrialConfig:
     visitor: VisitorParams = field(default_factory=VisitorParams)
     bystanders: BystanderParams = field(default_factory=BystanderParams)
     """The other visitors of the hall (guide_sim.visitors.bystanders)."""
+    group: GroupParams = field(default_factory=GroupParams)
+    """A group of visitors guided together (guide_sim.visitors.group)."""
     perception: PerceptionParams = field(default_factory=PerceptionParams)
     """What the simulated visitors perceive of the robot (guide_sim.perception)."""
     execution: ExecutionParams = field(default_factory=ExecutionParams)

@@ -39,12 +39,18 @@ def make_crowd(scene: Scene, config: TrialConfig, seed: int) -> Crowd | None:
 class TrialCrowd:
     """A trial's crowd, its plant and its visitor, stepped by the closed loop."""
 
-    def __init__(self, crowd: Crowd, plant: Plant, person: Visitor) -> None:
+    def __init__(self, crowd: Crowd, plant: Plant, person: Visitor, *, members: int = 0
+                 ) -> None:
         held = getattr(plant, "n_bystanders", None)
-        if held is not None and held != crowd.count:
+        if held is not None and held != crowd.count + members:
             raise GuideSimError(f"plant: built for {held} bystanders, the trial has "
                                 f"{crowd.count} (make it with guide_sim.trial.loop.make_plant)")
         self.crowd, self.plant, self.person = crowd, plant, person
+        self.members: tuple[np.ndarray, np.ndarray] = (np.zeros((members, 2)),
+                                                       np.zeros((members, 2)))
+        """(m, 2) positions and velocities of the visitor's group members beside it, whose
+        bodies the plant holds before the bystanders' (guide_sim.trial.group)."""
+        self._members = members
         layout = crowd.scene.layout
         self._r_robot, self._r_human = layout.robot_radius, layout.human_radius
         self.start = crowd.xy.copy()
@@ -53,7 +59,17 @@ class TrialCrowd:
         self._robot_prev = self._robot_start = plant.robot_xy()
         self._visitor_prev = plant.visitor_xy()
         self._has_contacts = plant.bystander_contacts() is not None
-        plant.place_bystanders(crowd.xy, crowd.velocity)
+        self.place()
+
+    def place(self) -> None:
+        """Place the bodies: the group's members, then the bystanders."""
+        crowd = self.crowd
+        if not self._members:
+            self.plant.place_bystanders(crowd.xy, crowd.velocity)
+            return
+        xy, v = self.members
+        self.plant.place_bystanders(np.concatenate([xy, crowd.xy]),
+                                    np.concatenate([v, crowd.velocity]))
 
     def before_steer(self) -> None:
         """An independent visitor walks round the bystanders (its navground neighbours)."""
@@ -70,7 +86,7 @@ class TrialCrowd:
         self._robot_prev, self._visitor_prev = robot, visitor
         crowd.advance(plant.sim_time + dt, Neighbour(robot, self._r_robot, v_robot),
                       Neighbour(visitor, self._r_human, v_visitor))
-        plant.place_bystanders(crowd.xy, crowd.velocity)
+        self.place()
 
     def note_contacts(self, sample: int) -> None:
         """Remember (sample, bystander) of each new robot-bystander contact onset of a plant
@@ -79,7 +95,7 @@ class TrialCrowd:
             return
         if self.plant.collisions().get("robot_bystander", 0) == len(self.contact_samples):
             return  # no new onset (the kinematic plant has none: None, never called)
-        counts = self.plant.bystander_contacts()
+        counts = self.plant.bystander_contacts()[self._members:]
         for j in np.flatnonzero(counts > self._onsets):
             self.contact_samples += [(sample, int(j))] * int(counts[j] - self._onsets[j])
         self._onsets = np.maximum(self._onsets, counts)

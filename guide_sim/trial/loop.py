@@ -33,6 +33,7 @@ from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.crowd import TrialCrowd, make_crowd
 from guide_sim.trial.execution import BehaviorExecutor, Execution
+from guide_sim.trial.group import TrialGroup, group_size
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
@@ -109,8 +110,8 @@ def trial_scene(scene: Scene, config: TrialConfig) -> Scene:
 
 
 def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
-    """The MuJoCo plant (with a body for each bystander of the trial), or the kinematic
-    one."""
+    """The MuJoCo plant (with a body for each bystander of the trial and each member of its
+    group beside the visitor: those first), or the kinematic one."""
     if kinematic:
         return KinematicPlant(np.array(scene.task.robot_start), np.array(scene.task.human_start),
                               config.execution.control_dt, config.base,
@@ -122,7 +123,8 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
                        world=config.world, gesture=config.gesture, base=config.base,
                        visitor_body=config.visitor_body, beckon=config.beckon,
                        separation=config.separation,
-                       bystanders=effective_count(scene, config.bystanders))
+                       bystanders=effective_count(scene, config.bystanders)
+                       + group_size(scene, config) - 1)
 
 
 class ClosedLoop:
@@ -146,9 +148,20 @@ class ClosedLoop:
         crowd = make_crowd(scene, config, seed)
         self.plant = plant if plant is not None else make_plant(scene, config,
                                                                 kinematic=kinematic)
+        self.group: TrialGroup | None = None if group_size(scene, config) == 1 else \
+            TrialGroup(scene, config, seed, visitor, self.person, self.plant)
+        """The visitors guided with the visitor (None: it is guided alone)."""
+        extra = 0 if self.group is None else self.group.extra
         self.crowd: TrialCrowd | None = None if crowd is None else TrialCrowd(
-            crowd, self.plant, self.person)
+            crowd, self.plant, self.person, members=extra)
         """The bystanders and what they do in the hall (None: the hall holds none)."""
+        if self.group is not None:
+            members = (self.group.others_xy(), self.group.velocity())
+            if self.crowd is not None:
+                self.crowd.members = members
+                self.crowd.place()
+            else:
+                self.plant.place_bystanders(*members)
         self.hooks = hooks or TrialHooks()
         self.executor = BehaviorExecutor(scene, config)
         self.speech = Speech(self.hooks.on_utterance)
@@ -219,9 +232,12 @@ class ClosedLoop:
             hooks.on_decision(plant, cmd, np.array(self.history), latency_ms)
         seen = perceived_robot_position(plant.robot_xy(), cmd.target_xy, perceived,
                                         self.period)
-        target = self.person.decide(plant.visitor_xy(), RobotCue(
-            seen, perceived, plant.posed_bodies(), execution.utterance, execution.aim_xyz))
-        plant.command_visitor(target, self.period)
+        cue = RobotCue(seen, perceived, plant.posed_bodies(), execution.utterance,
+                       execution.aim_xyz)
+        target = self.person.decide(plant.visitor_xy(), cue)
+        self._command_visitor(target, self.period)
+        if self.group is not None:
+            self.group.decide(cue, plant.sim_time, self.period)
         self._watch = (seen, perceived, plant.sim_time + self.period) if execution.arm and \
             hasattr(self.person, "reconsider") else None
         self.decisions += 1
@@ -237,6 +253,12 @@ class ClosedLoop:
             self.history = self.history[1:] + [plant.visitor_xy()]
         self._wall += time.perf_counter() - wall0
 
+    def _command_visitor(self, target: np.ndarray, duration: float) -> None:
+        """Command the visitor's body (and tell its group where it walks)."""
+        self.plant.command_visitor(target, duration)
+        if self.group is not None:
+            self.group.lead(target, duration, self.plant.sim_time)
+
     def _control_period(self) -> None:
         plant = self.plant
         if self._watch is not None:
@@ -247,11 +269,20 @@ class ClosedLoop:
             crowd.before_steer()
         steer = self.person.steer(plant.sim_time, plant.visitor_xy(), plant.robot_xy())
         if steer is not None:
-            plant.command_visitor(*steer)
+            self._command_visitor(*steer)
+        group = self.group
+        if group is not None:
+            group.advance(plant.sim_time, plant.robot_xy())
+            if crowd is not None:
+                crowd.members = (group.others_xy(), group.velocity())
+            else:
+                plant.place_bystanders(group.others_xy(), group.velocity())
         if crowd is not None:
             crowd.advance()
         plant.advance()
         self.tick += 1
+        if group is not None:
+            group.after(plant.sim_time, self.tick - 1)
         vxy = plant.visitor_xy()
         self.log.append(plant.sim_time, vxy, plant.robot_xy(), self.behavior.name,
                         None if crowd is None else crowd.crowd.xy.copy())
@@ -264,7 +295,8 @@ class ClosedLoop:
         if self.hooks.on_tick:
             self.hooks.on_tick(plant)
         dx, dy = self._destination
-        self.arrived = norm(float(vxy[0]) - dx, float(vxy[1]) - dy) <= self._arrival_radius
+        self.arrived = norm(float(vxy[0]) - dx, float(vxy[1]) - dy) <= self._arrival_radius \
+            if group is None else group.all_arrived
 
     def _reconsider(self) -> None:
         """Show the visitor the gesture of this step as it is now; a visitor that changes its
@@ -277,7 +309,9 @@ class ClosedLoop:
                        execution.aim_xyz)
         target = self.person.reconsider(plant.visitor_xy(), cue, remaining)
         if target is not None:
-            plant.command_visitor(target, remaining)
+            self._command_visitor(target, remaining)
+        if self.group is not None:
+            self.group.reconsider(cue, plant.sim_time, remaining)
 
     def _note_pointing(self) -> None:
         """Measure the gesture of this control period; show it (with where the visitor reads
@@ -318,6 +352,11 @@ class ClosedLoop:
                                       self._human_contact_samples, self._start)
         collisions.pop("robot_bystander", None)  # the plant's count: the crowd's says the same
         collisions |= crowd.pop("collisions", {})
+        group = {} if self.group is None else self.group.summary(
+            traj.t, traj.robot_xy, dt, self.config, self.scene.task.time_limit, self._start[1])
+        collisions |= group.pop("collisions", {})
+        if group:
+            metrics["success"] = group.pop("success") and self.invalid_reason is None
         summary = TrialSummary(
             scene=self.scene.name, planner=planner, seed=self.seed, visitor=self.visitor_name,
             kinematic=isinstance(self.plant, KinematicPlant),
@@ -338,7 +377,7 @@ class ClosedLoop:
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
             visitor_type_belief=None if not self.beliefs else {
                 "final": self.beliefs[-1], "mean": float(np.mean(self.beliefs))},
-            **crowd, **self._separation(traj),
+            **crowd, **self._separation(traj), **group,
         )
         return TrialResult(summary, traj, tuple(self.speech.said))
 
@@ -350,6 +389,8 @@ class ClosedLoop:
         people = traj.visitor_xy[:, None, :]
         if traj.bystanders_xy is not None:
             people = np.concatenate([people, traj.bystanders_xy], axis=1)
+        if self.group is not None:
+            people = np.concatenate([people, self.group.trajectory()[:, 1:]], axis=1)
         layout = self.scene.layout
         return {"protective_stops": 0 if monitor is None else monitor.protective_stops,
                 "min_separation_m": min_separation(traj.robot_xy, people,

@@ -25,6 +25,7 @@ from guide_sim.trial.summary_fields import (
 )
 
 RATIO = Number(0.0, 1.0)
+GROUP_NULL = "the visitor was guided alone (`group_size` 1)"
 NONNEG = Number(0.0)
 POINTING_NULL = ("no gesture held (no arm pointed at its target within 5 deg), or the trial is "
                  "kinematic (no arm is simulated: perception takes every gesture as executed "
@@ -40,7 +41,8 @@ class TrialMetrics:
 
     success: bool = summary_field(
         Boolean(), "the visitor arrived (base centre within the scene's `arrival_radius` of the "
-        "destination's view point) by the time limit; false for an invalid trial",
+        "destination's view point) by the time limit (a group: every member did, "
+        "docs/groups.md); false for an invalid trial",
         Section.OUTCOME, required=True, column=Column(Table.PAPER, "success rate", sweep=True))
     arrival_time: float | None = summary_field(
         NONNEG, "time of the first sample at which the visitor had arrived", Section.OUTCOME,
@@ -176,7 +178,15 @@ class TrialSummary(TrialMetrics):
                  "the bystander (ties included)", required=False,
                  column=Column(Table.CONTACTS, "robot into bystander", sweep=True)),
             Part("bystander_into_robot", "those where the bystander moved into the robot",
-                 required=False, column=Column(Table.CONTACTS, "bystander into robot")))),
+                 required=False, column=Column(Table.CONTACTS, "bystander into robot")),
+            Part("robot_member", "the robot against a member of the visitor's group beside "
+                 "it (only in a group trial)", required=False,
+                 column=Column(Table.CONTACTS, "robot-member contacts")),
+            Part("robot_into_member", "robot-member onsets where the robot moved into the "
+                 "member (ties included)", required=False,
+                 column=Column(Table.CONTACTS, "robot into member", sweep=True)),
+            Part("member_into_robot", "those where the member moved into the robot",
+                 required=False, column=Column(Table.CONTACTS, "member into robot")))),
         "contact onsets (a touch that starts after none): in physics MuJoCo's contacts; in "
         "kinematic trials overlaps of the planner's body discs (docs/metrics.md)",
         Section.SOCIAL, required=True,
@@ -303,6 +313,44 @@ class TrialSummary(TrialMetrics):
         "the guide's belief p(follower) that it guides a follower rather than the paper's "
         "goal-directed walker (`mcts-adaptive`, planner/adaptive.py)", Section.GUIDE,
         null_when="the guide keeps no belief (every guide but `mcts-adaptive`)", default=None)
+    group_size: int = summary_field(
+        Integer(1), "how many visitors were guided together: `group.size`, or the scene's "
+        "`[group] size` when that is -1 (docs/groups.md)", Section.TRIAL, default=1)
+    members_arrived: int | None = summary_field(
+        Integer(0), "the group's members that arrived by the time limit", Section.OUTCOME,
+        null_when=GROUP_NULL, default=None)
+    last_arrival_time: float | None = summary_field(
+        NONNEG, "when the last member of the group first arrived", Section.OUTCOME, unit="s",
+        null_when="a member did not arrive, or the visitor was guided alone", default=None,
+        column=Column(Table.PAPER, "last member's arrival", sweep=True))
+    member_ambiguity_ratio: dict[str, float] | None = summary_field(
+        Mapping(RATIO, key_doc="member (0: the guided visitor)"), "each member's "
+        "`ambiguity_ratio`", Section.PAPER, null_when=GROUP_NULL, default=None)
+    worst_ambiguity_ratio: float | None = summary_field(
+        RATIO, "the largest of `member_ambiguity_ratio`", Section.PAPER, null_when=GROUP_NULL,
+        default=None, column=Column(Table.PAPER, "worst-member ambiguity", sweep=True))
+    member_discomfort_personal_ratio: dict[str, float] | None = summary_field(
+        Mapping(RATIO, key_doc="member (0: the guided visitor)"), "each member's t_dp (its "
+        "distance to the robot below d_p)", Section.PAPER, null_when=GROUP_NULL, default=None)
+    worst_discomfort_personal_ratio: float | None = summary_field(
+        RATIO, "the largest of `member_discomfort_personal_ratio`", Section.PAPER,
+        null_when=GROUP_NULL, default=None,
+        column=Column(Table.PAPER, "worst-member t_dp", sweep=True))
+    group_spread_m: dict[str, float] | None = summary_field(
+        Mapping(NONNEG, (Part("mean", "over the trial", column=Column(
+            Table.SOCIAL, "group spread", sweep=True)), Part("max"))),
+        "the members' mean distance to the group's centre", Section.SOCIAL, unit="m",
+        null_when=GROUP_NULL, default=None)
+    members_left_behind: int | None = summary_field(
+        Integer(0), "members that were farther than `group.left_behind_distance` = "
+        "{c.group.left_behind_distance:g} m from every other member for longer than "
+        "`group.left_behind_time` = {c.group.left_behind_time:g} s", Section.SOCIAL,
+        null_when=GROUP_NULL, default=None,
+        column=Column(Table.SOCIAL, "members left behind", sweep=True))
+    min_member_distance: float | None = summary_field(
+        NONNEG, "smallest robot-member distance over the trial and the members beside the "
+        "guided visitor", Section.SOCIAL, unit="m",
+        null_when="the visitor was guided alone (or the trial has no sample)", default=None)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -1,0 +1,204 @@
+"""The group in a trial: the guided visitor (member 0, the plant's visitor body) and up to
+four more visitors of the same kind, each with its own draw, perception and body (a mocap
+body of the plant, placed every control period like a bystander's: the separation monitor
+protects it, it blocks sight), walking together with the group forces
+(guide_sim.visitors.group) and measured (guide_sim.trial.group_metrics).
+
+Every decision each member decides on what it perceives from where it stands (the others'
+bodies block its sight); every control period each member's velocity relaxes towards its own
+walk, the group forces added, and member 0's body is commanded there for the period.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from guide_sim.common.errors import GuideSimError
+from guide_sim.scene import Scene
+from guide_sim.sim.plant import Plant
+from guide_sim.trial.config import TrialConfig
+from guide_sim.trial.group_metrics import group_metrics
+from guide_sim.trial.visitors import make_visitor
+from guide_sim.visitors.base import RobotCue, Visitor
+from guide_sim.visitors.group import group_forces, start_positions, step_velocity
+from guide_sim.visitors.group_params import effective_size, speed_factor
+
+GROUP_STREAM = 0x6A0
+"""Seed-sequence word of the members' own streams."""
+
+
+def group_size(scene: Scene, config: TrialConfig) -> int:
+    """How many visitors trial of ``scene`` under ``config`` guides (``group.size``, or the
+    scene's ``[group] size``)."""
+    return effective_size(getattr(scene, "group_size", 1), config.group)
+
+
+def member_seed(seed: int, member: int, config: TrialConfig) -> int:
+    """The seed of member ``member`` >= 1 of trial ``seed`` (its own stream)."""
+    ss = np.random.SeedSequence([seed, config.group.seed, GROUP_STREAM, member])
+    return int(ss.generate_state(1)[0])
+
+
+def group_starts(scene: Scene, config: TrialConfig) -> np.ndarray:
+    """(n, 2) [m] where the members start (member 0 at the scene's human start); a group that
+    does not fit there is a GuideSimError naming the scene."""
+    n = group_size(scene, config)
+    lay = scene.layout
+    size = np.array(scene.hall_size, float)
+
+    def free(p: np.ndarray) -> bool:
+        return bool(np.all(p > 0) and np.all(p < size) and lay.lookup(lay.free_human, p))
+
+    starts = start_positions(np.array(scene.task.human_start, float), scene.task.human_heading,
+                             n, free, config.group, np.array(scene.task.robot_start, float),
+                             2 * lay.human_radius + 0.1)
+    if starts is None:
+        raise GuideSimError(f"scene {scene.name}: a group of {n} (group.size) does not fit "
+                            "at task.human_start (each member needs a free place beside or "
+                            "behind the first, clear of the robot's start)")
+    return starts
+
+
+def _at(scene: Scene, xy: np.ndarray) -> Scene:
+    """``scene`` with its human start at ``xy`` (the planner's layout kept: it does not
+    depend on it)."""
+    task = dataclasses.replace(scene.task, human_start=(float(xy[0]), float(xy[1])))
+    new = dataclasses.replace(scene, task=task)
+    if "layout" in scene.__dict__:
+        new.__dict__["layout"] = scene.__dict__["layout"]
+    return new
+
+
+class TrialGroup:
+    """The members of a trial's group beside the guided visitor ``person`` (member 0)."""
+
+    def __init__(self, scene: Scene, config: TrialConfig, seed: int, visitor: str,
+                 person: Visitor, plant: Plant) -> None:
+        self.scene, self.params, self.plant = scene, config.group, plant
+        self.starts = group_starts(scene, config)
+        self.n = len(self.starts)
+        self.members: list[Visitor] = [person] + [
+            make_visitor(visitor, _at(scene, self.starts[j]), config,
+                         member_seed(seed, j, config)) for j in range(1, self.n)]
+        self.xy = self.starts.copy()
+        """(n, 2) [m] the members now (row 0 the plant's visitor, measured)."""
+        self.v = np.zeros((self.n, 2))
+        self.targets = np.repeat(self.xy[:1], self.n, axis=0)
+        self.ends = np.zeros(self.n)
+        """When each member's commanded target is due [s]."""
+        self.factor = speed_factor(self.n, self.params)
+        lay = scene.layout
+        self._free = lambda p: bool(np.all(p > 0) and np.all(p < np.array(scene.hall_size))
+                                    and lay.lookup(lay.free_human, p))
+        self.log: list[np.ndarray] = []
+        self.arrival: list[float | None] = [None] * self.n
+        self.contact_samples: list[tuple[int, int]] = []
+        self._onsets = np.zeros(self.n - 1, int)
+        self._dest = np.array(scene.destination.view_point, float)
+        self._radius = scene.task.arrival_radius
+        self._has_contacts = plant.bystander_contacts() is not None
+
+    @property
+    def extra(self) -> int:
+        """The members beside member 0 (their bodies: the plant's first mocap bodies)."""
+        return self.n - 1
+
+    def others_xy(self) -> np.ndarray:
+        """(n - 1, 2) members 1.. now."""
+        return self.xy[1:].copy()
+
+    def velocity(self) -> np.ndarray:
+        return self.v[1:].copy()
+
+    # --- the decisions ------------------------------------------------------------------------
+    def lead(self, target: np.ndarray, duration: float, now: float) -> None:
+        """Member 0 was commanded to ``target`` for ``duration`` [s] from ``now``."""
+        self.targets[0], self.ends[0] = np.asarray(target, float), now + duration
+
+    def _cue(self, j: int, cue: RobotCue) -> RobotCue:
+        """What member ``j`` is shown: the bodies seen from where it stands (the other
+        members and the bystanders block its sight)."""
+        b = cue.bodies
+        others = np.concatenate([self.xy[[i for i in range(self.n) if i != j]],
+                                 np.asarray(b.bystanders_xy, float).reshape(-1, 2)[self.extra:]])
+        return dataclasses.replace(cue, bodies=dataclasses.replace(
+            b, visitor_xy=self.xy[j].copy(), bystanders_xy=others))
+
+    def decide(self, cue: RobotCue, now: float, period: float) -> None:
+        """Members 1.. decide their next targets from what they perceive."""
+        for j in range(1, self.n):
+            self.targets[j] = self.members[j].decide(self.xy[j].copy(), self._cue(j, cue))
+            self.ends[j] = now + period
+
+    def reconsider(self, cue: RobotCue, now: float, remaining: float) -> None:
+        """Members 1.. see the gesture of this step as it is now (guide_sim.visitors.base)."""
+        for j in range(1, self.n):
+            m = self.members[j]
+            if not hasattr(m, "reconsider"):
+                continue
+            target = m.reconsider(self.xy[j].copy(), self._cue(j, cue), remaining)
+            if target is not None:
+                self.targets[j], self.ends[j] = target, now + remaining
+
+    # --- one control period -------------------------------------------------------------------
+    def advance(self, now: float, robot_xy: np.ndarray) -> None:
+        """Walk every member through the next control period: members 1.. where their bodies
+        will be, member 0's body commanded there."""
+        plant = self.plant
+        dt = plant.control_dt
+        self.xy[0] = plant.visitor_xy()
+        for j in range(1, self.n):
+            steer = self.members[j].steer(now, self.xy[j].copy(), robot_xy)
+            if steer is not None:
+                self.targets[j], self.ends[j] = np.asarray(steer[0], float), now + steer[1]
+        remaining = np.maximum(self.ends - now, dt)[:, None]
+        wanted = (self.targets - self.xy) / remaining * self.factor
+        force = group_forces(self.xy, self.v, self.params)
+        self.v = step_velocity(self.v, wanted, force, dt, self.params)
+        for j in range(1, self.n):
+            self.xy[j] = self._walk(self.xy[j], j, dt)
+        plant.command_visitor(self.xy[0] + self.v[0] * dt, dt)
+
+    def _walk(self, xy: np.ndarray, j: int, dt: float) -> np.ndarray:
+        """Member ``j``'s place after ``dt``: it slides along a wall it would walk into."""
+        step = self.v[j] * dt
+        for move, keep in ((step, None), (step * [1, 0], 1), (step * [0, 1], 0)):
+            if self._free(xy + move):
+                if keep is not None:
+                    self.v[j, keep] = 0.0
+                return xy + move
+        self.v[j] = 0.0
+        return xy
+
+    def after(self, now: float, tick: int) -> None:
+        """After the plant's period: member 0 measured, the members logged, arrivals and
+        robot contacts noted."""
+        self.xy[0] = self.plant.visitor_xy()
+        self.log.append(self.xy.copy())
+        gap = np.hypot(*(self.xy - self._dest).T)
+        for j in np.flatnonzero(gap <= self._radius):
+            if self.arrival[j] is None:
+                self.arrival[j] = now
+        if self._has_contacts:
+            counts = self.plant.bystander_contacts()[:self.extra]
+            for j in np.flatnonzero(counts > self._onsets):
+                self.contact_samples += [(tick, int(j))] * int(counts[j] - self._onsets[j])
+            self._onsets = np.maximum(self._onsets, counts)
+
+    @property
+    def all_arrived(self) -> bool:
+        return all(a is not None for a in self.arrival)
+
+    def trajectory(self) -> np.ndarray:
+        """(k, n, 2) [m] every member at every sample."""
+        return np.array(self.log).reshape(-1, self.n, 2)
+
+    def summary(self, t: np.ndarray, robot_xy: np.ndarray, dt: float, config: TrialConfig,
+                time_limit: float, robot_start: np.ndarray) -> dict[str, Any]:
+        """The summary's group fields."""
+        return group_metrics(self.scene, t, self.trajectory(), robot_xy, dt, config,
+                             self.arrival, time_limit, self.starts, robot_start,
+                             self.contact_samples if self._has_contacts else None)

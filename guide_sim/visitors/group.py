@@ -1,0 +1,95 @@
+"""A group of visitors walking together: the group forces of Moussaid et al. 2010 (PLoS ONE
+5(4):e10047) added to each member's own walk.
+
+Each member walks where its own visitor model says (its own draw, its own perception: it may
+stop at a board or misread a gesture the others read right); its velocity relaxes towards that
+walking velocity over ``group.tau`` and three group forces act on it:
+
+- gaze: a member that must turn its head by alpha beyond its vision field (half-angle
+  ``group.vision_half_angle``) to see the group's centre is slowed, f_vis = -beta_1 alpha V;
+- coherence: a member farther than (n - 1) / 2 m from the group's centre is pulled towards it
+  with beta_2;
+- repulsion: members closer than d0 push each other apart with beta_3 each.
+
+Abreast at low density and a V as the room narrows emerge from these (Moussaid et al. 2010,
+figure 4); nothing here knows the guide.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from guide_sim.visitors.group_params import GroupParams
+
+
+def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams) -> np.ndarray:
+    """(n, 2) [m/s^2] the group forces on each member at ``xy`` (n, 2) [m] walking at
+    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5)."""
+    xy = np.asarray(xy, float)
+    velocity = np.asarray(velocity, float)
+    n = len(xy)
+    out = np.zeros((n, 2))
+    if n < 2:
+        return out
+    centre = xy.mean(axis=0)
+    half = math.radians(params.vision_half_angle)
+    for i in range(n):
+        to_c = centre - xy[i]
+        dist = float(np.hypot(*to_c))
+        v = velocity[i]
+        speed = float(np.hypot(*v))
+        if speed > 1e-6 and dist > 1e-9:
+            cos = float(np.dot(v, to_c)) / (speed * dist)
+            alpha = max(0.0, math.acos(min(1.0, max(-1.0, cos))) - half)
+            out[i] -= params.beta_gaze * alpha * v
+        if dist > (n - 1) / 2.0:
+            out[i] += params.beta_coherence * to_c / dist
+        away = xy[i] - np.delete(xy, i, axis=0)
+        gaps = np.hypot(away[:, 0], away[:, 1])
+        near = (gaps < params.d0) & (gaps > 1e-9)
+        if near.any():
+            out[i] += params.beta_repulsion * (away[near] / gaps[near, None]).sum(axis=0)
+    return out
+
+
+def step_velocity(velocity: np.ndarray, wanted: np.ndarray, force: np.ndarray, dt: float,
+                  params: GroupParams) -> np.ndarray:
+    """(n, 2) the members' velocities after ``dt`` [s]: relaxed towards their ``wanted``
+    walking velocities over tau, the group ``force`` added, each at most ``max_speed``."""
+    v = velocity + dt * ((wanted - velocity) / params.tau + force)
+    speed = np.hypot(v[:, 0], v[:, 1])
+    over = speed > params.max_speed
+    v[over] *= (params.max_speed / speed[over])[:, None]
+    return v
+
+
+def start_positions(start_xy: np.ndarray, heading: float, n: int, free, params: GroupParams,
+                    robot_xy: np.ndarray, body_gap: float) -> np.ndarray | None:
+    """(n, 2) [m] where a group of ``n`` starts: member 0 at ``start_xy``, the others abreast
+    at d0 beside it (alternately left and right), then in rows behind, each place one where
+    ``free(xy)`` holds, at least ``body_gap`` from every member placed and
+    ``group.start_clearance`` from the robot's start; None when they do not fit within
+    3 d0 rows."""
+    start = np.asarray(start_xy, float)
+    fwd = np.array([math.cos(heading), math.sin(heading)])
+    left = np.array([-fwd[1], fwd[0]])
+    d = params.d0
+    candidates = []
+    for row in range(4):
+        for k in range(1, 2 * n + 1):
+            side = (k + 1) // 2 * (1 if k % 2 else -1)
+            candidates.append(start - row * d * fwd + side * d * left)
+        if row:
+            candidates.insert(len(candidates) - 2 * n, start - row * d * fwd)
+    placed = [start]
+    for c in candidates:
+        if len(placed) == n:
+            break
+        if not free(c) or float(np.hypot(*(c - robot_xy))) < params.start_clearance:
+            continue
+        if min(float(np.hypot(*(c - p))) for p in placed) < body_gap:
+            continue
+        placed.append(c)
+    return np.array(placed) if len(placed) == n else None

@@ -1,0 +1,107 @@
+"""Groups of visitors: the Moussaid et al. 2010 group forces, the group's metrics, the keys and
+the scene table refused in one line, and a group trial."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from guide_sim.common.errors import GuideSimError, SceneError
+from guide_sim.scene import load_scene
+from guide_sim.trial.config import TrialConfig
+from guide_sim.trial.group import group_starts
+from guide_sim.trial.group_metrics import left_behind, spread
+from guide_sim.trial.loop import run_trial
+from guide_sim.visitors.group import group_forces
+from guide_sim.visitors.group_params import GroupParams, speed_factor
+
+P = GroupParams()
+
+
+def test_gaze_slows_only_the_member_ahead():
+    xy = np.array([[0.0, 0.0], [2.0, 0.0]])  # member 1 ahead of member 0 by 2 m
+    v = np.array([[1.0, 0.0], [1.0, 0.0]])
+    f = group_forces(xy, v, dataclasses.replace(P, beta_coherence=0.0))
+    assert f[0, 0] == pytest.approx(0.0)  # the centre is ahead: no head turn
+    # the centre is straight behind member 1: alpha = 180 - 90 deg
+    assert f[1, 0] == pytest.approx(-P.beta_gaze * np.pi / 2)
+
+
+def test_coherence_beyond_half_n_minus_one_and_repulsion_inside_d0():
+    v = np.zeros((2, 2))
+    far = group_forces(np.array([[0.0, 0.0], [0.0, 1.2]]), v, P)  # 0.6 m from the centre
+    assert far[0] == pytest.approx([0.0, P.beta_coherence])
+    near = group_forces(np.array([[0.0, 0.0], [0.0, 0.5]]), v, P)  # inside d0, 0.25 m off
+    assert near[0] == pytest.approx([0.0, -P.beta_repulsion])
+    apart = group_forces(np.array([[0.0, 0.0], [0.0, 0.9]]), v, P)
+    assert apart == pytest.approx(np.zeros((2, 2)))
+
+
+def test_speed_falls_with_group_size():
+    assert speed_factor(1, P) == 1.0
+    assert speed_factor(5, P) == pytest.approx((1.26 - 0.2) / 1.22)
+
+
+def test_spread_and_left_behind():
+    m = np.zeros((400, 3, 2))
+    m[:, 1, 0], m[:, 2, 0] = 1.0, 2.0
+    assert spread(m[:1])[0] == pytest.approx(2.0 / 3.0)
+    assert left_behind(m, 0.02, 5.0, 5.0) == 0
+    m[:, 2, 0] = 7.0  # 6 m from the nearest for 8 s
+    assert left_behind(m, 0.02, 5.0, 5.0) == 1
+    assert left_behind(m, 0.02, 5.0, 10.0) == 0
+
+
+@pytest.mark.parametrize("value", ["0", "6", "2.5"])
+def test_bad_group_size_names_the_key(value):
+    with pytest.raises(GuideSimError, match=r"group\.size"):
+        TrialConfig().with_overrides([f"group.size={value}"])
+
+
+@pytest.mark.parametrize("value", ["0", "6", "2.5", "true"])
+def test_bad_scene_group_size_names_the_key(tmp_path, value):
+    text = load_scene("scene1").path
+    path = tmp_path / "s.toml"
+    path.write_text(Path(text).read_text() + f"\n[group]\nsize = {value}\n")
+    with pytest.raises(SceneError, match=r"group\.size"):
+        load_scene(str(path))
+
+
+def test_scene_group_size_and_the_key_over_it(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(Path(load_scene("scene1").path).read_text() + "\n[group]\nsize = 4\n")
+    scene = load_scene(str(path))
+    assert len(group_starts(scene, TrialConfig())) == 4
+    assert len(group_starts(scene, TrialConfig().with_overrides(["group.size=2"]))) == 2
+
+
+def test_a_group_that_does_not_fit_names_the_scene():
+    scene = load_scene("scene1")
+    config = TrialConfig().with_overrides(["group.size=5", "group.d0=3.0"])
+    with pytest.raises(GuideSimError, match="scene scene1: a group of 5"):
+        group_starts(scene, config)
+
+
+def test_group_starts_apart_on_free_ground():
+    scene = load_scene("scene1")
+    starts = group_starts(scene, TrialConfig().with_overrides(["group.size=5"]))
+    assert starts[0] == pytest.approx(scene.task.human_start)
+    gaps = np.linalg.norm(starts[:, None] - starts[None], axis=2) + np.eye(5) * 9
+    assert gaps.min() >= 2 * scene.layout.human_radius
+    assert scene.layout.lookup(scene.layout.free_human, starts).all()
+
+
+def test_kinematic_group_trial_measures_every_member():
+    scene = load_scene("scene1")
+    config = TrialConfig().with_overrides(["group.size=3"])
+    s = run_trial(scene, "apf", 1, config=config, kinematic=True).summary
+    assert s.group_size == 3
+    assert set(s.member_ambiguity_ratio) == {"0", "1", "2"}
+    assert s.worst_ambiguity_ratio == max(s.member_ambiguity_ratio.values())
+    assert s.success == (s.members_arrived == 3)
+    assert s.collisions["robot_into_member"] == 0
+    again = run_trial(scene, "apf", 1, config=config, kinematic=True).summary
+    assert again.member_ambiguity_ratio == s.member_ambiguity_ratio
