@@ -28,6 +28,7 @@ import numpy as np
 
 from planner import adaptive_rollouts, rollouts
 from planner.cost import TargetPath
+from planner.group import focus
 from planner.guide import Command, Observation
 from planner.layout import _SEGMENT_T
 from planner.mcts_guide import GuideSearchModel, MCTSPlanner
@@ -207,6 +208,7 @@ class AdaptivePlanner(MCTSPlanner):
 
     def command(self, obs: Observation) -> Command:
         """Update the belief, then MCTSPlanner.command with it; remember what was seen."""
+        obs = focus(self.layout, self.guiding.steps_to_go, obs)  # a group: planner.group
         self.observe(obs)
         cmd = super().command(obs)
         self.beliefs.append(self.p_follower)

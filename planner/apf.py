@@ -15,6 +15,7 @@ import numpy as np
 
 from planner.behaviors import LEADING, Behavior
 from planner.cost import GuidingMap
+from planner.group import focus
 from planner.guide import Command, Observation
 from planner.layout import Layout
 from planner.params import Checked, param, require
@@ -116,5 +117,6 @@ class APFGuide:
         return k * (1.0 / d - 1.0 / d0) / (d * d) * n
 
     def command(self, obs: Observation) -> Command:
+        obs = focus(self.layout, self.guiding.steps_to_go, obs)  # a group: its last member
         v = self.velocity(np.asarray(obs.robot_xy, float), np.asarray(obs.visitor_xy, float))
         return Command(self.behavior, np.asarray(obs.robot_xy, float) + v * self.t_per_step)

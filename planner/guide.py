@@ -20,12 +20,15 @@ class Observation:
             [m], oldest first, the last one now.
         robot_xy: (2,) robot base position [m].
         seed: Seed for this decision's randomness (derived from the trial seed and step).
+        members_history_xy: (m, l + 1, 2) the other members' positions at the same steps
+            when a group is guided (planner.group); None: the visitor is guided alone.
     """
 
     time: float
     visitor_history_xy: np.ndarray
     robot_xy: np.ndarray
     seed: int
+    members_history_xy: np.ndarray | None = None
 
     @property
     def visitor_xy(self) -> np.ndarray:

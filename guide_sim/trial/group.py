@@ -100,6 +100,8 @@ class TrialGroup:
         self._dest = np.array(scene.destination.view_point, float)
         self._radius = scene.task.arrival_radius
         self._has_contacts = plant.bystander_contacts() is not None
+        self._history = [self.xy[1:].copy()] * (config.prediction.history + 1)
+        self._decision_ticks = round(config.decision_period / plant.control_dt)
 
     @property
     def extra(self) -> int:
@@ -112,6 +114,11 @@ class TrialGroup:
 
     def velocity(self) -> np.ndarray:
         return self.v[1:].copy()
+
+    def history(self) -> np.ndarray:
+        """(n - 1, l + 1, 2) members 1.. at the last l + 1 decisions, oldest first (the
+        guide's ``Observation.members_history_xy``)."""
+        return np.stack(self._history, axis=1)
 
     # --- the decisions ------------------------------------------------------------------------
     def lead(self, target: np.ndarray, duration: float, now: float) -> None:
@@ -178,6 +185,8 @@ class TrialGroup:
         robot contacts noted."""
         self.xy[0] = self.plant.visitor_xy()
         self.log.append(self.xy.copy())
+        if len(self.log) % self._decision_ticks == 0:
+            self._history = self._history[1:] + [self.xy[1:].copy()]
         gap = np.hypot(*(self.xy - self._dest).T)
         for j in np.flatnonzero(gap <= self._radius):
             if self.arrival[j] is None:

@@ -209,7 +209,8 @@ class ClosedLoop:
         out read-only ones, which compiled code would type apart)."""
         return Observation(self.plant.sim_time, np.array(self.history),
                            np.array(self.plant.robot_xy()),
-                           decision_seed(self.seed, self.decisions))
+                           decision_seed(self.seed, self.decisions),
+                           None if self.group is None else self.group.history())
 
     def step(self, cmd: Command, latency_ms: float = 0.0) -> None:
         """Execute one decision: command the robot and the visitor, then run control periods
