@@ -40,6 +40,26 @@ def left_behind(members_xy: np.ndarray, dt: float, distance: float, time: float)
     return int(sum(longest_run(alone[:, j]) * dt > time for j in range(n)))
 
 
+def pair_geometry(pair_xy: np.ndarray, dt: float, moving: float = 0.5
+                  ) -> tuple[float, float, float] | None:
+    """A dyad's median spacing [m], angle [deg] between the line joining them and their
+    heading (90: abreast) and speed [m/s] over the samples where their centre moves faster
+    than ``moving`` [m/s] (the ETH dyads' definition, Pellegrini et al. 2009); None: they
+    never did. ``pair_xy``: (k, 2, 2)."""
+    m = np.asarray(pair_xy, float)
+    centre = m.mean(axis=1)
+    v = np.diff(centre, axis=0) / dt
+    speed = np.hypot(v[:, 0], v[:, 1])
+    keep = speed > moving
+    if not keep.any():
+        return None
+    line = (m[1:, 1] - m[1:, 0])[keep]
+    gap = np.hypot(line[:, 0], line[:, 1])
+    cos = np.abs(np.einsum("ij,ij->i", line, v[keep])) / np.maximum(gap * speed[keep], 1e-12)
+    angle = np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+    return float(np.median(gap)), float(np.median(angle)), float(np.median(speed[keep]))
+
+
 def group_metrics(scene: Scene, t: np.ndarray, members_xy: np.ndarray, robot_xy: np.ndarray,
                   dt: float, config: TrialConfig, arrival: Sequence[float | None],
                   time_limit: float, starts: np.ndarray, robot_start: np.ndarray,
