@@ -105,3 +105,21 @@ def test_kinematic_group_trial_measures_every_member():
     assert s.collisions["robot_into_member"] == 0
     again = run_trial(scene, "apf", 1, config=config, kinematic=True).summary
     assert again.member_ambiguity_ratio == s.member_ambiguity_ratio
+
+
+@pytest.mark.physics
+def test_recording_draws_every_member_and_the_spread(tmp_path):
+    from guide_sim.recording.reader import read_recording
+    from guide_sim.recording.trial_log import record_trial
+
+    config = TrialConfig().with_overrides(["group.size=3"])
+    scene = load_scene("scene3")
+    path = tmp_path / "g.rrd"
+    plain = run_trial(scene, "apf", 2, config=config).summary
+    recorded = record_trial(scene, "apf", 2, path, config=config).summary
+    assert recorded.member_ambiguity_ratio == plain.member_ambiguity_ratio
+    entities = read_recording(path).entities
+    for j in (1, 2):
+        assert f"world/group/member_{j}/trail" in entities
+    assert "world/group/member_3/trail" not in entities
+    assert "metrics/group_spread_m" in entities

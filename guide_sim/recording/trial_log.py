@@ -19,11 +19,13 @@ import numpy as np
 from guide_sim.common.planar import norm
 from guide_sim.perception.percept import Perceiver
 from guide_sim.perception.pointing import Ray
+from guide_sim.recording.group_drawing import colour_members, group_decision_hook
 from guide_sim.recording.video import DEFAULT_VIDEO, SimVideo, VideoParams, open_video
 from guide_sim.recording.writer import Recorder
 from guide_sim.scene import Scene
 from guide_sim.sim.mujoco_plant import MujocoPlant
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.trial.group import group_size
 from guide_sim.trial.loop import TrialHooks, make_plant, run_trial
 from guide_sim.trial.pointing import PointingSample
 from guide_sim.trial.results import TrialResult
@@ -171,6 +173,7 @@ def observed_trial(scene: Scene, planner: str, seed: int, *, record: str | Path 
     observing never changes the trial (same seed, same summary)."""
     plant = make_plant(scene, config, kinematic=False)
     assert isinstance(plant, MujocoPlant)
+    colour_members(plant.model, group_size(scene, config) - 1)
     with contextlib.ExitStack() as stack:
         hooks = []
         if video is not None or stills:
@@ -182,6 +185,9 @@ def observed_trial(scene: Scene, planner: str, seed: int, *, record: str | Path 
             recorder = stack.enter_context(Recorder(record, plant.model, plant.scene))
             recording, finish = recording_hooks(recorder, plant, config)
             hooks.append(recording)
+            members = group_size(scene, config) - 1
+            if members:
+                hooks.append(TrialHooks(on_decision=group_decision_hook(recorder, members)))
         result = run_trial(scene, planner, seed, visitor=visitor, config=config, plant=plant,
                            hooks=combine_hooks(*hooks))
         if finish is not None:
