@@ -123,3 +123,13 @@ def test_recording_draws_every_member_and_the_spread(tmp_path):
         assert f"world/group/member_{j}/trail" in entities
     assert "world/group/member_3/trail" not in entities
     assert "metrics/group_spread_m" in entities
+
+
+def test_no_member_steps_towards_the_robot_inside_the_personal_gap():
+    from guide_sim.visitors.group import keep_distance
+
+    xy = np.array([[1.0, 0.0], [3.0, 0.0]])
+    v = np.array([[-1.0, 0.5], [-1.0, 0.0]])
+    out = keep_distance(v, xy, np.zeros(2), 1.05, 0.02)
+    assert out[0] == pytest.approx([0.0, 0.5])  # its approach removed, its sidestep kept
+    assert out[1] == pytest.approx([-1.0, 0.0])  # far: untouched

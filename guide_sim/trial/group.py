@@ -23,7 +23,12 @@ from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.group_metrics import group_metrics
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue, Visitor
-from guide_sim.visitors.group import group_forces, start_positions, step_velocity
+from guide_sim.visitors.group import (
+    group_forces,
+    keep_distance,
+    start_positions,
+    step_velocity,
+)
 from guide_sim.visitors.group_params import effective_size, speed_factor
 
 GROUP_STREAM = 0x6A0
@@ -100,6 +105,9 @@ class TrialGroup:
         self._dest = np.array(scene.destination.view_point, float)
         self._radius = scene.task.arrival_radius
         self._has_contacts = plant.bystander_contacts() is not None
+        self._keep = config.visitor.personal_distance + lay.robot_radius + lay.human_radius
+        """No member steps closer to the robot's centre than this [m] (every visitor keeps
+        ``visitor.personal_distance`` from the robot, docs/visitors.md)."""
         self._history = [self.xy[1:].copy()] * (config.prediction.history + 1)
         self._decision_ticks = round(config.decision_period / plant.control_dt)
 
@@ -164,7 +172,8 @@ class TrialGroup:
         remaining = np.maximum(self.ends - now, dt)[:, None]
         wanted = (self.targets - self.xy) / remaining * self.factor
         force = group_forces(self.xy, self.v, self.params)
-        self.v = step_velocity(self.v, wanted, force, dt, self.params)
+        self.v = keep_distance(step_velocity(self.v, wanted, force, dt, self.params),
+                               self.xy, np.asarray(robot_xy, float), self._keep, dt)
         for j in range(1, self.n):
             self.xy[j] = self._walk(self.xy[j], j, dt)
         plant.command_visitor(self.xy[0] + self.v[0] * dt, dt)

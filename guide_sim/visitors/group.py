@@ -65,6 +65,23 @@ def step_velocity(velocity: np.ndarray, wanted: np.ndarray, force: np.ndarray, d
     return v
 
 
+def keep_distance(velocity: np.ndarray, xy: np.ndarray, robot_xy: np.ndarray, gap: float,
+                  dt: float) -> np.ndarray:
+    """(n, 2) the velocities without their part towards the robot for members that would end
+    the period closer than ``gap`` [m] to the robot's centre (a visitor keeps its personal
+    distance from the robot, docs/visitors.md; the group forces never push it in)."""
+    v = np.array(velocity, float)
+    away = xy - robot_xy
+    dist = np.hypot(away[:, 0], away[:, 1])
+    unit = away / np.maximum(dist, 1e-9)[:, None]
+    after = xy + v * dt - robot_xy
+    inside = np.hypot(after[:, 0], after[:, 1]) < gap
+    towards = np.einsum("ij,ij->i", v, unit)
+    hit = inside & (towards < 0.0)
+    v[hit] -= towards[hit, None] * unit[hit]
+    return v
+
+
 def start_positions(start_xy: np.ndarray, heading: float, n: int, free, params: GroupParams,
                     robot_xy: np.ndarray, body_gap: float) -> np.ndarray | None:
     """(n, 2) [m] where a group of ``n`` starts: member 0 at ``start_xy``, the others abreast
