@@ -12,6 +12,7 @@ walk, the group forces added, and member 0's body is commanded there for the per
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -96,8 +97,13 @@ class TrialGroup:
         """When each member's commanded target is due [s]."""
         self.factor = speed_factor(self.n, self.params)
         lay = scene.layout
-        self._free = lambda p: bool(np.all(p > 0) and np.all(p < np.array(scene.hall_size))
-                                    and lay.lookup(lay.free_human, p))
+        free = lay.free_human.reshape(-1).tolist()
+        w, h = scene.hall_size
+
+        def free_at(x: float, y: float) -> bool:
+            return 0.0 < x < w and 0.0 < y < h and free[lay.cell_index(x, y)]
+
+        self._free = free_at
         self.log: list[np.ndarray] = []
         self.arrival: list[float | None] = [None] * self.n
         self.contact_samples: list[tuple[int, int]] = []
@@ -105,6 +111,7 @@ class TrialGroup:
         self._dest = np.array(scene.destination.view_point, float)
         self._radius = scene.task.arrival_radius
         self._has_contacts = plant.bystander_contacts() is not None
+        self._seen_onsets = 0
         self._keep = config.visitor.personal_distance + lay.robot_radius + lay.human_radius
         """No member steps closer to the robot's centre than this [m] (every visitor keeps
         ``visitor.personal_distance`` from the robot, docs/visitors.md)."""
@@ -180,12 +187,17 @@ class TrialGroup:
 
     def _walk(self, xy: np.ndarray, j: int, dt: float) -> np.ndarray:
         """Member ``j``'s place after ``dt``: it slides along a wall it would walk into."""
-        step = self.v[j] * dt
-        for move, keep in ((step, None), (step * [1, 0], 1), (step * [0, 1], 0)):
-            if self._free(xy + move):
-                if keep is not None:
-                    self.v[j, keep] = 0.0
-                return xy + move
+        x, y = float(xy[0]), float(xy[1])
+        vx, vy = float(self.v[j, 0]), float(self.v[j, 1])
+        free = self._free
+        if free(x + vx * dt, y + vy * dt):
+            return np.array([x + vx * dt, y + vy * dt])
+        if free(x + vx * dt, y):
+            self.v[j, 1] = 0.0
+            return np.array([x + vx * dt, y])
+        if free(x, y + vy * dt):
+            self.v[j, 0] = 0.0
+            return np.array([x, y + vy * dt])
         self.v[j] = 0.0
         return xy
 
@@ -196,11 +208,15 @@ class TrialGroup:
         self.log.append(self.xy.copy())
         if len(self.log) % self._decision_ticks == 0:
             self._history = self._history[1:] + [self.xy[1:].copy()]
-        gap = np.hypot(*(self.xy - self._dest).T)
-        for j in np.flatnonzero(gap <= self._radius):
-            if self.arrival[j] is None:
+        dx, dy = self._dest.tolist()
+        for j, (x, y) in enumerate(self.xy.tolist()):
+            if self.arrival[j] is None and math.hypot(x - dx, y - dy) <= self._radius:
                 self.arrival[j] = now
         if self._has_contacts:
+            total = self.plant.collisions().get("robot_bystander", 0)
+            if total == self._seen_onsets:
+                return  # no new robot contact with any mocap body
+            self._seen_onsets = total
             counts = self.plant.bystander_contacts()[:self.extra]
             for j in np.flatnonzero(counts > self._onsets):
                 self.contact_samples += [(tick, int(j))] * int(counts[j] - self._onsets[j])

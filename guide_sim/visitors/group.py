@@ -26,32 +26,41 @@ from guide_sim.visitors.group_params import GroupParams
 
 def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams) -> np.ndarray:
     """(n, 2) [m/s^2] the group forces on each member at ``xy`` (n, 2) [m] walking at
-    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5)."""
-    xy = np.asarray(xy, float)
-    velocity = np.asarray(velocity, float)
-    n = len(xy)
-    out = np.zeros((n, 2))
+    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5). On plain floats: a
+    group is at most five, and this runs every control period."""
+    pts = np.asarray(xy, float).tolist()
+    vel = np.asarray(velocity, float).tolist()
+    n = len(pts)
+    out = [[0.0, 0.0] for _ in range(n)]
     if n < 2:
-        return out
-    centre = xy.mean(axis=0)
+        return np.array(out).reshape(n, 2)
+    cx = sum(p[0] for p in pts) / n
+    cy = sum(p[1] for p in pts) / n
     half = math.radians(params.vision_half_angle)
-    for i in range(n):
-        to_c = centre - xy[i]
-        dist = float(np.hypot(*to_c))
-        v = velocity[i]
-        speed = float(np.hypot(*v))
+    b1, b2, b3, d0 = params.beta_gaze, params.beta_coherence, params.beta_repulsion, params.d0
+    reach = (n - 1) / 2.0
+    for i, ((x, y), (vx, vy)) in enumerate(zip(pts, vel, strict=True)):
+        f = out[i]
+        tx, ty = cx - x, cy - y
+        dist = math.hypot(tx, ty)
+        speed = math.hypot(vx, vy)
         if speed > 1e-6 and dist > 1e-9:
-            cos = float(np.dot(v, to_c)) / (speed * dist)
+            cos = (vx * tx + vy * ty) / (speed * dist)
             alpha = max(0.0, math.acos(min(1.0, max(-1.0, cos))) - half)
-            out[i] -= params.beta_gaze * alpha * v
-        if dist > (n - 1) / 2.0:
-            out[i] += params.beta_coherence * to_c / dist
-        away = xy[i] - np.delete(xy, i, axis=0)
-        gaps = np.hypot(away[:, 0], away[:, 1])
-        near = (gaps < params.d0) & (gaps > 1e-9)
-        if near.any():
-            out[i] += params.beta_repulsion * (away[near] / gaps[near, None]).sum(axis=0)
-    return out
+            f[0] -= b1 * alpha * vx
+            f[1] -= b1 * alpha * vy
+        if dist > reach:
+            f[0] += b2 * tx / dist
+            f[1] += b2 * ty / dist
+        for k, (ox, oy) in enumerate(pts):
+            if k == i:
+                continue
+            ax, ay = x - ox, y - oy
+            gap = math.hypot(ax, ay)
+            if 1e-9 < gap < d0:
+                f[0] += b3 * ax / gap
+                f[1] += b3 * ay / gap
+    return np.array(out)
 
 
 def step_velocity(velocity: np.ndarray, wanted: np.ndarray, force: np.ndarray, dt: float,
