@@ -126,10 +126,22 @@ def test_recording_draws_every_member_and_the_spread(tmp_path):
 
 
 def test_no_member_steps_towards_the_robot_inside_the_personal_gap():
-    from guide_sim.visitors.group import keep_distance
+    from guide_sim.visitors.group import member_velocity
 
-    xy = np.array([[1.0, 0.0], [3.0, 0.0]])
-    v = np.array([[-1.0, 0.5], [-1.0, 0.0]])
-    out = keep_distance(v, xy, np.zeros(2), 1.05, 0.02)
-    assert out[0] == pytest.approx([0.0, 0.5])  # its approach removed, its sidestep kept
-    assert out[1] == pytest.approx([-1.0, 0.0])  # far: untouched
+    p = dataclasses.replace(P, tau=5.0, max_speed=3.0)
+    near = member_velocity([-1.0, 0.5], (-1.0, 0.5), [0.0, 0.0], [1.0, 0.0], (0.0, 0.0), 1.05,
+                           0.02, p)
+    assert near == pytest.approx([0.0, 0.5])  # its approach removed, its sidestep kept
+    far = member_velocity([-1.0, 0.0], (-1.0, 0.0), [0.0, 0.0], [3.0, 0.0], (0.0, 0.0), 1.05,
+                          0.02, p)
+    assert far == pytest.approx([-1.0, 0.0])
+
+
+def test_velocity_relaxes_over_tau_and_stops_at_max_speed():
+    from guide_sim.visitors.group import member_velocity
+
+    v = member_velocity([0.0, 0.0], (1.0, 0.0), [0.0, 0.0], [9.0, 9.0], (0.0, 0.0), 1.0, 0.1, P)
+    assert v == pytest.approx([0.1 / P.tau, 0.0])
+    fast = member_velocity([0.0, 0.0], (0.0, 0.0), [0.0, 100.0], [9.0, 9.0], (0.0, 0.0), 1.0,
+                           0.1, P)
+    assert fast == pytest.approx([0.0, P.max_speed])

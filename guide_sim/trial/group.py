@@ -24,12 +24,7 @@ from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.group_metrics import group_metrics
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue, Visitor
-from guide_sim.visitors.group import (
-    group_forces,
-    keep_distance,
-    start_positions,
-    step_velocity,
-)
+from guide_sim.visitors.group import forces_on, member_velocity, start_positions
 from guide_sim.visitors.group_params import effective_size, speed_factor
 
 GROUP_STREAM = 0x6A0
@@ -176,11 +171,16 @@ class TrialGroup:
             steer = self.members[j].steer(now, self.xy[j].copy(), robot_xy)
             if steer is not None:
                 self.targets[j], self.ends[j] = np.asarray(steer[0], float), now + steer[1]
-        remaining = np.maximum(self.ends - now, dt)[:, None]
-        wanted = (self.targets - self.xy) / remaining * self.factor
-        force = group_forces(self.xy, self.v, self.params)
-        self.v = keep_distance(step_velocity(self.v, wanted, force, dt, self.params),
-                               self.xy, np.asarray(robot_xy, float), self._keep, dt)
+        pts, vel = self.xy.tolist(), self.v.tolist()
+        force = forces_on(pts, vel, self.params)
+        robot = (float(robot_xy[0]), float(robot_xy[1]))
+        factor, params, keep = self.factor, self.params, self._keep
+        for j, ((x, y), (tx, ty), end) in enumerate(zip(pts, self.targets.tolist(),
+                                                         self.ends.tolist(), strict=True)):
+            left = max(end - now, dt)
+            wanted = ((tx - x) / left * factor, (ty - y) / left * factor)
+            vel[j] = member_velocity(vel[j], wanted, force[j], pts[j], robot, keep, dt, params)
+        self.v = np.array(vel)
         for j in range(1, self.n):
             self.xy[j] = self._walk(self.xy[j], j, dt)
         plant.command_visitor(self.xy[0] + self.v[0] * dt, dt)

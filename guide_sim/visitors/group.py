@@ -30,10 +30,16 @@ def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams) -> n
     group is at most five, and this runs every control period."""
     pts = np.asarray(xy, float).tolist()
     vel = np.asarray(velocity, float).tolist()
+    return np.array(forces_on(pts, vel, params)).reshape(len(pts), 2)
+
+
+def forces_on(pts: list[list[float]], vel: list[list[float]], params: GroupParams
+              ) -> list[list[float]]:
+    """:func:`group_forces` on lists of [x, y] (the per-tick caller's floats)."""
     n = len(pts)
     out = [[0.0, 0.0] for _ in range(n)]
     if n < 2:
-        return np.array(out).reshape(n, 2)
+        return out
     cx = sum(p[0] for p in pts) / n
     cy = sum(p[1] for p in pts) / n
     half = math.radians(params.vision_half_angle)
@@ -63,32 +69,27 @@ def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams) -> n
     return np.array(out)
 
 
-def step_velocity(velocity: np.ndarray, wanted: np.ndarray, force: np.ndarray, dt: float,
-                  params: GroupParams) -> np.ndarray:
-    """(n, 2) the members' velocities after ``dt`` [s]: relaxed towards their ``wanted``
-    walking velocities over tau, the group ``force`` added, each at most ``max_speed``."""
-    v = velocity + dt * ((wanted - velocity) / params.tau + force)
-    speed = np.hypot(v[:, 0], v[:, 1])
-    over = speed > params.max_speed
-    v[over] *= (params.max_speed / speed[over])[:, None]
-    return v
-
-
-def keep_distance(velocity: np.ndarray, xy: np.ndarray, robot_xy: np.ndarray, gap: float,
-                  dt: float) -> np.ndarray:
-    """(n, 2) the velocities without their part towards the robot for members that would end
-    the period closer than ``gap`` [m] to the robot's centre (a visitor keeps its personal
-    distance from the robot, docs/visitors.md; the group forces never push it in)."""
-    v = np.array(velocity, float)
-    away = xy - robot_xy
-    dist = np.hypot(away[:, 0], away[:, 1])
-    unit = away / np.maximum(dist, 1e-9)[:, None]
-    after = xy + v * dt - robot_xy
-    inside = np.hypot(after[:, 0], after[:, 1]) < gap
-    towards = np.einsum("ij,ij->i", v, unit)
-    hit = inside & (towards < 0.0)
-    v[hit] -= towards[hit, None] * unit[hit]
-    return v
+def member_velocity(v: list[float], wanted: tuple[float, float], force: list[float],
+                    xy: list[float], robot: tuple[float, float], gap: float, dt: float,
+                    params: GroupParams) -> list[float]:
+    """One member's velocity ``v`` [m/s] after ``dt`` [s]: relaxed towards its ``wanted``
+    walking velocity over tau, the group ``force`` added, at most ``max_speed``; then without
+    its part towards the robot at ``robot`` if it would end the period closer than ``gap``
+    [m] to the robot's centre (a visitor keeps its personal distance from the robot,
+    docs/visitors.md: the group forces never push a member in). On floats: every member,
+    every control period."""
+    vx = v[0] + dt * ((wanted[0] - v[0]) / params.tau + force[0])
+    vy = v[1] + dt * ((wanted[1] - v[1]) / params.tau + force[1])
+    speed = math.hypot(vx, vy)
+    if speed > params.max_speed:
+        vx, vy = vx * params.max_speed / speed, vy * params.max_speed / speed
+    ax, ay = xy[0] - robot[0], xy[1] - robot[1]
+    dist = max(math.hypot(ax, ay), 1e-9)
+    ux, uy = ax / dist, ay / dist
+    towards = vx * ux + vy * uy
+    if towards < 0.0 and math.hypot(ax + vx * dt, ay + vy * dt) < gap:
+        vx, vy = vx - towards * ux, vy - towards * uy
+    return [vx, vy]
 
 
 def start_positions(start_xy: np.ndarray, heading: float, n: int, free, params: GroupParams,
