@@ -322,20 +322,20 @@ class TrialSummary(TrialMetrics):
     last_arrival_time: float | None = summary_field(
         NONNEG, "when the last member of the group first arrived", Section.OUTCOME, unit="s",
         null_when="a member did not arrive, or the visitor was guided alone", default=None,
-        column=Column(Table.PAPER, "last member's arrival", sweep=True))
+        column=Column(Table.SOCIAL, "last member's arrival", sweep=True))
     member_ambiguity_ratio: dict[str, float] | None = summary_field(
         Mapping(RATIO, key_doc="member (0: the guided visitor)"), "each member's "
         "`ambiguity_ratio`", Section.PAPER, null_when=GROUP_NULL, default=None)
     worst_ambiguity_ratio: float | None = summary_field(
         RATIO, "the largest of `member_ambiguity_ratio`", Section.PAPER, null_when=GROUP_NULL,
-        default=None, column=Column(Table.PAPER, "worst-member ambiguity", sweep=True))
+        default=None, column=Column(Table.SOCIAL, "worst-member ambiguity", sweep=True))
     member_discomfort_personal_ratio: dict[str, float] | None = summary_field(
         Mapping(RATIO, key_doc="member (0: the guided visitor)"), "each member's t_dp (its "
         "distance to the robot below d_p)", Section.PAPER, null_when=GROUP_NULL, default=None)
     worst_discomfort_personal_ratio: float | None = summary_field(
         RATIO, "the largest of `member_discomfort_personal_ratio`", Section.PAPER,
         null_when=GROUP_NULL, default=None,
-        column=Column(Table.PAPER, "worst-member t_dp", sweep=True))
+        column=Column(Table.SOCIAL, "worst-member t_dp", sweep=True))
     group_spread_m: dict[str, float] | None = summary_field(
         Mapping(NONNEG, (Part("mean", "over the trial", column=Column(
             Table.SOCIAL, "group spread", sweep=True)), Part("max"))),
