@@ -25,7 +25,7 @@ from guide_sim.common.errors import GuideSimError
 from guide_sim.common.provenance import package_version
 from guide_sim.common.streams import UnwritableStreamError, guarded_streams, silence
 
-COMMANDS = {"run": "run", "experiment": "experiment", "report": "report",
+COMMANDS = {"run": "run", "experiment": "experiment", "report": "report", "compare": "compare",
             "calibrate": "calibrate", "predict": "predict", "gesture": "single_gesture",
             "gestures": "gesture_sweep", "show": "show", "export-mjcf": "export_mjcf",
             "bench": "bench", "halls": "halls"}
