@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from guide_sim.scene.generator import generate_hall, generated_scene
-from guide_sim.sim.base_guard import BaseGuard
+from guide_sim.sim.base_guard import BaseGuard, _project
+from guide_sim.sim.base_limits import base_limits
 from guide_sim.sim.visitor_tracking import yield_to
 from guide_sim.trial.loop import run_trial
 
@@ -71,6 +72,74 @@ def test_a_base_already_too_fast_towards_a_wall_brakes_along_its_normal(scenes):
     calm = guard.filter(xy, np.array([-0.8, -1.2]), np.array([0.0, -0.3]))
     assert calm[1] == pytest.approx(-1.2)  # not too fast yet: the turn is kept
     assert -calm[0] == pytest.approx(math.sqrt(2.0 * guard.braking * (0.45 - guard.radius)))
+
+
+def test_the_nearest_command_that_keeps_every_limit_is_an_exact_projection():
+    # rows: unit direction away from the surface, allowed approach speed
+    corner = np.array([[1.0, 0.0, 0.2], [0.0, 1.0, 0.1]])  # two walls at a right angle
+    assert _project(-1.0, -1.0, corner) == pytest.approx((-0.2, -0.1), abs=1e-12)
+    assert _project(-1.0, 0.5, corner) == pytest.approx((-0.2, 0.5), abs=1e-12)  # one edge
+    c = math.sqrt(0.5)
+    wedge = np.array([[1.0, 0.0, 0.0], [-c, c, 0.0]])  # a 45-degree wedge at the origin
+    x, y = _project(0.3, -1.0, wedge)
+    assert (x, y) == pytest.approx((0.0, 0.0), abs=1e-12)  # its tip
+    x, y = _project(-1.0, 1.0, wedge)
+    assert (x, y) == pytest.approx((0.0, 1.0), abs=1e-12)
+    boxed = np.array([[1.0, 0.0, -0.1], [-1.0, 0.0, -0.1]])  # back away from both at once
+    assert _project(0.4, 0.3, boxed) == (0.4, 0.3)  # no command does: left as it was
+
+
+def _limits(guard, xy, v_now):
+    out = []
+    for d, nx, ny in guard.scene.surroundings_xy(*xy, 3.0, boards=True):
+        gap = d - max(-(v_now[0] * nx + v_now[1] * ny), 0.0) * guard.lag - guard.radius
+        out.append(((nx, ny), math.sqrt(2.0 * guard.braking * gap) if gap >= 0.0
+                    else guard.retreat_gain * gap))
+    return out
+
+
+def test_braking_for_one_wall_keeps_the_limit_of_the_other_in_a_corner(scenes):
+    """Braking for the west wall along its normal keeps the current speed along it: towards
+    the south wall, faster than the south wall's own limit (applied first, being farther)."""
+    guard = BaseGuard(scenes["scene1"], base_radius=0.30, lag=0.16)
+    xy, v_now = (0.40, 1.0), (-0.3, -1.3)
+    limits = _limits(guard, xy, v_now)
+    assert len(limits) == 2 and all(allowed < 1.3 for _, allowed in limits)
+    vx, vy = guard.filter_xy(*xy, *v_now, *v_now)
+    for (nx, ny), allowed in limits:
+        assert -(vx * nx + vy * ny) <= allowed + 1e-9
+
+
+def _closed_loop(scene, xy, v_now, command, seconds=1.0, dt=0.02, substeps=10):
+    """The nearest the base centre comes to a wall or an obstacle [m] when the guard filters
+    a steady command every control period and the servos follow it with their force bounded
+    per axis (the kinematic plant's servo model, the shipped robot's limits)."""
+    lim = base_limits()
+    guard = BaseGuard(scene, 0.30, lim.lag)
+    (x, y), v, low, h = xy, list(v_now), math.inf, dt / substeps
+    for _ in range(round(seconds / dt)):
+        c = guard.filter_xy(x, y, *command, *v)
+        for _ in range(substeps):
+            for i in range(2):
+                v[i] += min(max(lim.kv * (c[i] - v[i]), -lim.max_force), lim.max_force) \
+                    / lim.mass * h
+            x, y = x + v[0] * h, y + v[1] * h
+            low = min([low] + [d for d, _, _ in scene.surroundings_xy(x, y, 1.0)])
+    return low
+
+
+@pytest.mark.parametrize("xy, v", [((0.40, 1.0), (-0.3, -1.3)), ((0.5, 1.3), (-0.5, -1.5))])
+def test_a_base_running_into_a_corner_stops_off_both_walls(scenes, xy, v):
+    assert _closed_loop(scenes["scene1"], xy, v, v) > 0.30  # the base's radius
+
+
+def test_a_base_turning_along_a_disc_while_too_fast_towards_it_stays_off_it(scenes):
+    """Approaching scene1's disc (0.4 m, at (3.5, 2.5)) at 0.9 m/s from the south-west while
+    the command turns along it at 1.5 m/s: both axes' servos clip, and unless the guard keeps
+    the current speed along it their force turns towards the disc."""
+    u = math.sqrt(0.5)
+    xy = (3.5 - 1.05 * u, 2.5 - 1.05 * u)
+    assert _closed_loop(scenes["scene1"], xy, (0.9 * u, 0.9 * u), (-1.5 * u, 1.5 * u)) > 0.30
 
 
 def test_the_guard_keeps_the_body_off_a_board_panel(scenes):

@@ -55,15 +55,34 @@ def _guard_reference(g: BaseGuard, xy, v, v_now):
             n = np.array([dxp - dxm, dyp - dym]) / (2.0 * _H)
             near.append((d0, n / float(np.hypot(*n))))
     v = np.asarray(v, float).copy()
+    limits = []
     for d0, n in sorted(near, key=lambda t: -t[0]):
         gap = d0 - max(-dot(v_now, n), 0.0) * g.lag - g.radius
         allowed = math.sqrt(2.0 * g.braking * gap) if gap >= 0.0 else g.retreat_gain * gap
+        limits.append((n, allowed))
         approach = -dot(v, n)
         if approach > allowed:
             v = v + (approach - allowed) * n
-            if -dot(v_now, n) > allowed:  # brake along n: keep the current tangential speed
-                v = dot(v, n) * n + (v_now - dot(v_now, n) * n)
-    return v
+        if -dot(v_now, n) > allowed:  # brake along n: keep the current tangential speed
+            v = dot(v, n) * n + (v_now - dot(v_now, n) * n)
+    return _dykstra(v, limits)
+
+
+def _dykstra(v, limits):
+    """The projection of v onto the half-planes -v.n <= allowed (Dykstra's alternating
+    projections); v itself where it keeps them all or they have no common point."""
+    def keeps(u):
+        return all(-dot(u, n) <= allowed + 1e-6 for n, allowed in limits)
+
+    if keeps(v):
+        return v
+    u, fix = v.copy(), [np.zeros(2) for _ in limits]
+    for _ in range(20000):
+        for i, (n, allowed) in enumerate(limits):
+            w = u + fix[i]
+            u = w + max(-allowed - dot(w, n), 0.0) * n
+            fix[i] = w - u
+    return u if keeps(u) else v
 
 
 def test_path_follower_is_its_numpy_reference():

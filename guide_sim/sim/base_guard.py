@@ -45,6 +45,50 @@ def _clear_by_grid(x: float, y: float, vx: float, vy: float, vx_now: float, vy_n
     return grid[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)] - slack > reach, reach
 
 
+_TOLERANCE = 1e-9
+"""How far [m/s] a command may exceed an approach limit and still count as keeping it (the
+rounding of the limits' own arithmetic)."""
+
+
+@numba.njit(cache=True)
+def _keeps(vx: float, vy: float, limits: np.ndarray) -> bool:
+    """Whether the command (vx, vy) approaches no surface of ``limits`` (rows: unit direction
+    away from it, allowed approach speed [m/s]) faster than allowed."""
+    for i in range(limits.shape[0]):
+        if -(vx * limits[i, 0] + vy * limits[i, 1]) > limits[i, 2] + _TOLERANCE:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _project(vx: float, vy: float, limits: np.ndarray) -> tuple[float, float]:
+    """The command nearest (vx, vy) that approaches no surface of ``limits`` (rows as
+    :func:`_keeps`) faster than allowed: the exact projection onto the intersection of the
+    half-planes ``v . n >= -allowed``. The nearest point of a convex polygon is the point
+    itself, the foot on one edge's line or a corner where two lines cross, whichever keeps
+    every limit and is nearest (a few surfaces are within reach: every pair is cheap). Where
+    no command keeps them all (backing away from two opposite surfaces at once), (vx, vy)."""
+    n = limits.shape[0]
+    best, bx, by = math.inf, vx, vy
+    for i in range(n):
+        nx, ny, b = limits[i, 0], limits[i, 1], -limits[i, 2]
+        k = b - (vx * nx + vy * ny)
+        ux, uy = vx + k * nx, vy + k * ny  # the foot on line i
+        dist = (ux - vx) ** 2 + (uy - vy) ** 2
+        if dist < best and _keeps(ux, uy, limits):
+            best, bx, by = dist, ux, uy
+        for j in range(i + 1, n):
+            mx, my, c = limits[j, 0], limits[j, 1], -limits[j, 2]
+            det = nx * my - ny * mx
+            if abs(det) < 1e-9:
+                continue  # parallel: the feet cover it
+            ux, uy = (b * my - c * ny) / det, (nx * c - mx * b) / det  # lines i and j cross
+            dist = (ux - vx) ** 2 + (uy - vy) ** 2
+            if dist < best and _keeps(ux, uy, limits):
+                best, bx, by = dist, ux, uy
+    return bx, by
+
+
 @functools.lru_cache(maxsize=8)
 def clearance_grid(scene: Scene) -> np.ndarray:
     """The exact clearance [m] of each cell centre of the scene's layout to walls, obstacles
@@ -95,19 +139,27 @@ class BaseGuard:
         if clear:
             return vx, vy  # the grid is exact to half a cell diagonal: nothing is that near
         near = sorted(self.scene.surroundings_xy(x, y, reach, boards=True), reverse=True)
+        limits = []
         for d, nx, ny in near:  # (distance, unit direction away from it)
             gap = d - max(-(vx_now * nx + vy_now * ny), 0.0) * self.lag - self.radius
             allowed = (math.sqrt(2.0 * self.braking * gap) if gap >= 0.0
                        else self.retreat_gain * gap)  # negative: back away
+            limits.append((nx, ny, allowed))
             approach = -(vx * nx + vy * ny)
             if approach > allowed:
                 k = approach - allowed
                 vx, vy = vx + k * nx, vy + k * ny
-                if -(vx_now * nx + vy_now * ny) > allowed:
-                    # Already too fast towards it: brake along the normal only. A change of
-                    # the speed along it too would share the servos' bounded force per axis
-                    # (100 N each) and leave the braking to a fraction of it.
-                    t = vx_now * -ny + vy_now * nx  # the current speed along it
-                    a = vx * nx + vy * ny
-                    vx, vy = a * nx - t * ny, a * ny + t * nx
+            if -(vx_now * nx + vy_now * ny) > allowed:
+                # Already too fast towards it (whether or not the command still is): brake
+                # along the normal only. A change of the speed along it too would share the
+                # servos' bounded force per axis (100 N each): a clipped axis turns the force,
+                # leaves the braking to a fraction of it or even pushes towards the surface.
+                t = vx_now * -ny + vy_now * nx  # the current speed along it
+                a = vx * nx + vy * ny
+                vx, vy = a * nx - t * ny, a * ny + t * nx
+        for nx, ny, allowed in limits:
+            if -(vx * nx + vy * ny) > allowed + _TOLERANCE:
+                # a later limit (the kept speed along a nearer one, or a push off it) broke an
+                # earlier one: the nearest command that keeps them all
+                return _project(vx, vy, np.array(limits))
         return vx, vy
