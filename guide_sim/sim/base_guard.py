@@ -9,14 +9,21 @@ obstacle and board panel within reach to what the base can brake within the rema
 ``sqrt(2 a (d - r))``, with ``d`` the exact distance of the base centre
 (Scene.surroundings_xy) less the drift the servo lag still adds at the current approach speed,
 ``r`` the base's collision radius plus a margin and ``a`` a braking rate below the base's;
-inside ``r`` it backs away; when the base already moves towards it faster than that, the
-command keeps the current speed along it, so that the whole bounded force of the servos
-brakes (a turn in the same command would take most of it). Every one within reach, not only
-the nearest: running along a thin partition at speed, the wall across the end of the passage
-is farther than the partition until the base can no longer brake for it. The panels stand
-out of the walls at the height of the torso and the resting arms (which stay within the base's
-radius), so they are kept at the same distance. The speed along an obstacle is kept, so the
-base slides round it.
+inside ``r`` it backs away. When the base already moves towards one faster than that
+(whatever the command), the command keeps the current speed along it, so that the whole
+bounded force of the servos brakes: they push per axis (100 N each), and a command that also
+turned would clip an axis, which turns the force and leaves a fraction of it for braking or
+even pushes towards the surface. Every one within reach, not only the nearest: running along a
+thin partition at speed, the wall across the end of the passage is farther than the partition
+until the base can no longer brake for it. The limits are applied one by one from the farthest
+to the nearest; where a later one broke an earlier one (the speed kept along a nearer surface
+carrying the base into a farther one, in a corner or at a partition's end), the command
+becomes the nearest one that keeps them all: its exact projection onto the intersection of
+the half-planes ``-v . n <= allowed`` (compiled; nothing near a surface, or every limit kept,
+leaves it as it was). The panels stand out of the walls at the height of the torso and the
+resting arms (which stay within the base's radius), so they are kept at the same distance.
+The speed along an obstacle is kept, so the base slides round it. Both plants (MuJoCo and
+kinematic) filter their base commands with it.
 """
 
 from __future__ import annotations
@@ -133,7 +140,8 @@ class BaseGuard:
                   vy_now: float) -> tuple[float, float]:
         """:meth:`filter` on floats: the grid's answer in plain Python (every control period),
         the exact distances only near a wall, an obstacle or a panel. The limits are applied
-        from the farthest to the nearest, so the nearest holds exactly."""
+        from the farthest to the nearest, so the nearest holds exactly, then the command is
+        projected onto all of them if one applied later broke one before."""
         clear, reach = _clear_by_grid(x, y, vx, vy, vx_now, vy_now, self.radius, self.lag,
                                       self.braking, self._grid, *self._lookup)
         if clear:

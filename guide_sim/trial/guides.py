@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.scene import Scene
+from guide_sim.sim.base_limits import base_limits
 from guide_sim.trial import beckoning  # noqa: F401  (beckoning's executor and reactions)
 from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.plugins import PLUGIN_FORM, PluginGuide, load_plugin
@@ -107,12 +108,8 @@ def check_guide(name: str, flag: str = "--planner") -> str:
 def make_guide(name: str, scene: Scene, config: TrialConfig) -> Guide:
     """The guide called ``name`` for ``scene``."""
     if is_plugin(name):
-        # Imported here: reading the robot's speed limit compiles its MJCF, and a kinematic
-        # trial with a built-in guide must not load MuJoCo at all.
-        from guide_sim.sim.world import base_speed_limit
-
         return PluginGuide(name, scene, config, config.behaviors.all(),
-                           base_speed_limit(config.world.robot_xml))
+                           base_limits(config.world.robot_xml).max_speed)
     return GUIDES[check_guide(name)](scene, config)
 
 
