@@ -142,6 +142,14 @@ def test_a_base_turning_along_a_disc_while_too_fast_towards_it_stays_off_it(scen
     assert _closed_loop(scenes["scene1"], xy, (0.9 * u, 0.9 * u), (-1.5 * u, 1.5 * u)) > 0.30
 
 
+def test_a_base_resting_a_hair_inside_the_margin_may_still_move_along_the_wall(scenes):
+    """Standing still, the base has nothing to brake: the speed along the wall is the
+    command's, not the current zero (scene2, seed 0, 8 bystanders stood here 27 s)."""
+    guard = BaseGuard(scenes["scene1"], base_radius=0.30, lag=0.16)
+    vx, vy = guard.filter_xy(guard.radius - 1e-4, 6.0, -0.74, 0.91, 0.0, 0.0)
+    assert vy == 0.91 and vx > 0.0
+
+
 def test_the_guard_keeps_the_body_off_a_board_panel(scenes):
     scene = scenes["scene1"]
     guard = BaseGuard(scene, base_radius=0.30, lag=0.16)

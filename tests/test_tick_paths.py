@@ -63,7 +63,7 @@ def _guard_reference(g: BaseGuard, xy, v, v_now):
         approach = -dot(v, n)
         if approach > allowed:
             v = v + (approach - allowed) * n
-        if -dot(v_now, n) > allowed:  # brake along n: keep the current tangential speed
+        if -dot(v_now, n) > max(allowed, 0.0):  # brake along n: keep the tangential speed
             v = dot(v, n) * n + (v_now - dot(v_now, n) * n)
     return _dykstra(v, limits)
 

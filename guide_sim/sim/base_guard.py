@@ -6,24 +6,25 @@ between cell centres a path may pass 0.21 m from an obstacle, and the velocity s
 command (time constant mass / kv = 0.16 s; ~0.1 m of drift after a sharp turn at speed): both
 bring the 0.30 m base into contact. The guard limits the commanded speed *towards* each wall,
 obstacle and board panel within reach to what the base can brake within the remaining gap,
-``sqrt(2 a (d - r))``, with ``d`` the exact distance of the base centre
-(Scene.surroundings_xy) less the drift the servo lag still adds at the current approach speed,
-``r`` the base's collision radius plus a margin and ``a`` a braking rate below the base's;
-inside ``r`` it backs away. When the base already moves towards one faster than that
-(whatever the command), the command keeps the current speed along it, so that the whole
-bounded force of the servos brakes: they push per axis (100 N each), and a command that also
-turned would clip an axis, which turns the force and leaves a fraction of it for braking or
-even pushes towards the surface. Every one within reach, not only the nearest: running along a
-thin partition at speed, the wall across the end of the passage is farther than the partition
-until the base can no longer brake for it. The limits are applied one by one from the farthest
-to the nearest; where a later one broke an earlier one (the speed kept along a nearer surface
-carrying the base into a farther one, in a corner or at a partition's end), the command
-becomes the nearest one that keeps them all: its exact projection onto the intersection of
-the half-planes ``-v . n <= allowed`` (compiled; nothing near a surface, or every limit kept,
-leaves it as it was). The panels stand out of the walls at the height of the torso and the
-resting arms (which stay within the base's radius), so they are kept at the same distance.
-The speed along an obstacle is kept, so the base slides round it. Both plants (MuJoCo and
-kinematic) filter their base commands with it.
+``sqrt(2 a (d - r))``, with ``d`` the exact distance of the base centre (Scene.surroundings_xy)
+less the drift the servo lag still adds at the current approach speed, ``r`` the base's
+collision radius plus a margin and ``a`` a braking rate below the base's; inside ``r`` it backs
+away. When the base already moves towards one faster than that (whatever the command; standing
+or moving away it has nothing to brake, and a base resting a hair inside the margin must not be
+held where it stands), the command keeps the current speed along it, so that the whole bounded
+force of the servos brakes: they push per axis (100 N each), and a command that also turned
+would clip an axis, which turns the force and leaves a fraction of it for braking or even
+pushes towards the surface. Every one within reach, not only the nearest: running along a thin
+partition at speed, the wall across the end of the passage is farther than the partition until
+the base can no longer brake for it. The limits are applied one by one from the farthest to the
+nearest; where a later one broke an earlier one (the speed kept along a nearer surface carrying
+the base into a farther one, in a corner or at a partition's end), the command becomes the
+nearest one that keeps them all: its exact projection onto the intersection of the half-planes
+``-v . n <= allowed`` (compiled; nothing near a surface, or every limit kept, leaves it as it
+was). The panels stand out of the walls at the height of the torso and the resting arms (which
+stay within the base's radius), so they are kept at the same distance. The speed along an
+obstacle is kept, so the base slides round it. Both plants (MuJoCo and kinematic) filter their
+base commands with it.
 """
 
 from __future__ import annotations
@@ -157,7 +158,8 @@ class BaseGuard:
             if approach > allowed:
                 k = approach - allowed
                 vx, vy = vx + k * nx, vy + k * ny
-            if -(vx_now * nx + vy_now * ny) > allowed:
+            now = -(vx_now * nx + vy_now * ny)
+            if now > allowed and now > 0.0:
                 # Already too fast towards it (whether or not the command still is): brake
                 # along the normal only. A change of the speed along it too would share the
                 # servos' bounded force per axis (100 N each): a clipped axis turns the force,
