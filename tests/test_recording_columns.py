@@ -90,3 +90,51 @@ def test_every_row_of_an_entity_gives_the_same_fields():
     rows.add("y", 2.0, rr.Points3D, positions=[[0, 0, 0]])
     with pytest.raises(ValueError, match=r"Points3D.radii given in 1 of 2 rows"):
         rows.flush()
+
+
+def _reference(archetype: type, fields: dict, lengths: dict) -> list:
+    """What the rows' columns were before they skipped the archetype: its ``columns()``,
+    partitioned."""
+    return [c.partition(lengths[c.component_descriptor().component])
+            for c in archetype.columns(**fields)]
+
+
+def test_columns_are_the_archetypes_columns():
+    """Every archetype a recording logs as rows: the same descriptors, in the same order,
+    and the same arrow arrays as ``archetype.columns(...).partition(...)``."""
+    from guide_sim.recording.columns import _Rows
+
+    rng = np.random.default_rng(0)
+    rows = _Rows()
+    ks = (4, 1, 7)
+    for i, k in enumerate(ks):
+        p = rng.normal(size=(k, 3))
+        colors = rng.integers(0, 255, size=(k, 4)).astype(np.uint8)
+        rows.add("e", float(i), rr.Points3D, dict(positions=p, colors=colors, radii=[0.1],
+                                                   labels=["x"] * k))
+        rows.add("e", float(i), rr.LineStrips3D, dict(
+            strips=[p, p[:1]] + ([np.stack([p[:-1], p[1:]], axis=1)[0]] if k > 1 else []),
+            colors=[(1, 2, 3)], radii=[0.03], labels=[f"at {i}"]))
+        tris = np.column_stack([np.zeros(k, int), np.arange(k), np.arange(k)])
+        rows.add("e", float(i), rr.Mesh3D, dict(vertex_positions=p, triangle_indices=tris,
+                                                 vertex_colors=[(1, 2, 3, 4)] * k))
+        rows.add("e", float(i), rr.Arrows3D, dict(origins=p, vectors=-p, radii=np.full(k, 0.1),
+                                                   colors=colors))
+        rows.add("e", float(i), rr.TextLog, dict(text=[f"t{i}"],
+                                                  level=[rr.TextLogLevel.INFO]))
+    segments = rows.columns()
+    expected = []
+    for archetype in (rr.Points3D, rr.LineStrips3D, rr.Mesh3D, rr.Arrows3D, rr.TextLog):
+        fields, lengths = {}, {}
+        for (a, name), batches in rows.fields.items():
+            if a is archetype:
+                fields[name] = (np.concatenate(batches) if all(
+                    isinstance(b, np.ndarray) for b in batches) else
+                    [x for b in batches for x in b])
+                lengths[f"{archetype.__name__}:{name}"] = [len(b) for b in batches]
+        expected += _reference(archetype, fields, lengths)
+    assert [c.component_descriptor() for c in segments] == [
+        c.component_descriptor() for c in expected]
+    for got, want in zip(segments, expected, strict=True):
+        assert got.as_arrow_array().equals(want.as_arrow_array()), \
+            got.component_descriptor().component

@@ -14,7 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
-from guide_sim.perception.rays import DOWN, Ray, angle
+from guide_sim.perception.rays import DOWN, Ray, angle, norm
 
 IDEAL_SHOULDER_HEIGHT = 1.06
 """Shoulder height [m] of the ideal robot of kinematic trials (the shipped robot's: torso
@@ -54,7 +54,7 @@ class PosedArm:
         unit); computed once per posed arm, as every observer of the pose reads the same."""
         d = np.asarray(self.finger_axis, float)
         return Ray(np.asarray(self.fingertip_xyz, float),
-                   d / max(float(np.linalg.norm(d)), 1e-12))
+                   d / max(norm(d), 1e-12))
 
     @cached_property
     def from_down(self) -> float:
@@ -100,7 +100,7 @@ class PosedBodies:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
+    n = norm(v)
     return v / n if n > 1e-12 else np.array([1.0, 0.0, 0.0])
 
 

@@ -42,6 +42,7 @@ from guide_sim.perception.pointing import (
     ray_error,
     ray_hit,
 )
+from guide_sim.perception.rays import norm
 from guide_sim.scene import Scene
 
 
@@ -156,12 +157,12 @@ class Perceiver:
         p = self.params
         visitor, robot = np.asarray(bodies.visitor_xy, float), np.asarray(bodies.robot_xy, float)
         eye = self.eye(visitor)
-        distance = float(np.linalg.norm(robot - visitor))
+        distance = norm(robot - visitor)
         (vx, vy), (rx, ry) = visitor.tolist(), robot.tolist()
         los = self.scene.layout.line_of_sight_xy(vx, vy, rx, ry) and not blocked_by_bodies(
             visitor, robot, bodies.bystanders_xy, self.scene.layout.human_radius)
-        heard = utterance if utterance and float(
-            np.linalg.norm(np.asarray(bodies.speaker_xyz, float) - eye)) <= p.hearing_distance \
+        heard = utterance if utterance and norm(
+            np.asarray(bodies.speaker_xyz, float) - eye) <= p.hearing_distance \
             else None
         seen = los and distance <= p.sight_distance and (
             heard is not None or in_view(visitor, heading, robot, p.field_of_view))

@@ -21,9 +21,23 @@ class Ray:
         return self.origin + t * self.direction
 
 
+def norm(x: np.ndarray) -> float:
+    """``float(np.linalg.norm(x))`` of a vector, without numpy's dispatch (a few us per
+    call, every control period of a gesture): what it computes for a float64 vector, the
+    square root of the dot product of the vector's contiguous copy with itself (the same
+    BLAS call on the same memory, so the same bits); any other input goes through numpy."""
+    if type(x) is np.ndarray and x.dtype == _FLOAT64 and x.ndim == 1:
+        flat = x.ravel(order="K")
+        return math.sqrt(flat.dot(flat))
+    return float(np.linalg.norm(x))
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
 def angle(u: np.ndarray, v: np.ndarray) -> float:
     """The angle [rad] between two vectors."""
-    nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+    nu, nv = norm(u), norm(v)
     if nu < 1e-12 or nv < 1e-12:
         return math.pi
     return math.acos(max(-1.0, min(1.0, float(np.dot(u, v)) / (nu * nv))))

@@ -24,10 +24,15 @@ Adding a quantity to a recording (guide_sim.recording.writer.Recorder):
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from typing import Any
 
+import attrs
 import numpy as np
+import pyarrow as pa
 import rerun as rr
+from rerun.encodings import Vec3DBatch
 
 from guide_sim.recording.entities import sim_time_column
 
@@ -59,12 +64,13 @@ class _Rows:
             batches.append(batch)
 
     def columns(self) -> list[Any]:
-        """The rows' columns: one ``archetype.columns`` call per archetype with all its
-        fields (each field's arrow array is converted on its own whatever else is given),
-        each column partitioned into the rows' batches."""
+        """The rows' columns: what ``archetype.columns(**fields).partition(lengths)`` gives
+        for each archetype with all its fields, in its fields' order (the same descriptors
+        and batches: each field's batch is converted on its own whatever else is given),
+        each column partitioned into the rows' batches; built from the fields' own batch
+        converters, without the archetype (:func:`_column`)."""
         n = len(self.times)
-        by_archetype: dict[type, dict[str, Any]] = {}
-        lengths: dict[str, list[int]] = {}
+        by_archetype: dict[type, dict[str, tuple[Any, list[int]]]] = {}
         for (archetype, name), batches in self.fields.items():
             if len(batches) != n:
                 raise ValueError(f"{archetype.__name__}.{name} given in {len(batches)} of {n} "
@@ -73,12 +79,12 @@ class _Rows:
                 data: Any = np.concatenate(batches)
             else:
                 data = [x for b in batches for x in b]
-            by_archetype.setdefault(archetype, {})[name] = data
-            lengths[f"{archetype.__name__}:{name}"] = [len(b) for b in batches]
+            by_archetype.setdefault(archetype, {})[name] = (data, [len(b) for b in batches])
         out: list[Any] = []
         for archetype, fields in by_archetype.items():
-            for column in archetype.columns(**fields):
-                out.append(column.partition(lengths[column.component_descriptor().component]))
+            for name in _field_order(archetype):
+                if name in fields:
+                    out.append(_column(archetype, name, *fields[name]))
         return out
 
 
@@ -167,8 +173,45 @@ class ColumnRows:
 
     def _send_scalars(self, entity: str, scalars: tuple[list[float], list[float]]) -> None:
         times, values = scalars
-        self._rec.send_columns(entity, indexes=[sim_time_column(times)],
-                               columns=rr.Scalars.columns(scalars=np.array(values, float)))
+        # rr.Scalars.columns(scalars=values): one scalar per row, at a quarter of its cost
+        self._rec.send_columns(entity, indexes=[sim_time_column(times)], columns=[
+            rr.ComponentColumn(_SCALARS, rr.components.ScalarBatch(np.array(values, float)))])
+
+
+@functools.cache
+def _field_order(archetype: type) -> tuple[str, ...]:
+    """The component fields of ``archetype`` in its own order (its ``columns()``'s)."""
+    return tuple(f.name for f in attrs.fields(archetype) if "component" in f.metadata)
+
+
+@functools.cache
+def _converter(archetype: type, name: str) -> tuple[Callable[[Any], Any], Any]:
+    """The batch converter of ``archetype``'s field ``name`` (what ``archetype.columns``
+    applies to it) and the field's descriptor."""
+    converter = attrs.fields_dict(archetype)[name].converter
+    return converter, getattr(archetype, f"descriptor_{name}")()
+
+
+def _column(archetype: type, name: str, data: Any, lengths: list[int]) -> Any:
+    """``archetype.columns(name=data).partition(lengths)``'s one column, at half its cost:
+    the field's converter applied to ``data`` and the result partitioned. Line strips given
+    as 2-D arrays (n_i, 3) are converted as one array with their offsets, as rerun's
+    converter joins the strips it converts one by one (the same values, in float32)."""
+    converter, descriptor = _converter(archetype, name)
+    if (converter is _STRIPS and isinstance(data, list) and data and all(
+            isinstance(s, np.ndarray) and s.ndim == 2 and s.shape[1] == 3 for s in data)):
+        offsets = np.zeros(len(data) + 1, dtype=np.int32)
+        np.cumsum([len(s) for s in data], out=offsets[1:])
+        inner = Vec3DBatch(np.concatenate(data)).as_arrow_array()
+        data = pa.ListArray.from_arrays(pa.array(offsets, pa.int32()), inner,
+                                        type=rr.components.LineStrip3DBatch._ARROW_DATATYPE)
+    return rr.ComponentColumn(descriptor, converter(data), lengths=lengths)
+
+
+_STRIPS = attrs.fields_dict(rr.LineStrips3D)["strips"].converter
+
+
+_SCALARS = rr.Scalars.descriptor_scalars()
 
 
 def _below(entity: str, under: str | None) -> bool:

@@ -33,6 +33,7 @@ from mink.solve_ik import _compute_qp_inequalities, _compute_qp_objective
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import clip
+from guide_sim.perception.rays import norm
 from guide_sim.sim import names
 from guide_sim.sim.names import Side
 from guide_sim.sim.params import DEFAULT_GESTURE, GestureParams
@@ -62,7 +63,7 @@ def _angle_deg(u: np.ndarray, v: np.ndarray) -> float:
     """Angle [deg] between two vectors; NaN when either is zero, not finite or too long for
     its norm to be (never a clamped 0: ``min(1.0, nan)`` is 1.0)."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        norms = float(np.linalg.norm(u)) * float(np.linalg.norm(v))
+        norms = norm(u) * norm(v)
         c = float(np.dot(u, v)) / norms if math.isfinite(norms) and norms > 0.0 else math.nan
     if not math.isfinite(c):
         return math.nan
@@ -185,7 +186,8 @@ class GestureSolver:
                 self._hi[a] = model.jnt_range[j, 1] - p.limit_margin - 1e-6
         self._base_body = self.robot.base_body
         self._head_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.HEAD_BODY)
-        self._head_range = np.array([model.joint(n).range for n in names.HEAD_JOINTS])
+        self._head_limits = tuple(tuple(float(v) for v in model.joint(n).range)
+                                  for n in names.HEAD_JOINTS)
         home = model.key(names.HOME_KEYFRAME).qpos
         self._home_arm = {s: home[self.robot.arm_qpos_adr(s)].copy() for s in names.SIDES}
 
@@ -289,12 +291,14 @@ class GestureSolver:
         """:meth:`solve_gaze` from ``d``'s kinematics as they are (after mj_step: the state at
         the start of the last step), without recomputing them: the closed loop's per-tick gaze.
         """
-        yaw = math.atan2(d.xmat[self._base_body][3], d.xmat[self._base_body][0])
-        rel = np.asarray(target_xyz, dtype=float) - d.xpos[self._head_body]
-        dx = math.cos(yaw) * rel[0] + math.sin(yaw) * rel[1]
-        dy = -math.sin(yaw) * rel[0] + math.cos(yaw) * rel[1]
+        # on floats read once (every control period): the same operations on the same values
+        base = d.xmat[self._base_body]
+        yaw = math.atan2(float(base[3]), float(base[0]))
+        r0, r1, r2 = (np.asarray(target_xyz, dtype=float) - d.xpos[self._head_body]).tolist()
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx = c * r0 + s * r1
+        dy = -s * r0 + c * r1
         pan = math.atan2(dy, dx)
-        tilt = math.atan2(rel[2], math.hypot(dx, dy))
-        pan = float(clip(pan, *self._head_range[0]))
-        tilt = float(clip(tilt, *self._head_range[1]))
-        return pan, tilt
+        tilt = math.atan2(r2, math.hypot(dx, dy))
+        (pan_lo, pan_hi), (tilt_lo, tilt_hi) = self._head_limits
+        return float(clip(pan, pan_lo, pan_hi)), float(clip(tilt, tilt_lo, tilt_hi))

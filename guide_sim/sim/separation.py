@@ -232,12 +232,13 @@ def raised_arms(bodies: PosedBodies, robot_radius: float) -> np.ndarray:
     x, y = float(bodies.robot_xy[0]), float(bodies.robot_xy[1])
     rows = []
     for arm in bodies.arms:
-        points = [arm.shoulder_xyz, arm.elbow_xyz, arm.fingertip_xyz]
-        if max(math.hypot(float(p[0]) - x, float(p[1]) - y) for p in points[1:]) \
-                <= robot_radius:
+        # planar points as floats (as float(p[0]), float(p[1]) of each: 0.1 us, not 0.5)
+        (sx, sy), (ex, ey), (fx, fy) = (np.asarray(p)[:2].tolist() for p in (
+            arm.shoulder_xyz, arm.elbow_xyz, arm.fingertip_xyz))
+        if max(math.hypot(ex - x, ey - y), math.hypot(fx - x, fy - y)) <= robot_radius:
             continue  # at rest, inside the disc
-        for a, b in ((points[0], points[1]), (points[1], points[2])):
-            rows.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+        rows.append((sx, sy, ex, ey))
+        rows.append((ex, ey, fx, fy))
     return np.array(rows, float).reshape(-1, 4) if rows else NO_ARMS
 
 
