@@ -138,3 +138,22 @@ def test_columns_are_the_archetypes_columns():
     for got, want in zip(segments, expected, strict=True):
         assert got.as_arrow_array().equals(want.as_arrow_array()), \
             got.component_descriptor().component
+
+
+def test_unit_columns_are_the_archetypes_columns():
+    """One instance per row (the pointing rows): ``unit_columns`` is ``columns()``."""
+    from guide_sim.recording.columns import unit_columns
+
+    rng = np.random.default_rng(1)
+    n = 5
+    p = rng.normal(size=(n, 3))
+    colors = np.tile((10, 20, 30, 255), (n, 1))
+    for archetype, fields in (
+            (rr.Arrows3D, dict(origins=p, vectors=-p, radii=np.full(n, 0.01), colors=colors)),
+            (rr.Points3D, dict(positions=p, radii=np.full(n, 0.08), colors=colors,
+                               labels=["perceived"] * n))):
+        got, want = unit_columns(archetype, **fields), list(archetype.columns(**fields))
+        assert [c.component_descriptor() for c in got] == [
+            c.component_descriptor() for c in want]
+        for a, b in zip(got, want, strict=True):
+            assert a.as_arrow_array().equals(b.as_arrow_array())

@@ -132,15 +132,22 @@ class BodyPoses:
             self._n_buffered = 0
             return
         times = [sim_time_column(self._times[:n])]
-        # Body-major copies so each body's column is contiguous.
-        pos = np.ascontiguousarray(self._pos[:n].transpose(1, 0, 2))
-        quat = np.ascontiguousarray(xyzw_from_wxyz(self._quat_wxyz[:n]).transpose(1, 0, 2))
+        nb = len(self._moving_paths)
+        # Body-major, so each body's rows are contiguous: every body's converted at once
+        # (float32, value by value as body by body would) and each body's column a slice.
+        pos = np.ascontiguousarray(self._pos[:n].transpose(1, 0, 2)).reshape(nb * n, 3)
+        quat = np.ascontiguousarray(xyzw_from_wxyz(self._quat_wxyz[:n]).transpose(1, 0, 2)
+                                    ).reshape(nb * n, 4)
+        trans_all = rr.components.Translation3DBatch(pos).as_arrow_array()
+        quat_all = rr.components.RotationQuatBatch(quat).as_arrow_array()
         # Built from component batches directly: ~3x cheaper than Transform3D.columns().
         d_trans = rr.Transform3D.descriptor_translation()
         d_quat = rr.Transform3D.descriptor_quaternion()
         for j, ent in enumerate(self._moving_paths):
             self._rec.send_columns(ent, indexes=times, columns=[
-                rr.ComponentColumn(d_trans, rr.components.Translation3DBatch(pos[j])),
-                rr.ComponentColumn(d_quat, rr.components.RotationQuatBatch(quat[j])),
+                rr.ComponentColumn(d_trans, rr.components.Translation3DBatch(
+                    trans_all.slice(j * n, n))),
+                rr.ComponentColumn(d_quat, rr.components.RotationQuatBatch(
+                    quat_all.slice(j * n, n))),
             ])
         self._n_buffered = 0

@@ -192,6 +192,15 @@ def _converter(archetype: type, name: str) -> tuple[Callable[[Any], Any], Any]:
     return converter, getattr(archetype, f"descriptor_{name}")()
 
 
+def unit_columns(archetype: type, **fields: Any) -> list[Any]:
+    """``archetype.columns(**fields)`` where every field gives one instance per row (each an
+    (n, ...) array or a list of n), as rows of one instance each: the same columns, built
+    as :meth:`_Rows.columns` builds them."""
+    n = len(next(iter(fields.values())))
+    return [_column(archetype, name, fields[name], [1] * n)
+            for name in _field_order(archetype) if name in fields]
+
+
 def _column(archetype: type, name: str, data: Any, lengths: list[int]) -> Any:
     """``archetype.columns(name=data).partition(lengths)``'s one column, at half its cost:
     the field's converter applied to ``data`` and the result partitioned. Line strips given

@@ -22,6 +22,7 @@ import rerun as rr
 
 from guide_sim.common import palette
 from guide_sim.perception.pointing import Ray
+from guide_sim.recording.columns import unit_columns
 from guide_sim.recording.entities import sim_time_column
 from guide_sim.scene import Scene
 
@@ -94,7 +95,7 @@ class PointingRows:
         times, origins, directions, aims = rows[:, 0], rows[:, 1:4], rows[:, 4:7], rows[:, 7:10]
         lands = ray_hits(origins, directions, self._scene)
         rec.send_columns(f"{POINTING}/ray", indexes=[sim_time_column(times)],
-                         columns=rr.Arrows3D.columns(
+                         columns=unit_columns(rr.Arrows3D,
                              origins=origins, vectors=lands - origins,
                              radii=np.full(n, RAY_RADIUS),
                              colors=np.tile(palette.rgba8(palette.POINTING_RAY), (n, 1))))
@@ -102,7 +103,7 @@ class PointingRows:
         if aimed.any():
             m = int(aimed.sum())
             rec.send_columns(f"{POINTING}/aim", indexes=[sim_time_column(times[aimed])],
-                             columns=rr.Points3D.columns(
+                             columns=unit_columns(rr.Points3D,
                                  positions=aims[aimed], radii=np.full(m, AIM_RADIUS),
                                  colors=np.tile(palette.rgba8(palette.POINTING_AIM), (m, 1))))
         read = [i for i, r in enumerate(readers) if r is not None]
@@ -114,7 +115,7 @@ class PointingRows:
                             self._scene)
             rec.send_columns(
                 f"{POINTING}/perceived", indexes=[sim_time_column(times[read])],
-                columns=rr.Points3D.columns(
+                columns=unit_columns(rr.Points3D,
                     positions=seen, radii=np.full(k, PERCEIVED_RADIUS),
                     colors=np.tile(palette.rgba8(palette.PERCEIVED_TARGET), (k, 1)),
                     labels=["perceived"] * k))
