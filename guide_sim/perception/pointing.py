@@ -70,9 +70,9 @@ def ray_error(ray: Ray, target_xyz: np.ndarray) -> float:
 def turned(direction: np.ndarray, d_azimuth: float, d_elevation: float) -> np.ndarray:
     """A unit direction (3,) turned by ``d_azimuth`` [rad] about the vertical and raised by
     ``d_elevation`` [rad] (elevation clipped within +-89.9 deg)."""
-    x, y, z = np.asarray(direction, float)[:3].tolist()  # the same values, as floats
-    az = math.atan2(y, x) + d_azimuth
-    el = math.atan2(z, math.hypot(x, y)) + d_elevation
+    d = np.asarray(direction, float)
+    az = math.atan2(d[1], d[0]) + d_azimuth
+    el = math.atan2(d[2], math.hypot(d[0], d[1])) + d_elevation
     el = max(-math.radians(89.9), min(math.radians(89.9), el))
     return np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
 

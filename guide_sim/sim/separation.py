@@ -232,12 +232,13 @@ def raised_arms(bodies: PosedBodies, robot_radius: float) -> np.ndarray:
     x, y = float(bodies.robot_xy[0]), float(bodies.robot_xy[1])
     rows = []
     for arm in bodies.arms:
-        # planar points as floats (as float(p[0]), float(p[1]) of each: 0.1 us, not 0.5)
-        (sx, sy), (ex, ey), (fx, fy) = (np.asarray(p)[:2].tolist() for p in (
-            arm.shoulder_xyz, arm.elbow_xyz, arm.fingertip_xyz))
+        # each coordinate read once, as a float
+        e, f = arm.elbow_xyz, arm.fingertip_xyz
+        ex, ey, fx, fy = float(e[0]), float(e[1]), float(f[0]), float(f[1])
         if max(math.hypot(ex - x, ey - y), math.hypot(fx - x, fy - y)) <= robot_radius:
             continue  # at rest, inside the disc
-        rows.append((sx, sy, ex, ey))
+        s = arm.shoulder_xyz
+        rows.append((float(s[0]), float(s[1]), ex, ey))
         rows.append((ex, ey, fx, fy))
     return np.array(rows, float).reshape(-1, 4) if rows else NO_ARMS
 
