@@ -31,7 +31,10 @@ def yaw_quat(yaw: float) -> np.ndarray:
 def at_height(xy: np.ndarray, z: float) -> np.ndarray:
     """(n, 2) planar points -> (n, 3) at height z."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    return np.column_stack([xy, np.full(len(xy), z)])
+    out = np.empty((len(xy), 3))  # np.column_stack([xy, np.full(len(xy), z)]), at a third
+    out[:, :2] = xy
+    out[:, 2] = z
+    return out
 
 
 def geom_shape(model: mujoco.MjModel, g: int) -> Any | None:
