@@ -19,6 +19,16 @@ thread: rerun's encoder thread included), ``recording_overhead_main_cpu`` by the
 the thread that runs the trial (what the run waits for when the encoder thread has a core of
 its own, as on an idle machine).
 
+``recording_parts_cpu`` says where the recorded run's extra work goes, by the trial thread's
+CPU time (``time.thread_time``, which other processes' load moves far less than the wall
+clock) in one more recorded run per repeat, each part a fraction of the unrecorded run's (the
+least of the pairs): ``setup`` (``Recorder.__init__``: the stream, its sink, the static
+scene), ``running`` (every call into the recorder while the trial runs: the per-tick body
+poses, pointing rows and metrics, the buffered decisions), ``close`` (drawing the decisions,
+converting and sending the rows, the stream finished and the file written) and their
+``total``. (Timed through wrappers, a few tenths of a microsecond a call, hence apart from the
+pairs.)
+
 ``time_shares`` says where each planner's trial spends its loop in each scene, once after the
 repeats: physics (mj_step), the guide's decisions and the rest, as fractions of its wall time
 (load-proof where the ratios are not: other processes slow all three alike).
@@ -26,16 +36,20 @@ repeats: physics (mj_step), the guide's decisions and the rest, as fractions of 
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import os
 import statistics
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 from guide_sim.bench.timing import time_shares, timed_trial
 from guide_sim.bench.world import physics_rtf
 from guide_sim.recording.trial_log import record_trial
+from guide_sim.recording.writer import Recorder
 from guide_sim.scene import Scene, load_scene
 from guide_sim.trial.loop import run_trial
 
@@ -47,6 +61,58 @@ REPEATS = 3
 RECORD_PAIRS = 3
 PHYSICS_SECONDS = 10.0
 """Simulated seconds of each raw-physics measurement (before and after a repeat's trials)."""
+
+
+_RUNNING = ("log_state", "log_trail", "log_plan", "log_fan", "log_target_path",
+            "log_utterance", "log_protective_stop", "log_invalid", "log_pointing",
+            "log_scalars", "log_scalar_rows", "later", "log_tick_scalars")
+"""The recorder's methods a running trial calls (``running`` of ``recording_parts_cpu``)."""
+
+
+@contextlib.contextmanager
+def _recorder_cpu() -> Iterator[dict[str, float]]:
+    """The trial thread's CPU seconds in the Recorder's set-up, its calls while the trial
+    runs and its close, while the block runs (only the outermost of nested calls counts:
+    the close draws through the same methods)."""
+    spent = {"setup": 0.0, "running": 0.0, "close": 0.0}
+    depth, calls = [0], dict.fromkeys(spent, 0)
+
+    def timed(method: Callable[..., Any], part: str) -> Callable[..., Any]:
+        @functools.wraps(method)
+        def call(*args: Any, **kwargs: Any) -> Any:
+            depth[0] += 1
+            t = time.thread_time()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                depth[0] -= 1
+                if not depth[0]:
+                    spent[part] += time.thread_time() - t
+                    calls[part] += 1
+        return call
+
+    parts = {"__init__": "setup", "close": "close", **dict.fromkeys(_RUNNING, "running")}
+    saved = {name: Recorder.__dict__[name] for name in parts}
+    try:
+        for name, part in parts.items():
+            setattr(Recorder, name, timed(saved[name], part))
+        yield spent
+    finally:
+        for name, method in saved.items():
+            setattr(Recorder, name, method)
+    clock = _clock_cost()  # what the wrapper's own clock reads added to each call
+    for part, n in calls.items():
+        spent[part] = max(spent[part] - n * clock, 0.0)
+
+
+def _clock_cost(n: int = 2000) -> float:
+    """Thread CPU seconds of one ``time.thread_time()`` read and the call around it (a system
+    call, ~0.5 us: the wrappers of :func:`_recorder_cpu` read it twice per call, and one read
+    falls inside the span they measure)."""
+    t = time.thread_time()
+    for _ in range(n):
+        time.thread_time()
+    return (time.thread_time() - t) / n
 
 
 def _recording(scene: Scene, record_to: Path, seed: int) -> dict[str, float]:
@@ -63,10 +129,15 @@ def _recording(scene: Scene, record_to: Path, seed: int) -> dict[str, float]:
             runs[key].append((time.perf_counter() - wall, time.process_time() - cpu, loop_s,
                               time.thread_time() - main))
     best = {k: [min(r[i] for r in v) for i in range(4)] for k, v in runs.items()}
+    with _recorder_cpu() as spent:
+        record_trial(scene, "mcts", seed, record_to)
+    parts = {k: v / best["off"][3] for k, v in spent.items()}
+    parts["total"] = sum(spent.values()) / best["off"][3]
     return {"recording_overhead": best["on"][0] / best["off"][0] - 1.0,
             "recording_overhead_cpu": best["on"][1] / best["off"][1] - 1.0,
             "recording_overhead_loop": best["on"][2] / best["off"][2] - 1.0,
-            "recording_overhead_main_cpu": best["on"][3] / best["off"][3] - 1.0}
+            "recording_overhead_main_cpu": best["on"][3] / best["off"][3] - 1.0,
+            "recording_parts_cpu": parts}
 
 
 def _repeat(scenes: dict[str, Scene], record_to: Path, seed: int) -> dict[str, Any]:
@@ -126,6 +197,8 @@ def run(repeats: int = REPEATS, seed: int = 0) -> dict[str, Any]:
         "recording_overhead_cpu": median("recording_overhead_cpu"),
         "recording_overhead_loop": median("recording_overhead_loop"),
         "recording_overhead_main_cpu": median("recording_overhead_main_cpu"),
+        "recording_parts_cpu": {k: median("recording_parts_cpu", k)
+                                for k in ("setup", "running", "close", "total")},
         "time_shares": shares,
         "repeats": repeats,
         "load_average": [load_before, os.getloadavg()[0]],
