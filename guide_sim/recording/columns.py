@@ -28,7 +28,6 @@ import functools
 from collections.abc import Callable
 from typing import Any
 
-import attrs
 import numpy as np
 import pyarrow as pa
 import rerun as rr
@@ -181,14 +180,14 @@ class ColumnRows:
 @functools.cache
 def _field_order(archetype: type) -> tuple[str, ...]:
     """The component fields of ``archetype`` in its own order (its ``columns()``'s)."""
-    return tuple(f.name for f in attrs.fields(archetype) if "component" in f.metadata)
+    return tuple(f.name for f in archetype.__attrs_attrs__ if "component" in f.metadata)
 
 
 @functools.cache
 def _converter(archetype: type, name: str) -> tuple[Callable[[Any], Any], Any]:
     """The batch converter of ``archetype``'s field ``name`` (what ``archetype.columns``
     applies to it) and the field's descriptor."""
-    converter = attrs.fields_dict(archetype)[name].converter
+    converter = next(f.converter for f in archetype.__attrs_attrs__ if f.name == name)
     return converter, getattr(archetype, f"descriptor_{name}")()
 
 
@@ -217,7 +216,7 @@ def _column(archetype: type, name: str, data: Any, lengths: list[int]) -> Any:
     return rr.ComponentColumn(descriptor, converter(data), lengths=lengths)
 
 
-_STRIPS = attrs.fields_dict(rr.LineStrips3D)["strips"].converter
+_STRIPS = _converter(rr.LineStrips3D, "strips")[0]
 
 
 _SCALARS = rr.Scalars.descriptor_scalars()
