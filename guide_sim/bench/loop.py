@@ -26,8 +26,9 @@ least of the pairs): ``setup`` (``Recorder.__init__``: the stream, its sink, the
 scene), ``running`` (every call into the recorder while the trial runs: the per-tick body
 poses, pointing rows and metrics, the buffered decisions), ``close`` (drawing the decisions,
 converting and sending the rows, the stream finished and the file written) and their
-``total``. (Timed through wrappers, a few tenths of a microsecond a call, hence apart from the
-pairs.)
+``total``. (Timed through wrappers that read the thread's clock twice a call, a system call
+of ~1-2 us here: hence apart from the pairs, and one read's cost, measured in the same run,
+subtracted per call.)
 
 ``time_shares`` says where each planner's trial spends its loop in each scene, once after the
 repeats: physics (mj_step), the guide's decisions and the rest, as fractions of its wall time
@@ -107,8 +108,8 @@ def _recorder_cpu() -> Iterator[dict[str, float]]:
 
 def _clock_cost(n: int = 2000) -> float:
     """Thread CPU seconds of one ``time.thread_time()`` read and the call around it (a system
-    call, ~0.5 us: the wrappers of :func:`_recorder_cpu` read it twice per call, and one read
-    falls inside the span they measure)."""
+    call, ~1-2 us: the wrappers of :func:`_recorder_cpu` read it twice per call, and about one
+    read's cost falls inside the span they measure)."""
     t = time.thread_time()
     for _ in range(n):
         time.thread_time()
