@@ -228,3 +228,16 @@ def test_an_old_gesture_still_held_as_the_step_starts_does_not_change_its_mind(s
                             1.0 - 0.02 * k) is None
     assert v.reconsider(start, dataclasses.replace(cue, bodies=bodies(0.08, new)), 0.92) \
         is not None and v.quality == 1.0
+
+
+def test_norm_is_numpys_norm_bit_for_bit():
+    """perception.rays.norm: float(np.linalg.norm(x)) of every vector it is given, strided
+    views (a rotation matrix's column), other dtypes and lists included."""
+    from guide_sim.perception.rays import norm
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        m = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8)
+        for x in (m[0], m[:, 0], m.ravel()[:2], m[1].astype(np.float32), m[2].tolist(),
+                  np.zeros(3)):
+            assert norm(x) == float(np.linalg.norm(x))
