@@ -232,12 +232,14 @@ def raised_arms(bodies: PosedBodies, robot_radius: float) -> np.ndarray:
     x, y = float(bodies.robot_xy[0]), float(bodies.robot_xy[1])
     rows = []
     for arm in bodies.arms:
-        points = [arm.shoulder_xyz, arm.elbow_xyz, arm.fingertip_xyz]
-        if max(math.hypot(float(p[0]) - x, float(p[1]) - y) for p in points[1:]) \
-                <= robot_radius:
+        # each coordinate read once, as a float
+        e, f = arm.elbow_xyz, arm.fingertip_xyz
+        ex, ey, fx, fy = float(e[0]), float(e[1]), float(f[0]), float(f[1])
+        if max(math.hypot(ex - x, ey - y), math.hypot(fx - x, fy - y)) <= robot_radius:
             continue  # at rest, inside the disc
-        for a, b in ((points[0], points[1]), (points[1], points[2])):
-            rows.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+        s = arm.shoulder_xyz
+        rows.append((float(s[0]), float(s[1]), ex, ey))
+        rows.append((ex, ey, fx, fy))
     return np.array(rows, float).reshape(-1, 4) if rows else NO_ARMS
 
 
