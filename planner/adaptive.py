@@ -28,7 +28,7 @@ import numpy as np
 
 from planner import adaptive_rollouts, rollouts
 from planner.cost import TargetPath
-from planner.group import focus
+from planner.group import GroupState, focus, group_state
 from planner.guide import Command, Observation
 from planner.layout import _SEGMENT_T
 from planner.mcts_guide import GuideSearchModel, MCTSPlanner
@@ -40,9 +40,11 @@ class AdaptiveSearchModel(GuideSearchModel):
     draw a kind of visitor from the belief and predict walkers with perception."""
 
     def __init__(self, planner: AdaptivePlanner, cells: tuple[int, ...], robot_xy: np.ndarray,
-                 target: TargetPath, *, p_follower: float) -> None:
+                 target: TargetPath, *, p_follower: float, group: GroupState | None = None
+                 ) -> None:
         super().__init__(planner, cells, robot_xy, target)
         self.p_follower = float(p_follower)
+        self.group = group  # a group: every member simulated (planner/group_search.py)
 
     def action_targets(self, cells: np.ndarray, actions: np.ndarray, *, sight: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -102,6 +104,7 @@ class AdaptivePlanner(MCTSPlanner):
 
     def __init__(self, *args, **kwargs) -> None:
         self.p_follower = 0.5
+        self.group: GroupState | None = None  # the group at this decision (a group only)
         super().__init__(*args, **kwargs)
         self.reset()
 
@@ -138,7 +141,8 @@ class AdaptivePlanner(MCTSPlanner):
 
     def search_model(self, cells: tuple[int, ...], robot_xy: np.ndarray, target: TargetPath
                      ) -> GuideSearchModel:
-        return AdaptiveSearchModel(self, cells, robot_xy, target, p_follower=self.p_follower)
+        return AdaptiveSearchModel(self, cells, robot_xy, target, p_follower=self.p_follower,
+                                   group=self.group)
 
     def quality(self, visitor_xy: np.ndarray, heading_xy: np.ndarray, robot_xy: np.ndarray,
                 behavior: int) -> float:
@@ -207,10 +211,14 @@ class AdaptivePlanner(MCTSPlanner):
         return self.p_follower
 
     def command(self, obs: Observation) -> Command:
-        """Update the belief, then MCTSPlanner.command with it; remember what was seen."""
-        obs = focus(self.layout, self.guiding.steps_to_go, obs)  # a group: planner.group
+        """Update the belief, then MCTSPlanner.command with it; remember what was seen. A
+        group: the belief learns from member 0's steps, the search simulates every member
+        (planner/group_search.py) with the robot's spots about its last member
+        (planner.group.focus)."""
+        self.group = group_state(self, obs)
         self.observe(obs)
-        cmd = super().command(obs)
+        cmd = super().command(focus(self.layout, self.guiding.steps_to_go, obs))
+        self.group = None
         self.beliefs.append(self.p_follower)
         self.remember(obs, self.behaviors.index(cmd.behavior))
         return cmd

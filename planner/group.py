@@ -11,9 +11,11 @@ keep together with it, are ahead of it on the way.
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 
+from planner.group_rollouts import warm_up
 from planner.guide import Observation
 from planner.layout import Layout
 
@@ -44,3 +46,45 @@ def focus(layout: Layout, steps_to_go: np.ndarray, obs: Observation) -> Observat
     if j == 0:
         return obs
     return dataclasses.replace(obs, visitor_history_xy=members_of(obs)[j])
+
+
+@dataclass(frozen=True)
+class GroupState:
+    """What one decision knows of the group.
+
+    Attributes:
+        cells: (M, l + 1) every member's recent cells, oldest first, member 0 first.
+        anchor: the member the robot's spots are about.
+        targets: (M, n, 2) each member's target path, padded with its last point.
+        n_goals: (M,) each member's path steps (its points are ``targets[j, :n_goals[j] + 1]``).
+    """
+
+    cells: np.ndarray
+    anchor: int
+    targets: np.ndarray
+    n_goals: np.ndarray
+
+
+def group_state(planner, obs: Observation) -> GroupState | None:
+    """The group's state at this decision (None for a visitor guided alone). The first call
+    compiles the group's simulations (planner.group_rollouts.warm_up), before the decision's
+    search is timed."""
+    if obs.members_history_xy is None:
+        return None
+    if not getattr(planner, "group_warm", False):
+        warm_up(planner)
+        planner.group_warm = True
+    members = members_of(obs)
+    l = planner.predictor.params.history
+    if members.shape[1] < l + 1:
+        pad = np.repeat(members[:, :1], l + 1 - members.shape[1], axis=1)
+        members = np.concatenate([pad, members], axis=1)
+    members = members[:, -(l + 1):]
+    cells = planner.predictor.snap(planner.layout.to_cell(members.reshape(-1, 2)))
+    paths = [planner.guiding.target_path(m[-1], planner.spacing).points for m in members]
+    n = max(len(p) for p in paths)
+    targets = np.stack([np.vstack([p, np.repeat(p[-1:], n - len(p), axis=0)]) for p in paths])
+    return GroupState(np.asarray(cells, np.int64).reshape(len(members), l + 1),
+                      last_member(planner.layout, planner.guiding.steps_to_go, obs),
+                      np.ascontiguousarray(targets, float),
+                      np.array([len(p) - 1 for p in paths], np.int64))

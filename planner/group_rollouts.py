@@ -1,0 +1,161 @@
+"""The adaptive guide's simulations of a whole group, compiled: planner/adaptive_rollouts.py's
+steps for every member at once, about one robot.
+
+Each simulation moves the robot as in planner/rollouts.py, its spots about the cell of one
+member (``anchor``: the member with the most steps to go, planner/group.py), and then moves
+every member that has not arrived: each from its own history, with its own draw and its own
+perception of the behavior (the share q it sees from where it stands and walks:
+planner.visitor_model.perceived_quality), so a member that cannot see a gesture gains nothing
+from it. The members are of one kind (a simulation's ``follower``, drawn from the belief:
+the members of a group are visitors of the same kind). Each member's cost is the paper's
+C_final of its own steps against its own target path (its ambiguity: its steps in avoid areas;
+its time: the steps it still needs when the simulation is cut), and the simulation's cost is
+the members' mean: a member left behind costs the robot as much as one in front.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from planner.layout import _SEGMENT_T, segment_clear_xy
+from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
+from planner.visitor_model import follower_probabilities, perceived_quality
+
+
+@numba.njit(cache=True)
+def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories, anchor,
+                   robot_xy, targets, n_goals, centers, clearance, lookahead, avoid,
+                   steps_to_go, V, reachable, E, adv, dirs, offsets, moving, blocked,
+                   next_cell, arc, radius, clear, speed, xi, destination_xy, arc_xy, arc_ok,
+                   arrived, scalars, gestures, sense, sight_free, ts, cost, trace, robot_trace,
+                   visitor_trace):  # pragma: no cover
+    """planner.adaptive_rollouts.simulate for M members: ``histories`` (M, l + 1) their cells,
+    ``uniforms`` (B, M, D) one draw per member and step, ``targets`` (M, n, 2) each member's
+    target path, its first ``n_goals[j] + 1`` points used; the robot's spots about member
+    ``anchor``, whose positions the trace holds."""
+    t_step, spacing = scalars[9], scalars[10]
+    w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
+    size_x, size_y = scalars[19], scalars[20]
+    cos_fov, earshot, readable = sense[0], sense[1], sense[2]
+    gap, gain, max_step, spread, goal_near = sense[3], sense[4], sense[5], sense[6], sense[7]
+    B, D = paths.shape[0], paths.shape[1]
+    M, L = histories.shape[0], histories.shape[1]
+    n_off = arc.shape[0]
+    centre = n_off // 2
+    hist = np.empty((M, L), np.int64)
+    member_cost = np.empty(M)
+    walking = np.empty(M, np.bool_)
+    n_a = offsets.shape[0]
+    probs = np.empty(n_a)
+    kind = np.empty(n_a, np.int64)
+    pg = np.empty(V.shape[0])
+    fan_w = np.empty(n_a)
+    first = np.empty((M, arc_ok.shape[1], n_a))  # each member's first walker step per action
+    first_done = np.zeros((M, arc_ok.shape[1]), np.bool_)
+    f_iso = np.empty(radius.shape[0])
+    for beh in range(radius.shape[0]):
+        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    for b in range(B):
+        for j in range(M):
+            for k in range(L):
+                hist[j, k] = histories[j, k]
+            member_cost[j] = 0.0
+            walking[j] = True
+        rx, ry = robot_xy[0], robot_xy[1]
+        left = M
+        for i in range(D):
+            a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
+            beh = a // n_off
+            cur = hist[anchor, L - 1]
+            if arc_ok[cur, a]:
+                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
+            else:
+                px, py = rx, ry
+            ox, oy = rx, ry
+            dx, dy = px - rx, py - ry
+            dn = math.sqrt(dx * dx + dy * dy)
+            s = min(1.0, speed[beh] / max(dn, 1e-12))
+            rx, ry = rx + dx * s, ry + dy * s
+            if trace:
+                robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
+            for j in range(M):
+                if not walking[j]:
+                    continue
+                cur = hist[j, L - 1]
+                vx, vy = centers[cur, 0], centers[cur, 1]
+                prev = hist[j, L - 2]
+                q = -1.0
+                walks = True
+                if follower[b]:
+                    if gestures[beh]:
+                        q = perceived_quality(vx, vy, vx - centers[prev, 0],
+                                              vy - centers[prev, 1], rx, ry, True, cos_fov,
+                                              earshot, readable, sight_free, ts, nx, ny, cell,
+                                              size_x, size_y)
+                    if not q > 0.0 and not (
+                            math.hypot(vx - destination_xy[0], vy - destination_xy[1])
+                            <= goal_near
+                            and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1],
+                                                 ts, sight_free, nx, ny, cell, size_x,
+                                                 size_y)):
+                        follower_probabilities(cur, centers, offsets, blocked, ox, oy,
+                                               rx - ox, ry - oy, gap, gain, max_step, spread,
+                                               probs)
+                        walks = False
+                if walks and (i > 0 or not first_done[j, a]):
+                    if q < 0.0:
+                        q = perceived_quality(vx, vy, vx - centers[prev, 0],
+                                              vy - centers[prev, 1], rx, ry, gestures[beh],
+                                              cos_fov, earshot, readable, sight_free, ts, nx,
+                                              ny, cell, size_x, size_y)
+                    mixture(cur, hist[j, 0], prev, rx, ry, xi[beh] * q, radius[beh],
+                            f_iso[beh], centers, V, reachable, E, adv, dirs, offsets, moving,
+                            blocked, arc, destination_xy, scalars, kind, pg, fan_w, probs)
+                    if i == 0:
+                        first_done[j, a] = True
+                        for k in range(n_a):
+                            first[j, a, k] = probs[k]
+                elif walks:
+                    for k in range(n_a):
+                        probs[k] = first[j, a, k]
+                nxt = next_cell[cur, _draw(probs, uniforms[b, j, i])]
+                qx, qy = centers[nxt, 0], centers[nxt, 1]
+                member_cost[j] = step_cost(member_cost[j], i, qx, qy,
+                                           targets[j, :n_goals[j] + 1], avoid[nxt], w_d, k_d,
+                                           w_t, w_aff, C_0, t_step)
+                for k in range(L - 1):
+                    hist[j, k] = hist[j, k + 1]
+                hist[j, L - 1] = nxt
+                if trace and j == anchor:
+                    visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
+                if arrived[nxt]:
+                    walking[j] = False
+                    left -= 1
+            if left == 0:
+                break
+        total = 0.0
+        for j in range(M):
+            if walking[j]:
+                member_cost[j] = cut_cost(member_cost[j], steps_to_go[hist[j, L - 1]],
+                                          spacing, D, n_goals[j], w_t, t_step)
+            total += member_cost[j]
+        cost[b] = total / M
+
+
+def warm_up(planner) -> None:
+    """Compile (or load from numba's cache) :func:`simulate_group` for ``planner`` (an
+    AdaptivePlanner after its own warm-up): two members at the destination, one step."""
+    dest = planner.layout.destination_xy
+    cell = int(planner.predictor.snap(planner.layout.to_cell(dest)))
+    L = planner.predictor.params.history + 1
+    one = np.zeros((1, 1), np.int64)
+    simulate_group(one, np.ones(1, np.int64), one, np.zeros((1, 2, 1)), np.zeros(1, np.bool_),
+                   np.full((2, L), cell, np.int64), 0, np.asarray(dest, float),
+                   np.repeat(np.asarray(dest, float)[None, None], 2, axis=0),
+                   np.zeros(2, np.int64), *planner.rollout_model.arrays(), planner.gestures,
+                   planner.sense, planner.sight_free, _SEGMENT_T, np.zeros(1), False,
+                   np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
