@@ -13,7 +13,7 @@ from guide_sim.common.files import atomic_write_text, check_outputs
 from guide_sim.scene import load_scene
 from guide_sim.sim.world import check_robot_file
 from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.group import group_starts
+from guide_sim.trial.group import group_size, group_starts
 from guide_sim.trial.guides import GUIDES, PLUGIN_FORM, check_guide
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.plugins import plugin_time_limit
@@ -102,7 +102,8 @@ def _main(args: argparse.Namespace) -> int:
     crowd = check_bystanders(scene, config.bystanders) > 0
     group_starts(scene, config)  # a group that does not fit at the start: before anything
     keys = [t.partition("=")[0].strip() for t in args.set]
-    for key, why in unread(keys, [args.planner], args.visitor, crowd).items():
+    groups = group_size(scene, config) > 1
+    for key, why in unread(keys, [args.planner], args.visitor, crowd, groups).items():
         print(f"guide-sim: warning: --set {key}: this trial does not read it ({why})",
               file=sys.stderr)
     if args.record or args.video or stills:

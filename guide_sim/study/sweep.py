@@ -21,6 +21,7 @@ from guide_sim.trial.config import TrialConfig, config_leaves
 from guide_sim.trial.keys import Leaf, format_value, parse_assignment, parse_value, split_values
 from guide_sim.trial.readers import unread
 from guide_sim.visitors.bystanders import effective_count
+from guide_sim.visitors.group_params import effective_size
 
 __all__ = ["MAX_CELLS", "Cell", "Factor", "apply", "config_leaves", "format_value", "grid",
            "parse_set", "parse_sets", "unread_settings"]
@@ -104,9 +105,11 @@ def unread_settings(factors: tuple[Factor, ...], base: TrialConfig, planners: tu
     to one value that none reads."""
     cells = grid(base, factors)
     crowd = any(effective_count(s, c.config.bystanders) > 0 for s in scenes for c in cells)
-    unread_keys = unread([f.key for f in factors], planners, visitor, crowd)
+    groups = any(effective_size(getattr(s, "group_size", 1), c.config.group) > 1
+                 for s in scenes for c in cells)
+    unread_keys = unread([f.key for f in factors], planners, visitor, crowd, groups)
     study = (f"this study: --planners {','.join(planners)}, --visitor {visitor}"
-             + ("" if crowd else ", no bystanders"))
+             + ("" if crowd else ", no bystanders") + ("" if groups else ", no group"))
     warnings = []
     for f in factors:
         if f.key not in unread_keys:

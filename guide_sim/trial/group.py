@@ -232,7 +232,11 @@ class TrialGroup:
 
     def summary(self, t: np.ndarray, robot_xy: np.ndarray, dt: float, config: TrialConfig,
                 time_limit: float, robot_start: np.ndarray) -> dict[str, Any]:
-        """The summary's group fields."""
-        return group_metrics(self.scene, t, self.trajectory(), robot_xy, dt, config,
-                             self.arrival, time_limit, self.starts, robot_start,
-                             self.contact_samples if self._has_contacts else None)
+        """The summary's group fields, with the people the members beside the guided visitor
+        drew (``member_samples``)."""
+        out = group_metrics(self.scene, t, self.trajectory(), robot_xy, dt, config,
+                            self.arrival, time_limit, self.starts, robot_start,
+                            self.contact_samples if self._has_contacts else None)
+        drawn = {str(j): m.sampled for j, m in enumerate(self.members)
+                 if j and m.sampled is not None}
+        return {**out, "member_samples": drawn or None}

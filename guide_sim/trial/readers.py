@@ -34,12 +34,15 @@ class Readers:
         guides: The built-in guides that read them.
         visitors: The visitors that read them.
         bystanders: Whether bystanders read them (when the hall holds any).
+        groups: Whether a trial guiding a group reads them (``group.size`` > 1, or the
+            scene's ``[group] size``: its members, their forces and the group's metrics).
     """
 
     prefix: str
     guides: frozenset[str] = frozenset()
     visitors: frozenset[str] = frozenset()
     bystanders: bool = False
+    groups: bool = False
 
     def covers(self, key: str) -> bool:
         return key.startswith(self.prefix) if self.prefix.endswith(".") else key == self.prefix
@@ -54,6 +57,8 @@ class Readers:
                          f"{' / '.join(sorted(self.visitors))}")
         if self.bystanders:
             parts.append("bystanders")
+        if self.groups:
+            parts.append("trials guiding a group (group.size > 1)")
         return " and ".join(parts)
 
 
@@ -69,19 +74,27 @@ READERS: tuple[Readers, ...] = (
     Readers("visitor.exhibits.", visitors=SFM, bystanders=True),
     Readers("visitor.mismatched_legibility_scale", visitors=frozenset({"mismatched"})),
     Readers("bystanders.", bystanders=True),
+    Readers("group.", groups=True),
 )
 """Families of keys and the only parts that read them (the first that covers a key)."""
 
 
+EVERY_TRIAL = frozenset({"group.size"})
+"""Keys inside a family of READERS that every trial reads (how many visitors it guides)."""
+
+
 def readers_of(key: str) -> Readers | None:
     """The parts that read ``key``, None if every trial does."""
+    if key in EVERY_TRIAL:
+        return None
     return next((r for r in READERS if r.covers(key)), None)
 
 
-def unread(keys: Iterable[str], guides: Iterable[str], visitor: str, bystanders: bool
-           ) -> dict[str, str]:
+def unread(keys: Iterable[str], guides: Iterable[str], visitor: str, bystanders: bool,
+           groups: bool = False) -> dict[str, str]:
     """Of ``keys``, those that no trial of these ``guides`` with this ``visitor`` reads
-    (``bystanders``: whether the halls hold any), each with who would read it. Empty when a
+    (``bystanders``: whether the halls hold any; ``groups``: whether a trial guides a
+    group), each with who would read it. Empty when a
     guide or the visitor is one READERS does not declare (a plug-in may read any key)."""
     guides = list(guides)
     if not set(guides) <= DECLARED_GUIDES or visitor not in DECLARED_VISITORS:
@@ -92,7 +105,7 @@ def unread(keys: Iterable[str], guides: Iterable[str], visitor: str, bystanders:
         if r is None:
             continue
         read = (any(g in r.guides for g in guides) or visitor in r.visitors
-                or (r.bystanders and bystanders))
+                or (r.bystanders and bystanders) or (r.groups and groups))
         if not read:
             out[key] = f"read only by {r.describe()}"
     return out

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from guide_sim.trial.summary_fields import (
+    PERSON,
     AnyObject,
     Boolean,
     Column,
@@ -235,16 +236,7 @@ class TrialSummary(TrialMetrics):
         "(docs/visitors.md)", Section.SOCIAL, unit="m",
         null_when="kinematic (the body moves exactly as commanded), or no step came due")
     visitor_sample: dict[str, float] | None = summary_field(
-        Mapping(Number(), (
-            Part("free_speed", "its free walking speed [m/s]"),
-            Part("gap", "the spacing at which it follows at its free speed [m]"),
-            Part("side_offset", "how far to the side of its leader's track it walks [m]: > 0 "
-                 "left, < 0 right"),
-            Part("delay", "its reaction delay to a leader [s]"),
-            Part("attention", "its probability of stopping at a board it passes"),
-            Part("observer_bias_azimuth", "the bias with which it reads pointing gestures, "
-                 "about the vertical [rad] ..."),
-            Part("observer_bias_elevation", "... and in elevation [rad]"))),
+        PERSON,
         "the person this trial drew for the independent visitor from its population "
         "(`visitor.follower.*`, `visitor.exhibits.*`, `perception.observer_bias_sd`; "
         "docs/visitors.md), every value inside its parameter's range", Section.TRIAL,
@@ -351,6 +343,11 @@ class TrialSummary(TrialMetrics):
         NONNEG, "smallest robot-member distance over the trial and the members beside the "
         "guided visitor", Section.SOCIAL, unit="m",
         null_when="the visitor was guided alone (or the trial has no sample)", default=None)
+    member_samples: dict[str, dict[str, float]] | None = summary_field(
+        Mapping(PERSON, key_doc="member (1-4)"), "the person each member beside the guided "
+        "visitor drew from its population, from its own stream (as `visitor_sample`, whose "
+        "parts it has)", Section.TRIAL, null_when="the visitor was guided alone, or the "
+        "members draw no person (`model`, `mismatched`)", default=None)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

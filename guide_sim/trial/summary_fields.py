@@ -266,3 +266,17 @@ def fields_of(cls: type) -> tuple[FieldSpec, ...]:
         out.append(dataclasses.replace(spec, name=f.name))
     order = list(Section)
     return tuple(sorted(out, key=lambda f: order.index(f.section)))
+
+
+PERSON = Mapping(Number(), (
+    Part("free_speed", "its free walking speed [m/s]"),
+    Part("gap", "the spacing at which it follows at its free speed [m]"),
+    Part("side_offset", "how far to the side of its leader's track it walks [m]: > 0 "
+         "left, < 0 right"),
+    Part("delay", "its reaction delay to a leader [s]"),
+    Part("attention", "its probability of stopping at a board it passes"),
+    Part("observer_bias_azimuth", "the bias with which it reads pointing gestures, "
+         "about the vertical [rad] ..."),
+    Part("observer_bias_elevation", "... and in elevation [rad]")))
+"""A person drawn from the independent visitor's population (``visitor_sample``,
+``member_samples``)."""

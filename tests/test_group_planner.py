@@ -1,0 +1,110 @@
+"""mcts-adaptive guiding a group (planner/group_search.py, planner/group_rollouts.py), the
+group keys' readers and the members' sampled people."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from guide_sim.scene import load_scene
+from guide_sim.trial.config import TrialConfig
+from guide_sim.trial.loop import run_trial
+from guide_sim.trial.readers import unread
+from planner import adaptive_rollouts
+from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
+from planner.behaviors import LEADING, POINTING
+from planner.group import group_state
+from planner.group_rollouts import simulate_group
+from planner.guide import Observation
+from planner.layout import _SEGMENT_T
+
+
+@pytest.fixture(scope="module")
+def planner(scene1) -> AdaptivePlanner:
+    return AdaptivePlanner(scene1.layout, behaviors=(LEADING, POINTING),
+                           arrival_radius=scene1.task.arrival_radius)
+
+
+def _obs(planner, members_xy: np.ndarray, robot_xy: np.ndarray) -> Observation:
+    l = planner.predictor.params.history
+    hist = np.repeat(members_xy[:, None], l + 1, axis=1)
+    return Observation(time=0.0, seed=1, visitor_history_xy=hist[0], robot_xy=robot_xy,
+                       members_history_xy=hist[1:] if len(hist) > 1 else None)
+
+
+def test_identical_members_cost_as_one_visitor(planner, scene1):
+    """Members standing where the visitor stands, drawing its draws: the group's simulations
+    cost what the one visitor's do (each member's steps are the visitor's; the mean of equal
+    costs)."""
+    start = np.asarray(scene1.task.human_start, float)
+    robot = start + [1.0, 0.0]
+    obs = _obs(planner, np.repeat(start[None], 3, axis=0), robot)
+    g = group_state(planner, obs)
+    assert g is not None and g.cells.shape[0] == 3 and g.anchor == 0
+    cells = tuple(int(c) for c in g.cells[0])
+    target = planner.guiding.target_path(start, planner.spacing)
+    model = AdaptiveSearchModel(planner, cells, robot, target, p_follower=0.5)
+    rng = np.random.default_rng(4)
+    B, D = 64, 12
+    n_act = model.n_actions
+    paths = rng.integers(n_act, size=(B, D))
+    lengths = rng.integers(0, 4, size=B)
+    behaviors = rng.integers(len(planner.behaviors), size=(B, D))
+    u = rng.random((B, D))
+    follower = rng.random(B) < 0.5
+    rm = planner.rollout_model
+    one = np.zeros(B)
+    adaptive_rollouts.simulate(paths, lengths, behaviors, u, follower, model.cells, robot,
+                               target.points, *rm.arrays(), planner.gestures, planner.sense,
+                               planner.sight_free, _SEGMENT_T, one, False,
+                               np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
+    many = np.zeros(B)
+    simulate_group(
+        paths, lengths, behaviors, np.repeat(u[:, None], 3, axis=1), follower, g.cells, 0,
+        robot, g.targets, g.n_goals, *rm.arrays(), planner.gestures, planner.sense,
+        planner.sight_free, _SEGMENT_T, many, False, np.full((1, 1, 2), np.nan),
+        np.full((1, 1, 2), np.nan))
+    np.testing.assert_allclose(many, one, rtol=1e-12, atol=1e-12)
+
+
+def test_a_member_left_behind_costs_and_anchors_the_spots(planner, scene1):
+    """A member far back on the way is the anchor, and every plan costs more with it."""
+    start = np.asarray(scene1.task.human_start, float)
+    dest = planner.layout.destination_xy
+    ahead = start + 0.4 * (dest - start)
+    L = planner.layout
+    ahead = L.flat_centers()[int(L.to_cell(ahead[None])[0])]
+    if not L.free_human.reshape(-1)[int(L.to_cell(ahead[None])[0])]:
+        pytest.skip("no free cell on the straight way in this scene")
+    robot = ahead + [0.8, 0.0]
+    together = group_state(planner, _obs(planner, np.stack([ahead, ahead]), robot))
+    behind = group_state(planner, _obs(planner, np.stack([ahead, start]), robot))
+    assert together.anchor == 0 and behind.anchor == 1
+    assert behind.n_goals[1] >= behind.n_goals[0]
+
+
+def test_a_group_decision_plans_and_a_lone_visitor_never_builds_a_group(planner, scene1):
+    start = np.asarray(scene1.task.human_start, float)
+    robot = start + [1.0, 0.0]
+    assert group_state(planner, _obs(planner, start[None], robot)) is None
+    planner.reset()
+    cmd = planner.command(_obs(planner, np.stack([start, start + [0.0, 0.7]]), robot))
+    assert cmd.behavior in planner.behaviors and planner.group is None
+
+
+def test_group_keys_are_read_only_by_group_trials():
+    assert set(unread(["group.beta_gaze", "group.seed"], ["apf"], "model", False)) == {
+        "group.beta_gaze", "group.seed"}
+    assert unread(["group.beta_gaze", "group.seed"], ["apf"], "model", False, True) == {}
+    assert unread(["group.size"], ["apf"], "model", False) == {}  # every trial reads it
+
+
+def test_members_record_their_sampled_people():
+    scene = load_scene("scene1")
+    s = run_trial(scene, "apf", 2, config=TrialConfig().with_overrides(["group.size=3"]),
+                  kinematic=True, visitor="sfm").summary
+    assert set(s.member_samples) == {"1", "2"}
+    assert set(s.member_samples["1"]) == set(s.visitor_sample)
+    assert s.member_samples["1"] != s.member_samples["2"] != s.visitor_sample
+    alone = run_trial(scene, "apf", 2, kinematic=True, visitor="sfm").summary
+    assert alone.member_samples is None
