@@ -10,10 +10,11 @@ Two things differ from ``mcts`` (planner/mcts_guide.py), which stays the paper's
 2. **A belief over the kind of visitor.** p(follower) is updated at every decision by Bayes'
    rule from the likelihood of the visitor's last observed step under the paper's
    goal-directed walker (the prediction model, with the behavior the robot executed and what
-   the visitor could see of it) and under a follower (planner.visitor_model), with a floor so
-   that it can change its mind. Each simulation draws its visitor's kind from the belief (root
-   sampling, as POMCP: Silver & Veness 2010), so the search weighs its actions by whom it
-   thinks it guides.
+   the visitor could see of it) and under a follower (planner.visitor_model) of each of a few
+   (gap, delay) pairs, whose weights it learns with the kind, with a floor so that it can
+   change its mind. Each simulation draws its visitor's kind, and a follower's pair, from the
+   belief (root sampling, as POMCP: Silver & Veness 2010), so the search weighs its actions by
+   whom it thinks it guides.
 
 The guide keeps the visitor's observed steps between decisions; a decision at a simulated time
 not after the previous one starts a new trial (the belief back at its prior).
@@ -27,11 +28,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from planner import adaptive_rollouts, rollouts
+from planner.behaviors import DRIVE_THEN_GESTURE
 from planner.cost import TargetPath
 from planner.guide import Command, Observation
 from planner.layout import _SEGMENT_T
 from planner.mcts_guide import GuideSearchModel, MCTSPlanner
-from planner.visitor_model import follower_step_probabilities, perceived_quality, update_belief
+from planner.visitor_model import (
+    follower_step_probabilities,
+    perceived_quality,
+    step_density,
+    update_joint_belief,
+)
 
 
 class AdaptiveSearchModel(GuideSearchModel):
@@ -39,9 +46,15 @@ class AdaptiveSearchModel(GuideSearchModel):
     draw a kind of visitor from the belief and predict walkers with perception."""
 
     def __init__(self, planner: AdaptivePlanner, cells: tuple[int, ...], robot_xy: np.ndarray,
-                 target: TargetPath, *, p_follower: float) -> None:
+                 target: TargetPath, *, p_follower: float, weights: np.ndarray | None = None,
+                 lead_xy: np.ndarray | None = None) -> None:
         super().__init__(planner, cells, robot_xy, target)
         self.p_follower = float(p_follower)
+        pairs = planner.pairs
+        self.weights = (np.full(len(pairs), 1.0 / len(pairs)) if weights is None
+                        else np.asarray(weights, float))
+        self.lead_xy = np.zeros(2) if lead_xy is None else np.asarray(lead_xy, float)
+        """The robot's last step (2,) [m]: what a delayed follower matches at first."""
 
     def action_targets(self, cells: np.ndarray, actions: np.ndarray, *, sight: bool = True
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -59,6 +72,17 @@ class AdaptiveSearchModel(GuideSearchModel):
         the belief."""
         return rng.random(B) < self.p_follower
 
+    def follower_pairs(self, B: int, rng: np.random.Generator) -> np.ndarray:
+        """Root sampling: the (gap [m], delay share of the step) of each simulation's follower
+        (B, 2), drawn from the belief's weights."""
+        p: AdaptivePlanner = self.p  # type: ignore[assignment]
+        cdf = np.cumsum(self.weights)
+        pick = np.minimum(np.searchsorted(cdf, rng.random(B) * cdf[-1], side="right"),
+                          len(cdf) - 1)
+        out = p.pairs[pick].copy()
+        out[:, 1] = np.clip(out[:, 1] / p.t_step, 0.0, 1.0)
+        return np.ascontiguousarray(out)
+
     def simulate(self, paths: np.ndarray, lengths: np.ndarray, max_depth: int,
                  rng: np.random.Generator, *, trace: bool = False
                  ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -68,6 +92,7 @@ class AdaptiveSearchModel(GuideSearchModel):
         B = len(paths)
         behaviors, uniforms = self.draws(B, max_depth, rng)
         follower = self.kinds(B, rng)
+        pairs = self.follower_pairs(B, rng)
         paths = np.ascontiguousarray(np.asarray(paths, np.int64)[:, :max_depth])
         cost = np.zeros(B)
         if trace:
@@ -76,9 +101,10 @@ class AdaptiveSearchModel(GuideSearchModel):
         else:
             robot_tr = visitor_tr = np.full((1, 1, 2), np.nan)
         adaptive_rollouts.simulate(
-            paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, self.cells,
-            self.robot_xy, self.target.points, *p.rollout_model.arrays(),
-            p.gestures, p.sense, p.sight_free, _SEGMENT_T, cost, trace, robot_tr, visitor_tr)
+            paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, pairs,
+            self.lead_xy, self.cells, self.robot_xy, self.target.points,
+            *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free, _SEGMENT_T,
+            cost, trace, robot_tr, visitor_tr)
         if trace:
             return cost, robot_tr, visitor_tr
         return cost
@@ -92,6 +118,8 @@ class _Seen:
     history_xy: np.ndarray
     robot_xy: np.ndarray
     behavior: int
+    lead_xy: np.ndarray
+    """The robot's step before this decision (2,) [m]."""
 
 
 class AdaptivePlanner(MCTSPlanner):
@@ -101,6 +129,7 @@ class AdaptivePlanner(MCTSPlanner):
 
     def __init__(self, *args, **kwargs) -> None:
         self.p_follower = 0.5
+        self._last: _Seen | None = None
         super().__init__(*args, **kwargs)
         self.reset()
 
@@ -109,6 +138,8 @@ class AdaptivePlanner(MCTSPlanner):
         belief = self.params.belief
         fixed = belief.fixed()
         self.p_follower = belief.prior if fixed is None else fixed
+        self.weights = np.full(len(self.pairs), 1.0 / len(self.pairs))
+        """p((gap, delay) | follower) of each of ``pairs``."""
         self.beliefs: list[float] = []
         self._last: _Seen | None = None
 
@@ -124,7 +155,13 @@ class AdaptivePlanner(MCTSPlanner):
         """The arrays the simulations read besides MCTSPlanner's (built here: the warm-up's
         search is the first to read them), then MCTSPlanner's warm-up."""
         vm, fol = self.params.visitor_model, self.params.follower
+        self.pairs = fol.pairs()
+        """The follower's (gap [m], delay [s]) pairs the belief weighs (H, 2)."""
+        self.weights = np.full(len(self.pairs), 1.0 / len(self.pairs))
         self.gestures = np.array([b.kind != "drive" for b in self.behaviors])
+        self.shows = np.array([b.kind == DRIVE_THEN_GESTURE for b in self.behaviors])
+        """Whether each behavior shows the visitor a way (pointing): a follower that sees it
+        walks there as the walker does (a beckoning robot calls it to follow)."""
         readable = min(max(1.0 - vm.gesture_onset / self.t_step, 0.0), 1.0)
         self.sense = np.array([math.cos(vm.field_of_view / 2.0), vm.earshot, readable,
                                fol.gap, fol.gain, fol.max_speed * self.t_step, fol.spread,
@@ -133,11 +170,14 @@ class AdaptivePlanner(MCTSPlanner):
         super()._warm_up()
         dest = self.layout.destination_xy
         self.step_likelihoods(np.repeat(dest[None], self.predictor.params.history + 1, axis=0),
-                              dest, dest, dest, 0)
+                              dest, dest, dest, np.zeros(2), 0)
 
     def search_model(self, cells: tuple[int, ...], robot_xy: np.ndarray, target: TargetPath
                      ) -> GuideSearchModel:
-        return AdaptiveSearchModel(self, cells, robot_xy, target, p_follower=self.p_follower)
+        last = self._last
+        lead = None if last is None else np.asarray(robot_xy, float) - last.robot_xy
+        return AdaptiveSearchModel(self, cells, robot_xy, target, p_follower=self.p_follower,
+                                   weights=self.weights, lead_xy=lead)
 
     def quality(self, visitor_xy: np.ndarray, heading_xy: np.ndarray, robot_xy: np.ndarray,
                 behavior: int) -> float:
@@ -153,44 +193,63 @@ class AdaptivePlanner(MCTSPlanner):
 
     def step_likelihoods(self, before_xy: np.ndarray, after_xy: np.ndarray,
                          robot_before_xy: np.ndarray, robot_after_xy: np.ndarray,
-                         behavior: int) -> tuple[float, float]:
-        """The likelihoods (walker, follower) of the visitor's step to ``after_xy`` from the
-        history ``before_xy`` (l + 1, 2) while the robot went from ``robot_before_xy`` to
-        ``robot_after_xy`` executing ``behavior``; each with the belief's lapse (a uniform
-        share over the moves)."""
-        pr = self.predictor
+                         robot_lead_xy: np.ndarray, behavior: int
+                         ) -> tuple[float, np.ndarray]:
+        """The likelihoods (walker, follower per pair (H,)) of the visitor's step to
+        ``after_xy`` from the history ``before_xy`` (l + 1, 2) while the robot went from
+        ``robot_before_xy`` to ``robot_after_xy`` executing ``behavior``, after a step
+        ``robot_lead_xy``: densities [1/m^2] of the observed step
+        (planner.visitor_model.step_density), each with the belief's lapse (a uniform density
+        over the reach of one step)."""
+        pr, c = self.predictor, self.centers
         cur, past, prev = pr.history_cells(before_xy)
-        after = int(pr.snap(self.layout.to_cell(np.asarray(after_xy, float)[None]))[0])
-        nxt = pr.transitions.next_cell[cur]
-        d = np.linalg.norm(self.centers[nxt] - self.centers[after], axis=1)
-        hit = d <= d.min() + 1e-9
-        c = self.centers
         q = self.quality(c[cur], c[cur] - c[prev], robot_after_xy, behavior)
         _, _, mix = pr.next_action_mixture(
             np.array([cur]), np.array([past]), np.array([prev]),
             np.asarray(robot_after_xy, float)[None], np.array([self.xi[behavior] * q]),
             self.radius[behavior:behavior + 1])
-        fol = self.follower_step(cur, robot_before_xy, robot_after_xy, mix[0], q, behavior)
-        lapse = self.params.belief.lapse
-        share = hit.sum() / hit.size
-        return ((1 - lapse) * float(mix[0][hit].sum()) + lapse * share,
-                (1 - lapse) * float(fol[hit].sum()) + lapse * share)
+        belief = self.params.belief
+        offsets = pr.kernel.offsets
+        step = np.asarray(after_xy, float) - np.asarray(before_xy, float)[-1]
+        density = step_density(offsets, step, belief.step_noise)
+        walker = float(mix[0] @ density)
+        if self.walks_as_walker(cur, q, behavior):
+            follower = np.full(len(self.pairs), walker)
+        else:
+            follower = np.array([float(fol @ density) for fol in self.follower_steps(
+                cur, robot_before_xy, robot_after_xy, robot_lead_xy)])
+        reach = self.sense[5] + 2.0 * belief.step_noise
+        lapse, uniform = belief.lapse, 1.0 / (math.pi * reach * reach)
+        return ((1 - lapse) * walker + lapse * uniform,
+                (1 - lapse) * follower + lapse * uniform)
 
-    def follower_step(self, cur: int, robot_before_xy: np.ndarray, robot_after_xy: np.ndarray,
-                      walker: np.ndarray, q: float, behavior: int) -> np.ndarray:
-        """A follower's next-move probabilities (n_a,) in cell ``cur`` (the kernel's rule,
-        planner/adaptive_rollouts.py): as the walker (``walker``) when it perceives a gesture
-        or has the destination in sight within ``goal_distance``, else following the robot
-        from ``robot_before_xy`` to ``robot_after_xy``."""
+    def walks_as_walker(self, cur: int, q: float, behavior: int) -> bool:
+        """Whether a follower in cell ``cur`` walks as the walker this step (the kernel's
+        rule, planner/adaptive_rollouts.py): it perceives a gesture that shows the way (q > 0)
+        or has the destination in sight within ``goal_distance``."""
+        c, dest = self.centers, self.layout.destination_xy
+        if self.shows[behavior] and q > 0.0:
+            return True
+        return bool(np.linalg.norm(c[cur] - dest) <= self.sense[7]
+                    and self.layout.line_of_sight_xy(float(c[cur, 0]), float(c[cur, 1]),
+                                                     float(dest[0]), float(dest[1])))
+
+    def follower_steps(self, cur: int, robot_before_xy: np.ndarray, robot_after_xy: np.ndarray,
+                       robot_lead_xy: np.ndarray) -> list[np.ndarray]:
+        """A pursuing follower's next-move probabilities (n_a,) in cell ``cur``, one array per
+        (gap, delay) pair: matching the robot's displacement one delay earlier (its step
+        ``robot_lead_xy`` before, then from ``robot_before_xy`` to ``robot_after_xy``)."""
         pr, c, s = self.predictor, self.centers, self.sense
-        dest = self.layout.destination_xy
-        near = np.linalg.norm(c[cur] - dest) <= s[7] and self.layout.line_of_sight_xy(
-            float(c[cur, 0]), float(c[cur, 1]), float(dest[0]), float(dest[1]))
-        if near or (self.gestures[behavior] and q > 0.0):
-            return walker
-        return follower_step_probabilities(cur, c, pr.kernel.offsets, pr.transitions.blocked,
-                                           robot_before_xy, robot_after_xy, s[3], s[4], s[5],
-                                           s[6])
+        before = np.asarray(robot_before_xy, float)
+        now = np.asarray(robot_after_xy, float) - before
+        lead = np.asarray(robot_lead_xy, float)
+        out = []
+        for gap, delay in self.pairs:
+            share = min(max(delay / self.t_step, 0.0), 1.0)
+            out.append(follower_step_probabilities(
+                cur, c, pr.kernel.offsets, pr.transitions.blocked, before,
+                share * lead + (1.0 - share) * now, gap, s[4], s[5], s[6]))
+        return out
 
     def observe(self, obs: Observation) -> float:
         """Update the belief with the visitor's step since the last decision; p(follower)."""
@@ -200,9 +259,10 @@ class AdaptivePlanner(MCTSPlanner):
             last = None
         if last is not None:
             walker, follower = self.step_likelihoods(
-                last.history_xy, obs.visitor_xy, last.robot_xy, obs.robot_xy, last.behavior)
-            self.p_follower = update_belief(self.p_follower, walker, follower,
-                                            self.params.belief)
+                last.history_xy, obs.visitor_xy, last.robot_xy, obs.robot_xy, last.lead_xy,
+                last.behavior)
+            self.p_follower, self.weights = update_joint_belief(
+                self.p_follower, self.weights, walker, follower, self.params.belief)
         return self.p_follower
 
     def command(self, obs: Observation) -> Command:
@@ -216,8 +276,10 @@ class AdaptivePlanner(MCTSPlanner):
     def remember(self, obs: Observation, behavior: int) -> None:
         """Keep what the next :meth:`observe` judges the visitor's step by: this decision's
         state and the behavior (an index into ``behaviors``) the robot then executed."""
-        self._last = _Seen(float(obs.time), np.array(obs.visitor_history_xy, float),
-                           np.array(obs.robot_xy, float), int(behavior))
+        robot = np.array(obs.robot_xy, float)
+        lead = np.zeros(2) if self._last is None else robot - self._last.robot_xy
+        self._last = _Seen(float(obs.time), np.array(obs.visitor_history_xy, float), robot,
+                           int(behavior), lead)
 
 
 WIDENING = ((math.pi / 3, 1.0), (-math.pi / 3, 1.0), (2 * math.pi / 3, 1.0),

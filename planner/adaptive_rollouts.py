@@ -1,14 +1,15 @@
 """The adaptive guide's simulations, compiled: planner/rollouts.py's steps with what the visitor
 perceives of the robot and with the kind of visitor drawn per simulation.
 
-Each simulation is a walker or a follower (``follower[b]``, drawn from the belief at the root:
-POMCP's root sampling, Silver & Veness 2010). The robot moves as in planner/rollouts.py. A
-walker's next cell is drawn from the prediction model's mixture with the legibility gain xi *
-q, q the share of the behavior it perceives (planner.visitor_model.perceived_quality: line of
-sight, field of view, earshot, the gesture's readable share of the step). A follower's next
-cell is drawn from planner.visitor_model.follower_probabilities, heading for where the robot
-was when the step began at the robot's speed, keeping its gap; but a gesture it perceives (q >
-0) it follows as the walker does, and with the destination's view point in sight within
+Each simulation is a walker or a follower (``follower[b]``, with its gap and delay
+``pairs[b]``, drawn from the belief at the root: POMCP's root sampling, Silver & Veness 2010).
+The robot moves as in planner/rollouts.py. A walker's next cell is drawn from the prediction
+model's mixture with the legibility gain xi * q, q the share of the behavior it perceives
+(planner.visitor_model.perceived_quality: line of sight, field of view, earshot, the gesture's
+readable share of the step). A follower's next cell is drawn from
+planner.visitor_model.follower_probabilities, matching the robot's displacement one delay
+earlier and keeping its gap; but a gesture that shows the way (pointing) it perceives (q > 0)
+it walks as the walker does, and with the destination's view point in sight within
 ``goal_distance`` it walks there as the walker does. Costs are the paper's C_final, as in
 planner/rollouts.py.
 """
@@ -22,18 +23,20 @@ import numpy as np
 
 from planner.layout import segment_clear_xy
 from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
-from planner.visitor_model import follower_probabilities, perceived_quality
+from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
 @numba.njit(cache=True)
-def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_xy,
-             target_points, centers, clearance, lookahead, avoid, steps_to_go, V, reachable,
-             E, adv, dirs, offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
-             destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, sense, sight_free, ts,
-             cost, trace, robot_trace, visitor_trace):  # pragma: no cover
+def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy, history,
+             robot_xy, target_points, centers, clearance, lookahead, avoid, steps_to_go, V,
+             reachable, E, adv, dirs, offsets, moving, blocked, next_cell, arc, radius, clear,
+             speed, xi, destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, shows,
+             sense, sight_free, ts, cost, trace, robot_trace, visitor_trace):  # pragma: no cover
     """planner.rollouts.simulate with perception and the visitor's kind: ``follower`` (B,)
-    marks the follower simulations;
-    ``gestures`` (n_b,) whether each behavior gestures and speaks; ``sense`` = (cos of half the
+    marks the follower simulations, ``pairs`` (B, 2) their (gap [m], delay over the step in
+    [0, 1]), ``lead_xy`` (2,) the robot's step before the root;
+    ``gestures`` (n_b,) whether each behavior gestures and speaks, ``shows`` (n_b,) whether
+    it shows the way (pointing); ``sense`` = (cos of half the
     field of view, earshot [m], readable share of a gesture step, follower gap [m], gain,
     largest step [m], spread [m], distance [m] within which it walks to the destination);
     ``sight_free``, ``ts``: the layout's sight mask and segment samples."""
@@ -42,7 +45,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
     size_x, size_y = scalars[19], scalars[20]
     cos_fov, earshot, readable = sense[0], sense[1], sense[2]
-    gap, gain, max_step, spread, goal_near = sense[3], sense[4], sense[5], sense[6], sense[7]
+    gain, max_step, spread, goal_near = sense[4], sense[5], sense[6], sense[7]
     B, D = paths.shape[0], paths.shape[1]
     n_off = arc.shape[0]
     centre = n_off // 2
@@ -63,6 +66,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
         for k in range(L):
             hist[k] = history[k]
         rx, ry = robot_xy[0], robot_xy[1]
+        plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
         c = 0.0
         active = True
         for i in range(D):
@@ -83,7 +87,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
             q = -1.0  # computed when needed (a line-of-sight test)
             walks = True  # as the paper's walker
             if follower[b]:
-                if gestures[beh]:
+                if shows[beh]:
                     q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1],
                                           rx, ry, True, cos_fov, earshot, readable, sight_free,
                                           ts, nx, ny, cell, size_x, size_y)
@@ -91,8 +95,9 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
                         math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= goal_near
                         and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1], ts,
                                              sight_free, nx, ny, cell, size_x, size_y)):
-                    follower_probabilities(cur, centers, offsets, blocked, ox, oy, rx - ox,
-                                           ry - oy, gap, gain, max_step, spread, probs)
+                    lx, ly = delayed_lead(pairs[b, 1], plx, ply, rx - ox, ry - oy)
+                    follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly,
+                                           pairs[b, 0], gain, max_step, spread, probs)
                     walks = False
             if walks and (i > 0 or not first_done[a]) and q < 0.0:
                 q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx,
@@ -109,6 +114,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, history, robot_
             elif walks:
                 for k in range(n_a):
                     probs[k] = first[a, k]
+            plx, ply = rx - ox, ry - oy
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
             c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0,

@@ -15,19 +15,29 @@ is readable only once the arm is up: of a step of T seconds the share ``1 - gest
 (a behavior that only drives is read from the base's motion at once). In the rollouts the
 legibility gain becomes xi * q.
 
-**The follower** (:func:`follower_probabilities`): delayed pursuit of the robot with gap
-keeping and speed matching (Rio, Rhea & Warren 2014, J. Vision 14(2):4: a follower matches the
-leader's speed with a delay; Gockley, Forlizzi & Simmons 2007, HRI: people follow the leader's
-path or direction rather than a goal of their own: a follower heading for the leader's
-position, their "direction following", looks the most natural). Per step it heads for where the
-robot was when the step began, by the robot's step length plus a share of the gap error, capped
-at its walking speed; its next move is distributed about that point. It ignores avoid areas: it
-goes where the robot goes. Two exceptions make it a guided person rather than a pursuer: a
-gesture it perceives (q > 0) it follows as the paper's walker does (a pointing or beckoning
-robot shows a way, and both kinds read it alike), and once the destination's view point is in
-sight within ``goal_distance`` it walks there as the walker does. Where the two kinds walk
-alike, a step is no evidence either way: the belief learns from the steps in which the robot
-leads.
+**The follower** (:func:`follower_probabilities`): a pedestrian following a leader matches
+the leader's velocity with a delay and keeps its distance: speed matching (Rio, Rhea & Warren
+2014, J. Vision 14(2):4: the follower's acceleration follows the leader's speed change after a
+delay of about 0.5-1 s), heading alignment (Dachner & Warren 2014, Transp. Res. Procedia 2:
+the follower turns to the leader's heading), and gap keeping (the 1.1-3 m spacings of single
+file walking: Jelic et al. 2012, Phys. Rev. E 85:036111; people follow a leader's path or
+direction rather than a goal of their own: Gockley, Forlizzi & Simmons 2007, HRI). Per step it
+moves by the robot's displacement of one delay earlier plus a share of the gap error towards
+where the robot was when the step began, never away from the robot, capped at its walking
+speed; its next move is distributed about that point. It ignores avoid areas: it goes where
+the robot goes. Its gap and delay are the person's: the planner does not know them, so the
+belief holds a weight for each of a few (gap, delay) pairs across the literature's ranges and
+learns them with the kind (as Fisac et al., RSS 2018, infer how well their model explains a
+person). Two exceptions make it a guided person rather than a pursuer: a pointing gesture it
+perceives (q > 0) shows it the way, which it walks as the paper's walker does (both kinds read
+a shown way alike), and once the destination's view point is in sight within
+``goal_distance`` it walks there as the walker does. A beckoning robot calls it to follow,
+which it does as a follower. Where the two kinds walk alike, a step is no evidence either way.
+
+**The belief** (:func:`update_belief`): Bayes' rule on the kinds with the likelihood of the
+visitor's observed step, a continuous density: each model's distribution over the grid's moves
+blurred by ``planner.belief.step_noise`` (people walk at any speed, the models on a grid at a
+few), mixed with the lapse's uniform density over the reach of one step.
 """
 
 from __future__ import annotations
@@ -39,7 +49,7 @@ import numba
 import numpy as np
 
 from planner.layout import segment_clear_xy
-from planner.params import Checked, param
+from planner.params import Checked, param, require
 
 VISITOR_TYPES = ("infer", "walker", "follower")
 """``planner.belief.visitor_type``: infer the kind from the visitor's steps, or assume one."""
@@ -82,12 +92,20 @@ class FollowerParams(Checked):
     """The follower the planner believes it may guide (``planner.follower.*``).
 
     Attributes:
-        gap: The distance [m] it keeps behind the robot: 1.2 m, the outer limit of Hall's
-            personal zone (Hall 1966), within the 1-4 m leader distances over which Rio, Rhea
-            & Warren (2014) found followers match the leader's speed.
+        gap: The nearest distance [m] it may keep behind the robot: 1.2 m, the outer limit
+            of Hall's personal zone (Hall 1966), within the 1-4 m leader distances over which
+            Rio, Rhea & Warren (2014) found followers match the leader's speed.
+        gap_max: The farthest [m]: 3 m, the far end of the weakly constrained spacings of
+            single-file walking (Jelic et al. 2012, Phys. Rev. E 85:036111: 1.1-3 m).
+        delay: The shortest delay [s] with which it matches the robot's velocity: 0.5 s, and
+        delay_max: the longest, 1 s (Rio, Rhea & Warren 2014: 0.5-1 s; Fehrenbach et al.
+            2015).
+        hypotheses: How many gaps in [gap, gap_max] and delays in [delay, delay_max], evenly
+            spaced, the belief weighs (ours: 3, the ends and the middle of each range; 1: the
+            nearest gap and the shortest delay only).
         gain: Share of the gap error (distance - gap) it closes per step on top of matching
-            the robot's step (ours: a first-order gap controller closing half the error a
-            step).
+            the robot's displacement (ours: a first-order gap controller closing half the
+            error a step).
         max_speed: Its fastest walk [m/s]: 1.4 m/s, the comfortable gait speed of adults
             (Bohannon 1997, Age Ageing 26:15-19: 1.27-1.46 m/s).
         spread: Standard deviation [m] of its next position about the pursued point (ours: a
@@ -99,10 +117,27 @@ class FollowerParams(Checked):
     """
 
     gap: float = param(1.2, 0.0, 10.0, unit="m")
+    gap_max: float = param(3.0, 0.0, 10.0, unit="m")
+    delay: float = param(0.5, 0.0, 10.0, unit="s")
+    delay_max: float = param(1.0, 0.0, 10.0, unit="s")
+    hypotheses: int = param(3, 1, 9)
     gain: float = param(0.5, 0.0, 1.0)
     max_speed: float = param(1.4, 0.0, 5.0, low_open=True, unit="m/s")
     spread: float = param(0.45, 0.01, 10.0, unit="m")
     goal_distance: float = param(3.6, 0.0, 100.0, unit="m")
+
+    def _check(self) -> None:
+        require(self.gap_max >= self.gap, "gap_max", self.gap_max,
+                f"at least gap ({self.gap:g} m)")
+        require(self.delay_max >= self.delay, "delay_max", self.delay_max,
+                f"at least delay ({self.delay:g} s)")
+
+    def pairs(self) -> np.ndarray:
+        """The (gap [m], delay [s]) pairs the belief weighs, (hypotheses**2, 2)."""
+        n = self.hypotheses
+        gaps = np.linspace(self.gap, self.gap_max, n)
+        delays = np.linspace(self.delay, self.delay_max, n)
+        return np.array([(g, d) for g in gaps for d in delays], float)
 
 
 @dataclass(frozen=True)
@@ -117,15 +152,20 @@ class BeliefParams(Checked):
         floor: The belief never goes below this for either kind nor above 1 - floor, so that
             it can change its mind after a run of steps one kind explains better (ours: 0.02,
             a fiftieth; at most 0.5).
-        lapse: Share of a uniform distribution over the moves mixed into each kind's step
-            likelihood (a step neither kind predicts, from the grid's snapping or a stumble,
-            cannot decide the belief alone; ours).
+        lapse: Share of a uniform density over the reach of one step mixed into each kind's
+            step likelihood (a step neither kind predicts, a stumble or a push, cannot decide
+            the belief alone; ours).
+        step_noise: Standard deviation [m] of the observed step about each move of the grid
+            in the step likelihood: 0.3 m, half the difference of the walker's speeds (0.6
+            and 1.2 m/s over T = 1 s), so that a person walking between them is explained
+            by either (ours).
     """
 
     visitor_type: str = param("infer", choices=_visitor_types)
     prior: float = param(0.5, 0.0, 1.0)
     floor: float = param(0.02, 0.0, 0.5)
     lapse: float = param(0.1, 0.0, 1.0)
+    step_noise: float = param(0.3, 0.01, 10.0, unit="m")
 
     def fixed(self) -> float | None:
         """p(follower) of an assumed kind (None: inferred)."""
@@ -136,13 +176,28 @@ def update_belief(p_follower: float, like_walker: float, like_follower: float,
                   params: BeliefParams) -> float:
     """Bayes' rule on p(follower) with the two kinds' likelihoods of one step, then clipped to
     [floor, 1 - floor] (an assumed kind stays fixed)."""
+    p, _ = update_joint_belief(p_follower, np.ones(1), like_walker, np.array([like_follower]),
+                               params)
+    return p
+
+
+def update_joint_belief(p_follower: float, weights: np.ndarray, like_walker: float,
+                        like_followers: np.ndarray, params: BeliefParams
+                        ) -> tuple[float, np.ndarray]:
+    """Bayes' rule on the joint belief: p(follower) and the weights (H,) of the follower's
+    (gap, delay) pairs given it is a follower, with the walker's likelihood of one step and
+    each pair's (H,); p(follower) then clipped to [floor, 1 - floor] (an assumed kind stays
+    fixed, its pairs still learn)."""
+    w = np.asarray(weights, float) * np.asarray(like_followers, float)
+    like_follower = float(w.sum())
+    weights = w / like_follower if like_follower > 0.0 else np.asarray(weights, float)
     fixed = params.fixed()
     if fixed is not None:
-        return fixed
+        return fixed, weights
     num = p_follower * like_follower
     den = num + (1.0 - p_follower) * like_walker
     post = num / den if den > 0.0 else p_follower
-    return float(min(max(post, params.floor), 1.0 - params.floor))
+    return float(min(max(post, params.floor), 1.0 - params.floor)), weights
 
 
 @numba.njit(cache=True, inline="always")
@@ -169,19 +224,24 @@ def perceived_quality(vx, vy, hx, hy, rx, ry, gestures, cos_half_fov, earshot, r
 @numba.njit(cache=True, inline="always")
 def follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly, gap, gain, max_step,
                            spread, out):  # pragma: no cover
-    """A follower's next-move probabilities ``out`` (n_a,) in cell ``cur`` while the robot, at
-    (ox, oy) when the step began, moves by (lx, ly): it heads for where the robot was (a
-    pursuit delayed by the step: Gockley et al. 2007's direction following) with the robot's
-    step length (speed matching: Rio, Rhea & Warren 2014) plus the share ``gain`` of the gap
-    error (distance - gap), within [0, ``max_step``] and never past the gap; its moves are
-    weighted by a Gaussian of width ``spread`` about that point (blocked moves excluded)."""
+    """A follower's next-move probabilities ``out`` (n_a,) in cell ``cur`` with the robot at
+    (ox, oy) when the step began and (lx, ly) the robot's displacement it matches (one delay
+    earlier: :func:`delayed_lead`): it moves by that displacement (velocity matching: Rio,
+    Rhea & Warren 2014; Dachner & Warren 2014) plus the share ``gain`` of the gap error
+    (distance - gap) towards (ox, oy), never away from the robot, at most ``max_step``; its
+    moves are weighted by a Gaussian of width ``spread`` about that point (blocked moves
+    excluded)."""
     vx, vy = centers[cur, 0], centers[cur, 1]
     dx, dy = ox - vx, oy - vy
     d = math.sqrt(dx * dx + dy * dy)
     ux, uy = (dx / d, dy / d) if d > 1e-9 else (0.0, 0.0)
-    lead = math.sqrt(lx * lx + ly * ly)
-    step = min(max(lead + gain * (d - gap), 0.0), max_step, max(d - gap, 0.0) + lead)
-    tx, ty = step * ux, step * uy
+    along = lx * ux + ly * uy
+    px, py = lx - along * ux, ly - along * uy  # the robot's motion across the line to it
+    along = max(along + gain * (d - gap), 0.0)
+    tx, ty = px + along * ux, py + along * uy
+    n = math.sqrt(tx * tx + ty * ty)
+    if n > max_step:
+        tx, ty = tx * max_step / n, ty * max_step / n
     inv = 1.0 / (2.0 * spread * spread)
     total = 0.0
     n_a = offsets.shape[0]
@@ -200,14 +260,29 @@ def follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly, gap, 
         out[a] /= max(total, 1e-300)
 
 
+@numba.njit(cache=True, inline="always")
+def delayed_lead(share, px, py, cx, cy):  # pragma: no cover
+    """The robot's displacement over one step, one delay earlier: ``share`` (the delay over
+    the step's duration, in [0, 1]) of its previous step (px, py) and the rest of its current
+    one (cx, cy)."""
+    return share * px + (1.0 - share) * cx, share * py + (1.0 - share) * cy
+
+
 def follower_step_probabilities(cur: int, centers: np.ndarray, offsets: np.ndarray,
                                 blocked: np.ndarray, robot_before_xy: np.ndarray,
-                                robot_after_xy: np.ndarray, gap: float, gain: float,
+                                lead_xy: np.ndarray, gap: float, gain: float,
                                 max_step: float, spread: float) -> np.ndarray:
     """:func:`follower_probabilities` as an array (n_a,) (the belief update and tests)."""
     out = np.empty(offsets.shape[0])
-    b, a = np.asarray(robot_before_xy, float), np.asarray(robot_after_xy, float)
+    b, lead = np.asarray(robot_before_xy, float), np.asarray(lead_xy, float)
     follower_probabilities(int(cur), centers, offsets, blocked, float(b[0]), float(b[1]),
-                           float(a[0] - b[0]), float(a[1] - b[1]), float(gap), float(gain),
+                           float(lead[0]), float(lead[1]), float(gap), float(gain),
                            float(max_step), float(spread), out)
     return out
+
+
+def step_density(offsets: np.ndarray, step_xy: np.ndarray, noise: float) -> np.ndarray:
+    """The density (n_a,) [1/m^2] of an observed step ``step_xy`` (2,) [m] under each move of
+    the grid: an isotropic Gaussian of width ``noise`` [m] about the move's displacement."""
+    e = np.asarray(offsets, float) - np.asarray(step_xy, float)
+    return np.exp(-(e * e).sum(axis=1) / (2.0 * noise * noise)) / (2.0 * math.pi * noise**2)

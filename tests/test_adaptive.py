@@ -69,6 +69,16 @@ def test_root_sampling_draws_the_kinds_at_the_belief(planner, scene1):
         model = AdaptiveSearchModel(planner, cells, start + [1.0, 0.0], target, p_follower=p)
         freq = model.kinds(200_000, np.random.default_rng(1)).mean()
         assert freq == pytest.approx(p, abs=0.005)
+    weights = np.arange(1.0, len(planner.pairs) + 1.0)
+    weights /= weights.sum()
+    model = AdaptiveSearchModel(planner, cells, start + [1.0, 0.0], target, p_follower=0.5,
+                                weights=weights)
+    drawn = model.follower_pairs(200_000, np.random.default_rng(2))
+    gaps = planner.pairs[:, 0]
+    for g in np.unique(gaps):
+        share = weights[gaps == g].sum()
+        assert (drawn[:, 0] == g).mean() == pytest.approx(share, abs=0.005)
+    assert ((drawn[:, 1] >= 0.0) & (drawn[:, 1] <= 1.0)).all()
 
 
 def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
@@ -98,12 +108,14 @@ def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
     rollouts.simulate(paths, lengths, behaviors, uniforms, model.cells, model.robot_xy,
                       model.target.points, *planner.rollout_model.arrays(), base, False, dummy,
                       dummy)
+    pairs = model.follower_pairs(B, np.random.default_rng(5))
     for name, follower in (("walker", np.zeros(B, bool)), ("follower", np.ones(B, bool))):
         costs[name] = np.zeros(B)
         adaptive_rollouts.simulate(
-            paths, lengths, behaviors, uniforms, follower, model.cells, model.robot_xy,
-            model.target.points, *planner.rollout_model.arrays(), planner.gestures,
-            planner.sense, planner.sight_free, _SEGMENT_T, costs[name], False, dummy, dummy)
+            paths, lengths, behaviors, uniforms, follower, pairs, model.lead_xy, model.cells,
+            model.robot_xy, model.target.points, *planner.rollout_model.arrays(),
+            planner.gestures, planner.shows, planner.sense, planner.sight_free, _SEGMENT_T,
+            costs[name], False, dummy, dummy)
     np.testing.assert_array_equal(costs["walker"], base)
     assert not np.allclose(costs["follower"], base)
 
@@ -147,10 +159,37 @@ def _pursuit_track(layout, n=14, gap=1.5, speed=0.9):
     return np.array(visitor), robot
 
 
-def test_belief_goes_to_follower_on_a_pursuit_track(planner):
-    visitor, robot = _pursuit_track(planner.layout)
+@pytest.mark.parametrize("gap", [1.5, 2.8])
+def test_belief_goes_to_follower_on_a_pursuit_track(planner, gap):
+    """Whatever the person's gap in the literature's range, the belief finds the follower,
+    and the weights of its (gap, delay) pairs lean to the gaps nearest the person's."""
+    visitor, robot = _pursuit_track(planner.layout, gap=gap)
     beliefs = _feed(planner, visitor, robot)
     assert beliefs[-1] >= 0.8, beliefs
+    gaps = planner.pairs[:, 0]
+    mean_gap = float(planner.weights @ gaps)
+    assert abs(mean_gap - gap) < abs(gaps.mean() - gap) or abs(mean_gap - gap) < 0.3, \
+        (mean_gap, planner.weights)
+
+
+def test_the_follower_matches_the_robots_step_and_never_walks_away(planner):
+    """Velocity matching: at its gap behind a robot stepping (0.8, 0) it steps (0.8, 0) on
+    average; with the robot standing within its gap it stands rather than back off."""
+    from planner.visitor_model import follower_step_probabilities
+
+    L, pr = planner.layout, planner.predictor
+    free = np.flatnonzero(L.free_human.reshape(-1) & (L.clearance.reshape(-1) > 2.5))
+    cur = int(free[len(free) // 2])
+    c = planner.centers
+    off = pr.kernel.offsets
+    robot = c[cur] + [1.5, 0.0]
+    moving = follower_step_probabilities(cur, c, off, pr.transitions.blocked, robot,
+                                         np.array([0.8, 0.0]), 1.5, 0.5, 1.4, 0.3)
+    np.testing.assert_allclose(moving @ off, [0.8, 0.0], atol=0.1)
+    still = follower_step_probabilities(cur, c, off, pr.transitions.blocked, robot,
+                                        np.zeros(2), 2.5, 0.5, 1.4, 0.3)
+    assert off[np.argmax(still)] @ [1.0, 0.0] >= 0.0
+    assert np.linalg.norm(still @ off) < 0.2
 
 
 def test_belief_goes_to_walker_on_a_goal_walkers_track(planner, scene1):
