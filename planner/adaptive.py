@@ -102,7 +102,7 @@ class AdaptiveSearchModel(GuideSearchModel):
             robot_tr = visitor_tr = np.full((1, 1, 2), np.nan)
         adaptive_rollouts.simulate(
             paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, pairs,
-            self.lead_xy, self.cells, self.robot_xy, self.target.points,
+            self.lead_xy, p.shown, self.cells, self.robot_xy, self.target.points,
             *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free, _SEGMENT_T,
             cost, trace, robot_tr, visitor_tr)
         if trace:
@@ -140,6 +140,8 @@ class AdaptivePlanner(MCTSPlanner):
         self.p_follower = belief.prior if fixed is None else fixed
         self.weights = np.full(len(self.pairs), 1.0 / len(self.pairs))
         """p((gap, delay) | follower) of each of ``pairs``."""
+        self.shown = False
+        """Whether a follower has been shown the way (and not called to follow since)."""
         self.beliefs: list[float] = []
         self._last: _Seen | None = None
 
@@ -158,6 +160,7 @@ class AdaptivePlanner(MCTSPlanner):
         self.pairs = fol.pairs()
         """The follower's (gap [m], delay [s]) pairs the belief weighs (H, 2)."""
         self.weights = np.full(len(self.pairs), 1.0 / len(self.pairs))
+        self.shown = False
         self.gestures = np.array([b.kind != "drive" for b in self.behaviors])
         self.shows = np.array([b.kind == DRIVE_THEN_GESTURE for b in self.behaviors])
         """Whether each behavior shows the visitor a way (pointing): a follower that sees it
@@ -223,12 +226,20 @@ class AdaptivePlanner(MCTSPlanner):
         return ((1 - lapse) * walker + lapse * uniform,
                 (1 - lapse) * follower + lapse * uniform)
 
+    def on_its_way(self, q: float, behavior: int) -> bool:
+        """Whether a follower walks the way it was shown this step (the kernel's rule,
+        planner/adaptive_rollouts.py): a gesture it perceives (q > 0) shows the way
+        (pointing) or calls it to follow (another gesture); otherwise as before."""
+        if self.gestures[behavior] and q > 0.0:
+            return bool(self.shows[behavior])
+        return self.shown
+
     def walks_as_walker(self, cur: int, q: float, behavior: int) -> bool:
-        """Whether a follower in cell ``cur`` walks as the walker this step (the kernel's
-        rule, planner/adaptive_rollouts.py): it perceives a gesture that shows the way (q > 0)
-        or has the destination in sight within ``goal_distance``."""
+        """Whether a follower in cell ``cur`` walks as the walker this step: on the way it was
+        shown (:meth:`on_its_way`), or with the destination in sight within
+        ``goal_distance``."""
         c, dest = self.centers, self.layout.destination_xy
-        if self.shows[behavior] and q > 0.0:
+        if self.on_its_way(q, behavior):
             return True
         return bool(np.linalg.norm(c[cur] - dest) <= self.sense[7]
                     and self.layout.line_of_sight_xy(float(c[cur, 0]), float(c[cur, 1]),
@@ -263,6 +274,11 @@ class AdaptivePlanner(MCTSPlanner):
                 last.behavior)
             self.p_follower, self.weights = update_joint_belief(
                 self.p_follower, self.weights, walker, follower, self.params.belief)
+            c = self.centers
+            cur, _, prev = self.predictor.history_cells(last.history_xy)
+            self.shown = self.on_its_way(
+                self.quality(c[cur], c[cur] - c[prev], obs.robot_xy, last.behavior),
+                last.behavior)
         return self.p_follower
 
     def command(self, obs: Observation) -> Command:

@@ -8,9 +8,10 @@ model's mixture with the legibility gain xi * q, q the share of the behavior it 
 (planner.visitor_model.perceived_quality: line of sight, field of view, earshot, the gesture's
 readable share of the step). A follower's next cell is drawn from
 planner.visitor_model.follower_probabilities, matching the robot's displacement one delay
-earlier and keeping its gap; but a gesture that shows the way (pointing) it perceives (q > 0)
-it walks as the walker does, and with the destination's view point in sight within
-``goal_distance`` it walks there as the walker does. Costs are the paper's C_final, as in
+earlier and keeping its gap; but once shown the way by a pointing it perceives (q > 0) it walks
+as the walker does until a gesture it perceives calls it to follow again (beckoning), and with
+the destination's view point in sight within ``goal_distance`` it walks there as the walker
+does. Costs are the paper's C_final, as in
 planner/rollouts.py.
 """
 
@@ -27,14 +28,15 @@ from planner.visitor_model import delayed_lead, follower_probabilities, perceive
 
 
 @numba.njit(cache=True)
-def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy, history,
+def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy, shown, history,
              robot_xy, target_points, centers, clearance, lookahead, avoid, steps_to_go, V,
              reachable, E, adv, dirs, offsets, moving, blocked, next_cell, arc, radius, clear,
              speed, xi, destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, shows,
              sense, sight_free, ts, cost, trace, robot_trace, visitor_trace):  # pragma: no cover
     """planner.rollouts.simulate with perception and the visitor's kind: ``follower`` (B,)
     marks the follower simulations, ``pairs`` (B, 2) their (gap [m], delay over the step in
-    [0, 1]), ``lead_xy`` (2,) the robot's step before the root;
+    [0, 1]), ``lead_xy`` (2,) the robot's step before the root, ``shown`` whether the
+    follower has been shown the way at the root;
     ``gestures`` (n_b,) whether each behavior gestures and speaks, ``shows`` (n_b,) whether
     it shows the way (pointing); ``sense`` = (cos of half the
     field of view, earshot [m], readable share of a gesture step, follower gap [m], gain,
@@ -67,6 +69,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
             hist[k] = history[k]
         rx, ry = robot_xy[0], robot_xy[1]
         plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
+        on_its_way = shown  # a follower shown the way walks it
         c = 0.0
         active = True
         for i in range(D):
@@ -87,11 +90,13 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
             q = -1.0  # computed when needed (a line-of-sight test)
             walks = True  # as the paper's walker
             if follower[b]:
-                if shows[beh]:
+                if gestures[beh]:
                     q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1],
                                           rx, ry, True, cos_fov, earshot, readable, sight_free,
                                           ts, nx, ny, cell, size_x, size_y)
-                if not q > 0.0 and not (
+                    if q > 0.0:  # pointing shows the way; another gesture calls it to follow
+                        on_its_way = shows[beh]
+                if not on_its_way and not (
                         math.hypot(vx - destination_xy[0], vy - destination_xy[1]) <= goal_near
                         and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1], ts,
                                              sight_free, nx, ny, cell, size_x, size_y)):

@@ -112,7 +112,8 @@ def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
     for name, follower in (("walker", np.zeros(B, bool)), ("follower", np.ones(B, bool))):
         costs[name] = np.zeros(B)
         adaptive_rollouts.simulate(
-            paths, lengths, behaviors, uniforms, follower, pairs, model.lead_xy, model.cells,
+            paths, lengths, behaviors, uniforms, follower, pairs, model.lead_xy, False,
+            model.cells,
             model.robot_xy, model.target.points, *planner.rollout_model.arrays(),
             planner.gestures, planner.shows, planner.sense, planner.sight_free, _SEGMENT_T,
             costs[name], False, dummy, dummy)
