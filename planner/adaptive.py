@@ -34,7 +34,7 @@ from planner.guide import Command, Observation
 from planner.layout import _SEGMENT_T
 from planner.mcts_guide import GuideSearchModel, MCTSPlanner
 from planner.visitor_model import (
-    follower_step_probabilities,
+    follower_pair_likelihoods,
     perceived_quality,
     step_density,
     update_joint_belief,
@@ -79,9 +79,7 @@ class AdaptiveSearchModel(GuideSearchModel):
         cdf = np.cumsum(self.weights)
         pick = np.minimum(np.searchsorted(cdf, rng.random(B) * cdf[-1], side="right"),
                           len(cdf) - 1)
-        out = p.pairs[pick].copy()
-        out[:, 1] = np.clip(out[:, 1] / p.t_step, 0.0, 1.0)
-        return np.ascontiguousarray(out)
+        return np.ascontiguousarray(p.pair_shares[pick])
 
     def simulate(self, paths: np.ndarray, lengths: np.ndarray, max_depth: int,
                  rng: np.random.Generator, *, trace: bool = False
@@ -159,6 +157,9 @@ class AdaptivePlanner(MCTSPlanner):
         vm, fol = self.params.visitor_model, self.params.follower
         self.pairs = fol.pairs()
         """The follower's (gap [m], delay [s]) pairs the belief weighs (H, 2)."""
+        self.pair_shares = self.pairs.copy()
+        self.pair_shares[:, 1] = np.clip(self.pairs[:, 1] / self.t_step, 0.0, 1.0)
+        """``pairs`` with each delay as its share of the step (the kernels' form)."""
         self.weights = np.full(len(self.pairs), 1.0 / len(self.pairs))
         self.shown = False
         self.gestures = np.array([b.kind != "drive" for b in self.behaviors])
@@ -197,13 +198,13 @@ class AdaptivePlanner(MCTSPlanner):
     def step_likelihoods(self, before_xy: np.ndarray, after_xy: np.ndarray,
                          robot_before_xy: np.ndarray, robot_after_xy: np.ndarray,
                          robot_lead_xy: np.ndarray, behavior: int
-                         ) -> tuple[float, np.ndarray]:
+                         ) -> tuple[float, np.ndarray, float]:
         """The likelihoods (walker, follower per pair (H,)) of the visitor's step to
         ``after_xy`` from the history ``before_xy`` (l + 1, 2) while the robot went from
         ``robot_before_xy`` to ``robot_after_xy`` executing ``behavior``, after a step
         ``robot_lead_xy``: densities [1/m^2] of the observed step
         (planner.visitor_model.step_density), each with the belief's lapse (a uniform density
-        over the reach of one step)."""
+        over the reach of one step); and q, what the visitor perceived of the behavior."""
         pr, c = self.predictor, self.centers
         cur, past, prev = pr.history_cells(before_xy)
         q = self.quality(c[cur], c[cur] - c[prev], robot_after_xy, behavior)
@@ -219,12 +220,17 @@ class AdaptivePlanner(MCTSPlanner):
         if self.walks_as_walker(cur, q, behavior):
             follower = np.full(len(self.pairs), walker)
         else:
-            follower = np.array([float(fol @ density) for fol in self.follower_steps(
-                cur, robot_before_xy, robot_after_xy, robot_lead_xy)])
+            s = self.sense
+            before = np.asarray(robot_before_xy, float)
+            now = np.asarray(robot_after_xy, float) - before
+            lead = np.asarray(robot_lead_xy, float)
+            follower = follower_pair_likelihoods(
+                cur, c, offsets, pr.transitions.blocked, before[0], before[1], lead[0],
+                lead[1], now[0], now[1], self.pair_shares, s[4], s[5], s[6], density)
         reach = self.sense[5] + 2.0 * belief.step_noise
         lapse, uniform = belief.lapse, 1.0 / (math.pi * reach * reach)
         return ((1 - lapse) * walker + lapse * uniform,
-                (1 - lapse) * follower + lapse * uniform)
+                (1 - lapse) * follower + lapse * uniform, q)
 
     def on_its_way(self, q: float, behavior: int) -> bool:
         """Whether a follower walks the way it was shown this step (the kernel's rule,
@@ -245,23 +251,6 @@ class AdaptivePlanner(MCTSPlanner):
                     and self.layout.line_of_sight_xy(float(c[cur, 0]), float(c[cur, 1]),
                                                      float(dest[0]), float(dest[1])))
 
-    def follower_steps(self, cur: int, robot_before_xy: np.ndarray, robot_after_xy: np.ndarray,
-                       robot_lead_xy: np.ndarray) -> list[np.ndarray]:
-        """A pursuing follower's next-move probabilities (n_a,) in cell ``cur``, one array per
-        (gap, delay) pair: matching the robot's displacement one delay earlier (its step
-        ``robot_lead_xy`` before, then from ``robot_before_xy`` to ``robot_after_xy``)."""
-        pr, c, s = self.predictor, self.centers, self.sense
-        before = np.asarray(robot_before_xy, float)
-        now = np.asarray(robot_after_xy, float) - before
-        lead = np.asarray(robot_lead_xy, float)
-        out = []
-        for gap, delay in self.pairs:
-            share = min(max(delay / self.t_step, 0.0), 1.0)
-            out.append(follower_step_probabilities(
-                cur, c, pr.kernel.offsets, pr.transitions.blocked, before,
-                share * lead + (1.0 - share) * now, gap, s[4], s[5], s[6]))
-        return out
-
     def observe(self, obs: Observation) -> float:
         """Update the belief with the visitor's step since the last decision; p(follower)."""
         last = self._last
@@ -269,16 +258,12 @@ class AdaptivePlanner(MCTSPlanner):
             self.reset()
             last = None
         if last is not None:
-            walker, follower = self.step_likelihoods(
+            walker, follower, q = self.step_likelihoods(
                 last.history_xy, obs.visitor_xy, last.robot_xy, obs.robot_xy, last.lead_xy,
                 last.behavior)
             self.p_follower, self.weights = update_joint_belief(
                 self.p_follower, self.weights, walker, follower, self.params.belief)
-            c = self.centers
-            cur, _, prev = self.predictor.history_cells(last.history_xy)
-            self.shown = self.on_its_way(
-                self.quality(c[cur], c[cur] - c[prev], obs.robot_xy, last.behavior),
-                last.behavior)
+            self.shown = self.on_its_way(q, last.behavior)
         return self.p_follower
 
     def command(self, obs: Observation) -> Command:

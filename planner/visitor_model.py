@@ -268,6 +268,27 @@ def delayed_lead(share, px, py, cx, cy):  # pragma: no cover
     return share * px + (1.0 - share) * cx, share * py + (1.0 - share) * cy
 
 
+@numba.njit(cache=True)
+def follower_pair_likelihoods(cur, centers, offsets, blocked, ox, oy, px, py, cx, cy, pairs,
+                              gain, max_step, spread, density):  # pragma: no cover
+    """The likelihood (H,) of an observed step, ``density`` (n_a,) under each move
+    (:func:`step_density`), for a pursuing follower of each (gap [m], delay share of the step)
+    of ``pairs`` (H, 2): :func:`follower_probabilities` with the robot at (ox, oy), its
+    previous step (px, py) and current one (cx, cy) (:func:`delayed_lead`)."""
+    n_a = offsets.shape[0]
+    probs = np.empty(n_a)
+    out = np.empty(pairs.shape[0])
+    for h in range(pairs.shape[0]):
+        lx, ly = delayed_lead(pairs[h, 1], px, py, cx, cy)
+        follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly, pairs[h, 0],
+                               gain, max_step, spread, probs)
+        total = 0.0
+        for a in range(n_a):
+            total += probs[a] * density[a]
+        out[h] = total
+    return out
+
+
 def follower_step_probabilities(cur: int, centers: np.ndarray, offsets: np.ndarray,
                                 blocked: np.ndarray, robot_before_xy: np.ndarray,
                                 lead_xy: np.ndarray, gap: float, gain: float,
