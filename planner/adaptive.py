@@ -23,16 +23,17 @@ not after the previous one starts a new trial (the belief back at its prior).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
-from planner import adaptive_rollouts, rollouts
+from planner import adaptive_rollouts
 from planner.behaviors import DRIVE_THEN_GESTURE
 from planner.cost import TargetPath
 from planner.guide import Command, Observation
 from planner.layout import _SEGMENT_T
-from planner.mcts_guide import GuideSearchModel, MCTSPlanner
+from planner.mcts_guide import GuideSearchModel
+from planner.spots import WidenedMCTSPlanner, WidenedSearchModel
 from planner.visitor_model import (
     follower_pair_likelihoods,
     perceived_quality,
@@ -41,9 +42,10 @@ from planner.visitor_model import (
 )
 
 
-class AdaptiveSearchModel(GuideSearchModel):
-    """The SearchModel of one adaptive decision: :class:`GuideSearchModel` whose simulations
-    draw a kind of visitor from the belief and predict walkers with perception."""
+class AdaptiveSearchModel(WidenedSearchModel):
+    """The SearchModel of one adaptive decision: the widened spots' model
+    (planner/spots.py) whose simulations draw a kind of visitor from the belief and predict
+    walkers with perception."""
 
     def __init__(self, planner: AdaptivePlanner, cells: tuple[int, ...], robot_xy: np.ndarray,
                  target: TargetPath, *, p_follower: float, weights: np.ndarray | None = None,
@@ -55,17 +57,6 @@ class AdaptiveSearchModel(GuideSearchModel):
                         else np.asarray(weights, float))
         self.lead_xy = np.zeros(2) if lead_xy is None else np.asarray(lead_xy, float)
         """The robot's last step (2,) [m]: what a delayed follower matches at first."""
-
-    def action_targets(self, cells: np.ndarray, actions: np.ndarray, *, sight: bool = True
-                       ) -> tuple[np.ndarray, np.ndarray]:
-        """The spots of the planner's table (:func:`widened_spots`; the simulations read the
-        same), usable if also in the visitor's sight (unless ``sight=False``)."""
-        p = self.p
-        rm = p.rollout_model
-        pos, ok = rm.arc_xy[cells, actions], rm.arc_ok[cells, actions].copy()
-        if sight:
-            ok &= p.layout.line_of_sight(p.centers[cells], pos)
-        return pos, ok
 
     def kinds(self, B: int, rng: np.random.Generator) -> np.ndarray:
         """Root sampling: whether each of B simulations guides a follower (B,), drawn from
@@ -120,10 +111,11 @@ class _Seen:
     """The robot's step before this decision (2,) [m]."""
 
 
-class AdaptivePlanner(MCTSPlanner):
-    """``mcts-adaptive``: MCTSPlanner with perception in its model and a belief over the kind of
-    visitor (the module's account). Arguments as MCTSPlanner's; its assumptions are
-    ``params.visitor_model``, ``params.follower`` and ``params.belief``."""
+class AdaptivePlanner(WidenedMCTSPlanner):
+    """``mcts-adaptive``: MCTSPlanner with the widened spots (planner/spots.py), perception in
+    its model and a belief over the kind of visitor (the module's account). Arguments as
+    MCTSPlanner's; its assumptions are ``params.visitor_model``, ``params.follower`` and
+    ``params.belief``."""
 
     def __init__(self, *args, **kwargs) -> None:
         self.p_follower = 0.5
@@ -142,14 +134,6 @@ class AdaptivePlanner(MCTSPlanner):
         """Whether a follower has been shown the way (and not called to follow since)."""
         self.beliefs: list[float] = []
         self._last: _Seen | None = None
-
-    rollout_key = "adaptive-rollouts"
-
-    def _rollout_model(self) -> rollouts.RolloutModel:
-        """MCTSPlanner's arrays with the spots widened where a behavior has none usable."""
-        rm = super()._rollout_model()
-        arc_xy, arc_ok = widened_spots(self, rm.arc_xy, rm.arc_ok)
-        return replace(rm, arc_xy=arc_xy, arc_ok=arc_ok)
 
     def _warm_up(self) -> None:
         """The arrays the simulations read besides MCTSPlanner's (built here: the warm-up's
@@ -281,51 +265,3 @@ class AdaptivePlanner(MCTSPlanner):
         lead = np.zeros(2) if self._last is None else robot - self._last.robot_xy
         self._last = _Seen(float(obs.time), np.array(obs.visitor_history_xy, float), robot,
                            int(behavior), lead)
-
-
-WIDENING = ((math.pi / 3, 1.0), (-math.pi / 3, 1.0), (2 * math.pi / 3, 1.0),
-            (-2 * math.pi / 3, 1.0), (math.pi, 1.0), (math.pi / 3, 0.7), (-math.pi / 3, 0.7),
-            (2 * math.pi / 3, 0.7), (-2 * math.pi / 3, 0.7), (math.pi, 0.7))
-"""(rotation of the arc's axis [rad], share of the radius) tried in turn where a behavior has
-no usable spot about the visitor's way ahead."""
-
-
-def widened_spots(planner: MCTSPlanner, arc_xy: np.ndarray, arc_ok: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """The spot table (n_cells, n_act, 2) and (n_cells, n_act) with, for every cell and
-    behavior that has no usable spot on its arc (the way ahead ends at a wall, or the arc lies
-    around the destination's view point that the robot keeps free), the arc turned about the
-    visitor (to the side first, then behind it, then closer): the first turn with a usable
-    spot replaces the arc.
-
-    Why: ``mcts`` holds its position where no spot is usable. Near the destination, that is
-    often where it stands between the visitor and the board, and a visitor that keeps its
-    distance from the robot cannot pass; with a follower that waits for a robot that waits,
-    both stand still (measured: mcts-adaptive before this, scene2 seed 11, the follower,
-    physics: 23 s held 1 m from the visitor). Turned, the arc offers spots out of its way.
-    """
-    L = planner.layout
-    arc_xy, arc_ok = arc_xy.copy(), arc_ok.copy()
-    n_off = planner.offsets.size
-    centre = n_off // 2
-    v = planner.centers
-    for beh in range(len(planner.behaviors)):
-        cols = slice(beh * n_off, (beh + 1) * n_off)
-        need = np.flatnonzero(~arc_ok[:, cols].any(axis=1))
-        mid = arc_xy[need, beh * n_off + centre]
-        axis = np.arctan2(mid[:, 1] - v[need, 1], mid[:, 0] - v[need, 0])
-        for turn, share in WIDENING:
-            if not need.size:
-                break
-            ang = axis[:, None] + turn + planner.offsets[None]
-            r = planner.radius[beh] * share
-            pos = v[need, None] + r * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-            flat = pos.reshape(-1, 2)
-            ok = L.inside_hall(flat) & (L.lookup(L.clearance, flat) > planner.clear[beh])
-            ok &= np.linalg.norm(flat - L.destination_xy, axis=1) >= planner.keep_free
-            ok = ok.reshape(pos.shape[:2])
-            got = ok.any(axis=1)
-            arc_xy[need[got], cols] = pos[got]
-            arc_ok[need[got], cols] = ok[got]
-            need, axis = need[~got], axis[~got]
-    return arc_xy, arc_ok

@@ -19,7 +19,7 @@ from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
 from planner.behaviors import LEADING, POINTING
 from planner.guide import Observation
 from planner.layout import _SEGMENT_T
-from planner.mcts_guide import MCTSParams
+from planner.mcts_guide import MCTSParams, MCTSPlanner
 from planner.visitor_model import BeliefParams, update_belief
 
 
@@ -266,16 +266,23 @@ def test_longest_run_counts_the_longest_stretch():
 @pytest.mark.parametrize("scene_name", ["scene1", "scene2", "scene3"])
 def test_every_visitor_cell_has_a_usable_spot_after_widening(scenes, scene_name):
     """mcts holds its position where no spot about the visitor's way ahead is usable (about
-    13 % of the free cells of each shipped hall); the adaptive planner turns the arc there,
+    13 % of the free cells of each shipped hall); the adaptive planner (and mcts-beckoning and
+    mcts-leading, planner/spots.py) turns the arc there,
     and every spot it offers is usable by the same rules (inside, clear, off the view point)."""
     scene = scenes[scene_name]
     L = scene.layout
     free = np.flatnonzero(L.free_human.reshape(-1))
-    paper = make_guide("mcts-beckoning", scene, DEFAULT_CONFIG).rollout_model
     adaptive = make_guide("mcts-adaptive", scene, DEFAULT_CONFIG)
+    paper = MCTSPlanner(L, behaviors=adaptive.behaviors,
+                        arrival_radius=scene.task.arrival_radius).rollout_model
     rm = adaptive.rollout_model
     assert (~paper.arc_ok[free].any(axis=1)).mean() > 0.05
     assert rm.arc_ok[free].any(axis=1).all()
+    for name in ("mcts-beckoning", "mcts-leading"):  # the same rule
+        other = make_guide(name, scene, DEFAULT_CONFIG)
+        assert other.rollout_model.arc_ok[free].any(axis=1).all(), name
+    assert not make_guide("mcts", scene, DEFAULT_CONFIG).rollout_model.arc_ok[free].any(
+        axis=1).all(), "mcts keeps the paper's rule"
     pos = rm.arc_xy[rm.arc_ok]
     beh = np.nonzero(rm.arc_ok)[1] // adaptive.offsets.size
     assert L.inside_hall(pos).all()

@@ -23,6 +23,7 @@ from planner.apf import APFGuide
 from planner.cost import GuidingMap
 from planner.guide import Guide
 from planner.mcts_guide import MCTSPlanner, destination_keep_free
+from planner.spots import WidenedMCTSPlanner
 
 GuideFactory = Callable[[Scene, TrialConfig], Guide]
 
@@ -36,17 +37,19 @@ def _mcts(scene: Scene, config: TrialConfig) -> Guide:
 
 
 def _mcts_beckoning(scene: Scene, config: TrialConfig) -> Guide:
-    """MCTS over leading, pointing and beckoning (planner/beckoning.py)."""
+    """MCTS over leading, pointing and beckoning (planner/beckoning.py), with the arc turned
+    about the visitor where it has no usable spot (planner/spots.py)."""
     behaviors = config.behaviors
-    return MCTSPlanner(scene.layout, config.planner, config.prediction,
+    return WidenedMCTSPlanner(scene.layout, config.planner, config.prediction,
                        behaviors=(behaviors.leading, behaviors.pointing, behaviors.beckoning),
                        cost=config.cost, arrival_radius=scene.task.arrival_radius,
                        name="mcts-beckoning")
 
 
 def _mcts_leading(scene: Scene, config: TrialConfig) -> Guide:
-    """The ablation: the same search restricted to leading (what pointing adds)."""
-    return MCTSPlanner(scene.layout, config.planner, config.prediction,
+    """The ablation: the same search restricted to leading (what pointing adds), with the arc
+    turned about the visitor where it has no usable spot (planner/spots.py)."""
+    return WidenedMCTSPlanner(scene.layout, config.planner, config.prediction,
                        behaviors=(config.behaviors.leading,), cost=config.cost,
                        arrival_radius=scene.task.arrival_radius, name="mcts-leading")
 
