@@ -232,7 +232,10 @@ def test_the_floor_keeps_the_belief_able_to_change_its_mind():
 @pytest.mark.parametrize("setting, message", [
     ("planner.belief.visitor_type=robot", "one of follower, infer, walker"),
     ("planner.belief.floor=0.6", "a number in [0, 0.5]"),
-    ("planner.belief.floor=-0.1", "a number in [0, 0.5]")])
+    ("planner.belief.floor=-0.1", "a number in [0, 0.5]"),
+    ("planner.belief.step_noise=0", "a number in [0.01, 10] m"),
+    ("planner.follower.gap_max=1.0", "at least gap (1.2 m)"),
+    ("planner.follower.delay_max=0.2", "at least delay (0.5 s)")])
 def test_bad_belief_settings_are_one_line_and_exit_2(tmp_path, capsys, setting, message):
     out = tmp_path / "s.json"
     rc = cli.main(["run", "scene1", "--planner", "mcts-adaptive", "--kinematic", "--set",
