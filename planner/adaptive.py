@@ -35,7 +35,9 @@ from planner.layout import _SEGMENT_T
 from planner.mcts_guide import GuideSearchModel
 from planner.spots import WidenedMCTSPlanner, WidenedSearchModel
 from planner.visitor_model import (
+    follower_mixture,
     follower_pair_likelihoods,
+    kind_information,
     perceived_quality,
     step_density,
     update_joint_belief,
@@ -57,6 +59,7 @@ class AdaptiveSearchModel(WidenedSearchModel):
                         else np.asarray(weights, float))
         self.lead_xy = np.zeros(2) if lead_xy is None else np.asarray(lead_xy, float)
         """The robot's last step (2,) [m]: what a delayed follower matches at first."""
+        self._information: np.ndarray | None = None
 
     def kinds(self, B: int, rng: np.random.Generator) -> np.ndarray:
         """Root sampling: whether each of B simulations guides a follower (B,), drawn from
@@ -94,9 +97,47 @@ class AdaptiveSearchModel(WidenedSearchModel):
             self.lead_xy, p.shown, self.cells, self.robot_xy, self.target.points,
             *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free, _SEGMENT_T,
             cost, trace, robot_tr, visitor_tr)
+        value = p.params.belief.information_value
+        if value > 0.0:
+            first = lengths > 0
+            cost[first] -= value * self.information()[paths[first, 0]]
         if trace:
             return cost, robot_tr, visitor_tr
         return cost
+
+    def information(self) -> np.ndarray:
+        """The mutual information [nat] of the visitor's kind and its next move under each
+        root action (n_actions,): what a probe is worth (``planner.belief.information_value``;
+        computed once a decision)."""
+        if self._information is not None:
+            return self._information
+        p: AdaptivePlanner = self.p  # type: ignore[assignment]
+        rm, c = p.rollout_model, p.centers
+        cur, prev, past = int(self.cells[-1]), int(self.cells[-2]), int(self.cells[0])
+        acts = np.arange(self.n_actions)
+        beh = acts // self.n_offsets
+        spot = np.where(rm.arc_ok[cur, acts][:, None], rm.arc_xy[cur, acts], self.robot_xy)
+        d = spot - self.robot_xy
+        n = np.linalg.norm(d, axis=1)
+        robot = self.robot_xy + d * np.minimum(1.0, p.speed[beh] / np.maximum(n, 1e-12))[:, None]
+        q = np.array([p.quality(c[cur], c[cur] - c[prev], robot[k], int(beh[k]))
+                      for k in acts])
+        ones = np.ones(self.n_actions, np.int64)
+        _, _, walker = p.predictor.next_action_mixture(
+            cur * ones, past * ones, prev * ones, robot, p.xi[beh] * q, p.radius[beh])
+        follower = walker.copy()
+        s, pr = p.sense, p.predictor
+        for k in acts:
+            if (p.shows[beh[k]] and q[k] > 0.0) or (not (p.gestures[beh[k]] and q[k] > 0.0)
+                                                  and p.shown) or p.near_goal(cur):
+                continue
+            now = robot[k] - self.robot_xy
+            follower_mixture(cur, c, pr.kernel.offsets, pr.transitions.blocked,
+                             self.robot_xy[0], self.robot_xy[1], self.lead_xy[0],
+                             self.lead_xy[1], now[0], now[1], p.pair_shares, self.weights,
+                             s[4], s[5], s[6], follower[k])
+        self._information = kind_information(self.p_follower, walker, follower)
+        return self._information
 
 
 @dataclass(frozen=True)
@@ -228,9 +269,12 @@ class AdaptivePlanner(WidenedMCTSPlanner):
         """Whether a follower in cell ``cur`` walks as the walker this step: on the way it was
         shown (:meth:`on_its_way`), or with the destination in sight within
         ``goal_distance``."""
+        return self.on_its_way(q, behavior) or self.near_goal(cur)
+
+    def near_goal(self, cur: int) -> bool:
+        """Whether the destination's view point is in sight within ``goal_distance`` of cell
+        ``cur`` (a follower then walks there as the walker does)."""
         c, dest = self.centers, self.layout.destination_xy
-        if self.on_its_way(q, behavior):
-            return True
         return bool(np.linalg.norm(c[cur] - dest) <= self.sense[7]
                     and self.layout.line_of_sight_xy(float(c[cur, 0]), float(c[cur, 1]),
                                                      float(dest[0]), float(dest[1])))

@@ -155,6 +155,12 @@ class BeliefParams(Checked):
         lapse: Share of a uniform density over the reach of one step mixed into each kind's
             step likelihood (a step neither kind predicts, a stumble or a push, cannot decide
             the belief alone; ours).
+        information_value: What the search gains [cost units per nat] for each nat of
+            information the visitor's next step is expected to give about its kind (the
+            mutual information of kind and step under the root action): probing actions, as
+            Sadigh et al. (IROS 2016, "Information gathering actions over human internal
+            state") reward a robot's actions by the entropy they remove from its belief.
+            Root sampling alone (a QMDP-like search) never values information. 0: off.
         step_noise: Standard deviation [m] of the observed step about each move of the grid
             in the step likelihood: 0.3 m, half the difference of the walker's speeds (0.6
             and 1.2 m/s over T = 1 s), so that a person walking between them is explained
@@ -166,6 +172,7 @@ class BeliefParams(Checked):
     floor: float = param(0.02, 0.0, 0.5)
     lapse: float = param(0.1, 0.0, 1.0)
     step_noise: float = param(0.3, 0.01, 10.0, unit="m")
+    information_value: float = param(0.0, 0.0, 100.0)
 
     def fixed(self) -> float | None:
         """p(follower) of an assumed kind (None: inferred)."""
@@ -287,6 +294,35 @@ def follower_pair_likelihoods(cur, centers, offsets, blocked, ox, oy, px, py, cx
             total += probs[a] * density[a]
         out[h] = total
     return out
+
+
+@numba.njit(cache=True)
+def follower_mixture(cur, centers, offsets, blocked, ox, oy, px, py, cx, cy, pairs, weights,
+                     gain, max_step, spread, out):  # pragma: no cover
+    """A pursuing follower's next-move probabilities ``out`` (n_a,) averaged over ``pairs``
+    (H, 2) with ``weights`` (H,) (:func:`follower_pair_likelihoods`'s arguments)."""
+    n_a = offsets.shape[0]
+    probs = np.empty(n_a)
+    for a in range(n_a):
+        out[a] = 0.0
+    for h in range(pairs.shape[0]):
+        lx, ly = delayed_lead(pairs[h, 1], px, py, cx, cy)
+        follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly, pairs[h, 0],
+                               gain, max_step, spread, probs)
+        for a in range(n_a):
+            out[a] += weights[h] * probs[a]
+
+
+def kind_information(p_follower: float, walker: np.ndarray, follower: np.ndarray
+                     ) -> np.ndarray:
+    """The mutual information [nat] of the visitor's kind and its next move, (...,), from the
+    two kinds' move probabilities (..., n_a) and the belief p(follower)."""
+    p = float(p_follower)
+    m = p * follower + (1.0 - p) * walker
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tf = np.where((follower > 0.0) & (m > 0.0), follower * np.log(follower / m), 0.0)
+        tw = np.where((walker > 0.0) & (m > 0.0), walker * np.log(walker / m), 0.0)
+    return (p * tf + (1.0 - p) * tw).sum(axis=-1)
 
 
 def follower_step_probabilities(cur: int, centers: np.ndarray, offsets: np.ndarray,

@@ -315,3 +315,46 @@ def test_the_recording_plots_the_belief_the_summary_reports(tmp_path):
     assert values[-1] == pytest.approx(summary["visitor_type_belief"]["final"])
     assert np.mean(values) == pytest.approx(summary["visitor_type_belief"]["mean"])
     assert all(0.0 <= v <= 1.0 for v in values) and len(set(values)) > 1
+
+
+def test_kind_information_is_the_mutual_information_of_kind_and_move():
+    """Zero when the belief is certain or the kinds predict alike; log 2 when they predict
+    disjoint moves at p = 0.5 (one step then names the kind)."""
+    from planner.visitor_model import kind_information
+
+    w = np.array([0.7, 0.3, 0.0, 0.0])
+    f = np.array([0.0, 0.0, 0.5, 0.5])
+    assert kind_information(0.5, w, f) == pytest.approx(np.log(2.0))
+    assert kind_information(0.0, w, f) == pytest.approx(0.0)
+    assert kind_information(1.0, w, f) == pytest.approx(0.0)
+    assert kind_information(0.3, w, w) == pytest.approx(0.0, abs=1e-12)
+    mid = kind_information(0.5, w, np.array([0.4, 0.4, 0.1, 0.1]))
+    assert 0.0 < mid < np.log(2.0)
+
+
+def test_the_probe_rewards_root_actions_by_what_they_tell(planner, scene1):
+    """With information_value > 0 each simulation's cost falls by the value times its root
+    action's information; with 0 the costs are the plain ones."""
+    start = np.asarray(scene1.task.human_start, float)
+    h = np.array([start - [0.6, 0.0], start - [0.3, 0.0], start])
+    cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(h)))
+    target = planner.guiding.target_path(start, planner.spacing)
+    model = AdaptiveSearchModel(planner, cells, start + [1.5, 0.0], target, p_follower=0.5,
+                                lead_xy=np.array([0.8, 0.0]))
+    info = model.information()
+    assert info.shape == (model.n_actions,) and (info >= -1e-12).all() and info.max() > 0.0
+    assert (info <= np.log(2.0) + 1e-9).all()
+    B, D = 32, planner.params.max_depth
+    paths = np.zeros((B, D), np.int64)
+    paths[:, 0] = np.arange(B) % model.n_actions
+    lengths = np.ones(B, np.int64)
+    plain = model.simulate(paths, lengths, D, np.random.default_rng(0))
+    valued = replace(planner.params, belief=replace(planner.params.belief,
+                                                    information_value=2.0))
+    old = planner.params
+    try:
+        planner.params = valued
+        probed = model.simulate(paths, lengths, D, np.random.default_rng(0))
+    finally:
+        planner.params = old
+    np.testing.assert_allclose(plain - probed, 2.0 * info[paths[:, 0]])
