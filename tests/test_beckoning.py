@@ -79,12 +79,14 @@ def test_from_afar_the_model_weighs_a_call_above_pointing_and_leading(predictor1
 
 def test_the_planner_picks_beckoning_for_a_visitor_walking_away(scene1):
     """A visitor walking back, away from its destination, the robot ahead: some decisions
-    beckon; the paper's mcts, in the same states, never does."""
+    beckon; the paper's mcts, in the same states, never does. (Measured: 7 of 32 seeds beckon
+    since mcts-beckoning turns its arc where no spot is usable, planner/spots.py; 13 of 32
+    before, 2 of the first 8.)"""
     v = np.array(scene1.task.human_start, float) + [1.5, 0.0]
     history = np.array([v + [1.2, 0.0], v + [0.6, 0.0], v])
     robot = v + [4.0, 0.0]
     picks = {name: [make_guide(name, scene1, FAST).plan(history, robot, seed=s).behavior.name
-                    for s in range(8)] for name in ("mcts", "mcts-beckoning")}
+                    for s in range(32)] for name in ("mcts", "mcts-beckoning")}
     assert "beckoning" in picks["mcts-beckoning"]
     assert "beckoning" not in picks["mcts"]
 
