@@ -30,6 +30,7 @@ import numpy as np
 from planner import adaptive_rollouts
 from planner.behaviors import DRIVE_THEN_GESTURE
 from planner.cost import TargetPath
+from planner.group import focus
 from planner.guide import Command, Observation
 from planner.layout import _SEGMENT_T
 from planner.mcts_guide import GuideSearchModel
@@ -296,6 +297,7 @@ class AdaptivePlanner(WidenedMCTSPlanner):
 
     def command(self, obs: Observation) -> Command:
         """Update the belief, then MCTSPlanner.command with it; remember what was seen."""
+        obs = focus(self.layout, self.guiding.steps_to_go, obs)  # a group: planner.group
         self.observe(obs)
         cmd = super().command(obs)
         self.beliefs.append(self.p_follower)
