@@ -7,7 +7,10 @@ every member that has not arrived: each from its own history, with its own draw 
 perception of the behavior (the share q it sees from where it stands and walks:
 planner.visitor_model.perceived_quality), so a member that cannot see a gesture gains nothing
 from it. The members are of one kind (a simulation's ``follower``, drawn from the belief:
-the members of a group are visitors of the same kind). Each member's cost is the paper's
+the members of a group are visitors of the same kind; so are its follower's gap and delay,
+``pairs[b]``). Each member carries its own "shown the way" (a pointing it perceives sends it on
+the walker's way until a gesture it perceives calls it to follow again), starting from the
+planner's ``shown`` at the root. Each member's cost is the paper's
 C_final of its own steps against its own target path (its ambiguity: its steps in avoid areas;
 its time: the steps it still needs when the simulation is cut), and the simulation's cost is
 the members' mean: a member left behind costs the robot as much as one in front.
@@ -22,17 +25,18 @@ import numpy as np
 
 from planner.layout import _SEGMENT_T, segment_clear_xy
 from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
-from planner.visitor_model import follower_probabilities, perceived_quality
+from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
 @numba.njit(cache=True)
-def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories, anchor,
-                   robot_xy, targets, n_goals, centers, clearance, lookahead, avoid,
-                   steps_to_go, V, reachable, E, adv, dirs, offsets, moving, blocked,
-                   next_cell, arc, radius, clear, speed, xi, destination_xy, arc_xy, arc_ok,
-                   arrived, scalars, gestures, sense, sight_free, ts, cost, trace, robot_trace,
-                   visitor_trace):  # pragma: no cover
-    """planner.adaptive_rollouts.simulate for M members: ``histories`` (M, l + 1) their cells,
+def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy, shown,
+                   histories, anchor, robot_xy, targets, n_goals, centers, clearance,
+                   lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs, offsets, moving,
+                   blocked, next_cell, arc, radius, clear, speed, xi, destination_xy, arc_xy,
+                   arc_ok, arrived, scalars, gestures, shows, sense, sight_free, ts, cost, trace,
+                   robot_trace, visitor_trace):  # pragma: no cover
+    """planner.adaptive_rollouts.simulate for M members (its arguments up to ``shown``, then
+    the group's): ``histories`` (M, l + 1) their cells,
     ``uniforms`` (B, M, D) one draw per member and step, ``targets`` (M, n, 2) each member's
     target path, its first ``n_goals[j] + 1`` points used; the robot's spots about member
     ``anchor``, whose positions the trace holds."""
@@ -41,7 +45,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
     size_x, size_y = scalars[19], scalars[20]
     cos_fov, earshot, readable = sense[0], sense[1], sense[2]
-    gap, gain, max_step, spread, goal_near = sense[3], sense[4], sense[5], sense[6], sense[7]
+    gain, max_step, spread, goal_near = sense[4], sense[5], sense[6], sense[7]
     B, D = paths.shape[0], paths.shape[1]
     M, L = histories.shape[0], histories.shape[1]
     n_off = arc.shape[0]
@@ -49,6 +53,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories
     hist = np.empty((M, L), np.int64)
     member_cost = np.empty(M)
     walking = np.empty(M, np.bool_)
+    on_its_way = np.empty(M, np.bool_)
     n_a = offsets.shape[0]
     probs = np.empty(n_a)
     kind = np.empty(n_a, np.int64)
@@ -65,7 +70,9 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories
                 hist[j, k] = histories[j, k]
             member_cost[j] = 0.0
             walking[j] = True
+            on_its_way[j] = shown
         rx, ry = robot_xy[0], robot_xy[1]
+        plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
         left = M
         for i in range(D):
             a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
@@ -80,6 +87,10 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories
             dn = math.sqrt(dx * dx + dy * dy)
             s = min(1.0, speed[beh] / max(dn, 1e-12))
             rx, ry = rx + dx * s, ry + dy * s
+            lx, ly = 0.0, 0.0
+            if follower[b]:  # what a delayed follower matches this step
+                lx, ly = delayed_lead(pairs[b, 1], plx, ply, rx - ox, ry - oy)
+            plx, ply = rx - ox, ry - oy
             if trace:
                 robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
             for j in range(M):
@@ -96,15 +107,16 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, histories
                                               vy - centers[prev, 1], rx, ry, True, cos_fov,
                                               earshot, readable, sight_free, ts, nx, ny, cell,
                                               size_x, size_y)
-                    if not q > 0.0 and not (
+                        if q > 0.0:  # pointing shows the way; another gesture: follow
+                            on_its_way[j] = shows[beh]
+                    if not on_its_way[j] and not (
                             math.hypot(vx - destination_xy[0], vy - destination_xy[1])
                             <= goal_near
                             and segment_clear_xy(vx, vy, destination_xy[0], destination_xy[1],
                                                  ts, sight_free, nx, ny, cell, size_x,
                                                  size_y)):
-                        follower_probabilities(cur, centers, offsets, blocked, ox, oy,
-                                               rx - ox, ry - oy, gap, gain, max_step, spread,
-                                               probs)
+                        follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx,
+                                               ly, pairs[b, 0], gain, max_step, spread, probs)
                         walks = False
                 if walks and (i > 0 or not first_done[j, a]):
                     if q < 0.0:
@@ -154,8 +166,9 @@ def warm_up(planner) -> None:
     L = planner.predictor.params.history + 1
     one = np.zeros((1, 1), np.int64)
     simulate_group(one, np.ones(1, np.int64), one, np.zeros((1, 2, 1)), np.zeros(1, np.bool_),
+                   np.ascontiguousarray(planner.pair_shares[:1]), np.zeros(2), False,
                    np.full((2, L), cell, np.int64), 0, np.asarray(dest, float),
                    np.repeat(np.asarray(dest, float)[None, None], 2, axis=0),
                    np.zeros(2, np.int64), *planner.rollout_model.arrays(), planner.gestures,
-                   planner.sense, planner.sight_free, _SEGMENT_T, np.zeros(1), False,
-                   np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
+                   planner.shows, planner.sense, planner.sight_free, _SEGMENT_T, np.zeros(1),
+                   False, np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))

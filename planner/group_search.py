@@ -17,29 +17,20 @@ from planner.group import GroupState
 from planner.group_rollouts import _SEGMENT_T, simulate_group
 
 
-def simulate(model, paths: np.ndarray, lengths: np.ndarray, max_depth: int,
-             rng: np.random.Generator, *, trace: bool = False
-             ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
+def simulate(model, paths: np.ndarray, lengths: np.ndarray, behaviors: np.ndarray,
+             follower: np.ndarray, pairs: np.ndarray, rng: np.random.Generator,
+             cost: np.ndarray, trace: bool, robot_tr: np.ndarray, visitor_tr: np.ndarray
+             ) -> None:
     """The adaptive search model's (planner.adaptive.AdaptiveSearchModel, its ``group`` set)
-    simulations of every member (planner/group_rollouts.py): the mean of their costs; the
-    trace is the anchor member's, whose cells are the model's root."""
+    simulations of every member (planner/group_rollouts.py), with its simulations' behaviors,
+    kinds and follower pairs and a draw per member and step from ``rng``: into ``cost`` the
+    mean of the members' costs; the trace is the anchor member's, whose cells are the
+    model's root."""
     p = model.p
     g: GroupState = model.group
-    B = len(paths)
-    behaviors = rng.integers(len(p.behaviors), size=(B, max_depth))
-    uniforms = rng.random((B, len(g.cells), max_depth))
-    follower = model.kinds(B, rng)
-    paths = np.ascontiguousarray(np.asarray(paths, np.int64)[:, :max_depth])
-    cost = np.zeros(B)
-    if trace:
-        shape = (B, max_depth, 2)
-        robot_tr, visitor_tr = np.full(shape, np.nan), np.full(shape, np.nan)
-    else:
-        robot_tr = visitor_tr = np.full((1, 1, 2), np.nan)
+    uniforms = rng.random((len(paths), len(g.cells), paths.shape[1]))
     simulate_group(
-        paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, g.cells, g.anchor,
-        model.robot_xy, g.targets, g.n_goals, *p.rollout_model.arrays(), p.gestures, p.sense,
-        p.sight_free, _SEGMENT_T, cost, trace, robot_tr, visitor_tr)
-    if trace:
-        return cost, robot_tr, visitor_tr
-    return cost
+        paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, pairs,
+        model.lead_xy, p.shown, g.cells, g.anchor, model.robot_xy, g.targets, g.n_goals,
+        *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free, _SEGMENT_T,
+        cost, trace, robot_tr, visitor_tr)

@@ -52,19 +52,23 @@ def test_identical_members_cost_as_one_visitor(planner, scene1):
     behaviors = rng.integers(len(planner.behaviors), size=(B, D))
     u = rng.random((B, D))
     follower = rng.random(B) < 0.5
+    pairs = model.follower_pairs(B, rng)
+    lead = np.array([0.3, -0.1])
     rm = planner.rollout_model
-    one = np.zeros(B)
-    adaptive_rollouts.simulate(paths, lengths, behaviors, u, follower, model.cells, robot,
-                               target.points, *rm.arrays(), planner.gestures, planner.sense,
-                               planner.sight_free, _SEGMENT_T, one, False,
-                               np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
-    many = np.zeros(B)
-    simulate_group(
-        paths, lengths, behaviors, np.repeat(u[:, None], 3, axis=1), follower, g.cells, 0,
-        robot, g.targets, g.n_goals, *rm.arrays(), planner.gestures, planner.sense,
-        planner.sight_free, _SEGMENT_T, many, False, np.full((1, 1, 2), np.nan),
-        np.full((1, 1, 2), np.nan))
-    np.testing.assert_allclose(many, one, rtol=1e-12, atol=1e-12)
+    for shown in (False, True):
+        one = np.zeros(B)
+        adaptive_rollouts.simulate(
+            paths, lengths, behaviors, u, follower, pairs, lead, shown, model.cells, robot,
+            target.points, *rm.arrays(), planner.gestures, planner.shows, planner.sense,
+            planner.sight_free, _SEGMENT_T, one, False, np.full((1, 1, 2), np.nan),
+            np.full((1, 1, 2), np.nan))
+        many = np.zeros(B)
+        simulate_group(
+            paths, lengths, behaviors, np.repeat(u[:, None], 3, axis=1), follower, pairs, lead,
+            shown, g.cells, 0, robot, g.targets, g.n_goals, *rm.arrays(), planner.gestures,
+            planner.shows, planner.sense, planner.sight_free, _SEGMENT_T, many, False,
+            np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
+        np.testing.assert_allclose(many, one, rtol=1e-12, atol=1e-12)
 
 
 def test_a_member_left_behind_costs_and_anchors_the_spots(planner, scene1):
