@@ -1,11 +1,16 @@
 """`guide-sim calibrate DIR`: rank the cells of a calibration study of the independent visitor
-against the paper's real-world APF rows (guide_sim.study.calibration; docs/visitors.md)."""
+against the paper's real-world APF rows (guide_sim.study.calibration; docs/visitors.md);
+`guide-sim calibrate --fit DIR`: fit the follower population end to end into DIR
+(guide_sim.study.calibration_fit)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import shlex
 import sys
+from pathlib import Path
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.study.calibration import calibrate_study, fits_json, fits_markdown
@@ -25,10 +30,83 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="score what is left of a study with damaged lines (named on stderr)")
     p.add_argument("--allow-other-code", action="store_true",
                    help="score trials another version of guide-sim ran")
+    f = p.add_argument_group("fit (--fit: run the trials and fit into DIR)")
+    f.add_argument("--fit", action="store_true",
+                   help="fit the follower population to the paper's real-world APF row, "
+                   "running its trials into DIR (resumes a fit stopped there)")
+    f.add_argument("--seeds", type=int, default=16, metavar="N",
+                   help="paired seeds per point and scene (default %(default)s)")
+    f.add_argument("--design", type=int, default=16, metavar="N",
+                   help="Sobol points of the design (default %(default)s)")
+    f.add_argument("--rounds", type=int, default=3, metavar="N",
+                   help="rounds of surrogate proposals (default %(default)s)")
+    f.add_argument("--batch", type=int, default=4, metavar="N",
+                   help="points per round (default %(default)s)")
+    f.add_argument("--check-seeds", type=int, default=20, metavar="N",
+                   help="fresh seeds for the fit's row and the held-out scenes "
+                   "(default %(default)s)")
+    f.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="worker processes (default %(default)s)")
+    f.add_argument("--fit-seed", type=int, default=0, metavar="N",
+                   help="seed of the design and the surrogate's searches (default %(default)s)")
+    f.add_argument("--save", metavar="FILE.json", default=None,
+                   help="write the fitted values, their provenance and fingerprint there "
+                   "(guide_sim/data/follower_fit.json holds the defaults)")
+    f.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)
 
 
+def _fit(args: argparse.Namespace) -> int:
+    from guide_sim.study.calibration_fit import FIGURE_FILE, FIT_FILE, Fit, FitPlan
+    from guide_sim.study.calibration_record import write_record
+
+    plan = FitPlan(seeds=args.seeds, design=args.design, rounds=args.rounds, batch=args.batch,
+                   check_seeds=args.check_seeds, workers=args.workers, seed=args.fit_seed)
+    if args.save is not None:
+        save = Path(args.save)
+        parent = save.resolve().parent
+        if save.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
+            raise GuideSimError(f"--save {args.save}: not a file in a writable directory")
+    fit = Fit(args.dir, plan, progress=not args.no_progress,
+              log=lambda text: print(f"guide-sim: calibrate: {text}", file=sys.stderr))
+    try:
+        result = fit.run()
+    finally:
+        fit.close()
+    command = shlex.join(["guide-sim", *sys.argv[1:]])
+    if args.save is not None:
+        write_record(args.save, result["values"], data=str(args.dir), command=command,
+                     result=result)
+    print(_fit_text(result))
+    print(f"\nwritten: {Path(args.dir) / FIT_FILE}, {Path(args.dir) / FIGURE_FILE}"
+          + (f", {args.save}" if args.save else ""))
+    return 0
+
+
+def _fit_text(result: dict) -> str:
+    """The fitted values, the fit's row and the folds against the paper, as text."""
+    lines = ["fitted: " + " ".join(f"--set {k}={v:g}" for k, v in result["values"].items()),
+             f"objective on fresh seeds: {result['objective']:.3f} (predicted "
+             f"{result['predicted_objective']:.3f}); {result['trials_run']} trials run in "
+             f"{result['wall_time_s'] / 60:.1f} min",
+             "| scene | success | ambiguity | t_dp | paper | n |", "|---|---|---|---|---|---|"]
+    for scene, r in result["row"].items():
+        m, pp = r["mean"], r["paper"]
+        lines.append(f"| {scene} | {m['success']:.3f} | {m['ambiguity_ratio']:.3f} | "
+                     f"{m['discomfort_personal_ratio']:.3f} | {pp['success']:g} / "
+                     f"{pp['ambiguity_ratio']:g} / {pp['discomfort_personal_ratio']:g} | "
+                     f"{r['n']} |")
+    for f in result["folds"]:
+        e = f["error"]
+        lines.append(f"left out {f['held_out']}: error success {e['success']:+.3f}, "
+                     f"ambiguity {e['ambiguity_ratio']:+.3f}, t_dp "
+                     f"{e['discomfort_personal_ratio']:+.3f}")
+    return "\n".join(lines)
+
+
 def main(args: argparse.Namespace) -> int:
+    if args.fit:
+        return _fit(args)
     if args.top is not None and args.top < 1:
         raise GuideSimError(f"--top: expected a positive count, got {args.top}")
     if not 1 <= args.min_trials <= 100_000:

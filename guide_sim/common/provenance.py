@@ -42,10 +42,13 @@ def _planner_dir() -> Path | None:
 
 def source_files() -> list[tuple[str, Path]]:
     """(name, path) of every file the source hash covers, sorted by name: the ``*.py`` of
-    guide_sim and planner and the models shipped in guide_sim/data/models (robot.xml,
-    human.xml), named by their path in the package (the same from a wheel or a clone)."""
+    guide_sim and planner, the models shipped in guide_sim/data/models (robot.xml,
+    human.xml) and the follower's fitted values (guide_sim/data/follower_fit.json: the
+    defaults they set are behaviour), named by their path in the package (the same from a
+    wheel or a clone)."""
     roots = [("guide_sim", _GUIDE_SIM_DIR, "*.py"), ("planner", _planner_dir(), "*.py"),
-             ("guide_sim/data/models", MODELS_DIR, "*")]
+             ("guide_sim/data/models", MODELS_DIR, "*"),
+             ("guide_sim/data", MODELS_DIR.parent, "follower_fit.json")]
     files: list[tuple[str, Path]] = []
     for name, root, pattern in roots:
         if root is None or not root.is_dir():

@@ -172,12 +172,12 @@ def _at(config: Any, key: str) -> Any:
 
 PAIR_CHECKS: tuple[PairCheck, ...] = (
     PairCheck(
-        "visitor.personal_distance", "visitor.follower.gap",
+        "visitor.follower.personal_distance", "visitor.follower.gap",
         lambda d, gap: d + BODY_RADII + FOLLOWER_RAMP <= gap + 1e-9,
         lambda gap, _: (f"at most {gap - BODY_RADII - FOLLOWER_RAMP:.10g} m: the follower stops "
                      f"at the personal distance plus both bodies' radii ({BODY_RADII:g} m), at "
                      f"least {FOLLOWER_RAMP:g} m short of its gap"),
-        f"`visitor.personal_distance` + {BODY_RADII:g} m (both bodies' radii) + "
+        f"`visitor.follower.personal_distance` + {BODY_RADII:g} m (both bodies' radii) + "
         f"{FOLLOWER_RAMP:g} m <= `visitor.follower.gap`: the follower stops short of the "
         "spacing at which it walks freely"),
     PairCheck(

@@ -46,9 +46,9 @@ def _mismatched(scene: Scene, config: TrialConfig, seed: int) -> Visitor:
 
 def _sfm(scene: Scene, config: TrialConfig, seed: int) -> Visitor:
     """A follower the planner did not model (guide_sim.visitors.pedestrian), sampled from
-    its population with the trial's seed, walking with navground's HL."""
-    return IndependentPedestrian(scene, config.visitor.follower, config.visitor.exhibits,
-                                 config.visitor.personal_distance,
+    its population with the trial's seed (its personal distance too), walking with
+    navground's HL."""
+    return IndependentPedestrian(scene, config.visitor.follower, config.visitor.exhibits, None,
                                  config.execution.control_dt, config.decision_period, seed,
                                  perceiver(scene, config, seed))
 

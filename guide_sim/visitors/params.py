@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 from guide_sim.scene.hall import HUMAN_RADIUS, ROBOT_RADIUS
 from guide_sim.scene.loader import MAX_BYSTANDERS
+from guide_sim.visitors.fitted import fitted
 from planner.params import Checked, param, require
 
 FOLLOWER_RAMP = 0.05
-"""The narrowest spacing [m] between a follower's stop distance and its gap: what the default
-population allows its closest follower (a 1.1 m gap, the range's low end, against the 1.05 m
-stop distance of visitor.personal_distance = 0.45 m plus both bodies' radii)."""
+"""The narrowest spacing [m] between a follower's stop distance (its personal distance plus
+both bodies' radii) and its gap: a mean gap closer is refused, a drawn one raised to it."""
 
 
 @dataclass(frozen=True)
@@ -30,11 +30,11 @@ class ExhibitParams(Checked):
 
     Attributes:
         attention: Mean probability [0-1] that a visitor stops at a board it passes (sampled per
-            visitor; calibrated, docs/visitors.md: 0, the guided visitors of the paper's real-world
-            APF row are fitted best by a visitor that hardly stops; other visitors of a hall may set
-            their own). Its range is Serrell's (1997, "Paying attention: the duration and allocation
-            of visitors' time in museum exhibitions", Curator 40(2)): across 108 exhibitions, most
-            visitors stop at fewer than half of the elements (they are not "diligent visitors").
+            visitor; fitted, guide_sim/data/follower_fit.json and docs/visitors.md; other
+            visitors of a hall may set their own). Its range is Serrell's (1997, "Paying
+            attention: the duration and allocation of visitors' time in museum exhibitions",
+            Curator 40(2)): across 108 exhibitions, most visitors stop at fewer than half of the
+            elements (they are not "diligent visitors").
         attention_sd: Spread [0-1] of the attention between visitors (ours).
         notice_distance: A board's view point within this [m] and in line of sight is a board
             the visitor passes (ours; Bitgood 2006, "An analysis of visitor circulation:
@@ -52,7 +52,7 @@ class ExhibitParams(Checked):
             goal radius of the planner's visitor model, 0.5 m, prediction.motion.goal_radius).
     """
 
-    attention: float = param(0.0, 0.0, 0.5)
+    attention: float = param(fitted("visitor.exhibits.attention"), 0.0, 0.5)
     attention_sd: float = param(0.1, 0.0, 0.5)
     notice_distance: float = param(4.0, 0.0, 20.0, unit="m")
     dwell_median: float = param(17.0, 10.0, 30.0, unit="s")
@@ -77,8 +77,8 @@ class FollowerParams(Checked):
             Weidmann's walkers, 1.34 +- 2 x 0.26 m/s.
         free_speed_sd: Spread [m/s] of the free speed between visitors (Weidmann 1993).
         gap: Mean spacing [m], centre to centre, at which a follower walks at its free speed behind
-            a leader (sampled per visitor; calibrated, docs/visitors.md); closer it walks slower,
-            linearly down to a stop at its personal distance (``visitor.personal_distance`` plus
+            a leader (sampled per visitor; fitted, docs/visitors.md); closer it walks slower,
+            linearly down to a stop at its personal distance (``personal_distance`` below, plus
             both body radii). The range is the weakly constrained regime of Jelic et al. 2012
             ("Properties of pedestrians walking in line: fundamental diagrams", Phys. Rev. E
             85:036111), 1.1-3 m, in which walkers adapt their speed to the spacing; beyond 3 m they
@@ -86,7 +86,7 @@ class FollowerParams(Checked):
         gap_sd: Spread [m] of the gap between visitors (ours).
         side_offset: Mean distance [m] to the side of the leader's walking direction at which a
             follower walks (sampled per visitor, on its left or its right with equal chance;
-            calibrated, docs/visitors.md): 0 is single file, right behind the leader (Jelic et al.
+            fitted, docs/visitors.md): 0 is single file, right behind the leader (Jelic et al.
             2012); pairs walking together at low density walk abreast (Moussaid et al. 2010, "The
             walking behaviour of pedestrian social groups and its impact on crowd dynamics", PLoS
             ONE 5(4):e10047), here at least the personal distance beside the robot. The range, from
@@ -99,6 +99,21 @@ class FollowerParams(Checked):
             al. 2015, "Time-delayed follow-the-leader model for pedestrians walking in line",
             arXiv 1412.7537).
         delay_sd: Spread [s] of the delay between visitors (ours).
+        personal_distance: Mean gap [m] a follower keeps between its body and the robot's
+            (and the other bodies') while walking (sampled per visitor; fitted,
+            docs/visitors.md): HL's social margin and the spacing at which it stops. The
+            range runs from the far phase of Hall's intimate zone, 0.15 m, to the end of the
+            close phase of his personal zone, 0.75 m (Hall 1966, "The Hidden Dimension"), about
+            the 0.45 m inner limit of the personal zone people keep from robots too: they let a
+            robot come that close, about 40 % of Walters et al. 2005's subjects into the
+            intimate zone ("The influence of subjects' personality traits on personal spatial
+            zones in a human-robot interaction experiment", RO-MAN), and the distance at which
+            people accept a robot walking with them differs between them (Siebert et al. 2020,
+            "The influence of distance and lateral offset of Follow Me robots on user
+            perception", Front. Robot. AI 7:74: 0.5-2 m studied, closer preferred by some). A
+            follower farther than that still walks slower the closer it is (``gap``).
+        personal_distance_sd: Spread [m] of the personal distance between visitors (fitted; the
+            range ours).
         speed_gain: Gain c [1/s] of speed matching, a = c (v_leader(t - delay) - v): the
             follower's acceleration nulls the difference between the leader's delayed speed and
             its own (the speed model Rio et al. 2014 found to fit; the value ours).
@@ -134,12 +149,16 @@ class FollowerParams(Checked):
 
     free_speed: float = param(1.34, 0.82, 1.86, unit="m/s")
     free_speed_sd: float = param(0.26, 0.0, 1.0, unit="m/s")
-    gap: float = param(2.8, 1.1, 3.0, unit="m")
+    gap: float = param(fitted("visitor.follower.gap"), 1.1, 3.0, unit="m")
     gap_sd: float = param(0.4, 0.0, 2.0, unit="m")
-    side_offset: float = param(0.8, 0.0, 1.5, unit="m")
+    side_offset: float = param(fitted("visitor.follower.side_offset"), 0.0, 1.5, unit="m")
     side_offset_sd: float = param(0.3, 0.0, 1.5, unit="m")
     delay: float = param(0.75, 0.5, 1.0, unit="s")
     delay_sd: float = param(0.15, 0.0, 1.0, unit="s")
+    personal_distance: float = param(fitted("visitor.follower.personal_distance"), 0.15, 0.75,
+                                     unit="m")
+    personal_distance_sd: float = param(fitted("visitor.follower.personal_distance_sd"), 0.0,
+                                        0.3, unit="m")
     speed_gain: float = param(1.0, 0.0, 10.0, unit="1/s")
     relaxation: float = param(0.5, 0.05, 10.0, unit="s")
     influence_range: float = param(5.0, 1.0, 20.0, unit="m")
@@ -206,10 +225,12 @@ class VisitorParams(Checked):
     """Parameters of the simulated visitors (configuration keys ``visitor.*``).
 
     Attributes:
-        personal_distance: The gap [m] the visitor keeps between its body and the robot's
-            while walking: 0.45 m, the inner limit of Hall's personal zone (Hall 1966;
-            Walters et al. 2005 and Rossi et al. 2020 found people keep it from robots too, see
-            planner.prediction.PredictionParams, the planner's own belief of it). A gap
+        personal_distance: The gap [m] the ``model`` visitor and the bystanders keep between
+            their bodies and the robot's while walking (the follower draws its own,
+            ``follower.personal_distance``): 0.45 m, the inner limit of Hall's personal zone
+            (Hall 1966; Walters et al. 2005 and Rossi et al. 2020 found people keep it from
+            robots too, see planner.prediction.PredictionParams, the planner's own belief of
+            it). A gap
             between the bodies' surfaces, not the personal distance d_p = 1.2 m of the
             metrics (``metrics.d_personal``, the zone's outer limit, between centres).
         mismatched_legibility_scale: A ``mismatched`` visitor perceives each behavior's

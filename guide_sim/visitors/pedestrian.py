@@ -68,7 +68,7 @@ class IndependentPedestrian:
         scene: The hall (it knows its walls, obstacles and boards, not the avoid areas).
         params: ``visitor.follower.*``.
         exhibits: ``visitor.exhibits.*``.
-        body_gap: Gap [m] it keeps between its body and the robot's (its personal distance).
+        body_gap: Gap [m] it keeps from the robot's body (None: its drawn personal distance).
         control_dt: The control period [s] at which it is steered.
         decision_period: The period [s] at which it updates its intention.
         seed: The trial seed (the person sampled, its intended board, its exhibit draws).
@@ -84,10 +84,9 @@ class IndependentPedestrian:
     """
 
     def __init__(self, scene: Scene, params: FollowerParams, exhibits: ExhibitParams,
-                 body_gap: float, control_dt: float, decision_period: float, seed: int,
+                 body_gap: float | None, control_dt: float, decision_period: float, seed: int,
                  perceiver: Perceiver) -> None:
-        self.scene, self.params, self.dt = scene, params, control_dt
-        self.period = decision_period
+        self.scene, self.params, self.dt, self.period = scene, params, control_dt, decision_period
         self.perceiver = perceiver
         self.percept: Percept | None = None
         self._watch: RobotCue | None = None
@@ -114,6 +113,7 @@ class IndependentPedestrian:
             scene, exhibits, ind.attention,
             np.random.default_rng(np.random.SeedSequence([seed, EXHIBIT_STREAM])),
             min_progress=params.min_progress)
+        body_gap = ind.personal_distance if body_gap is None else body_gap
         stop = body_gap + layout.robot_radius + layout.human_radius
         self.pursuit = Pursuit(delay=ind.delay, gap=ind.gap, side_offset=ind.side_offset,
                                free_speed=ind.free_speed,

@@ -30,6 +30,8 @@ class Individual:
             < 0 right).
         delay: Its reaction delay to a leader [s].
         attention: Its probability of stopping at a board it passes.
+        personal_distance: The gap [m] it keeps between its body and the robot's (and
+            other bodies') while walking.
     """
 
     free_speed: float
@@ -37,6 +39,7 @@ class Individual:
     side_offset: float
     delay: float
     attention: float
+    personal_distance: float
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -64,13 +67,17 @@ def _draw(rng: np.random.Generator, record: object, name: str) -> float:
 
 def sample_individual(follower: FollowerParams, exhibits: ExhibitParams, seed: int
                       ) -> Individual:
-    """The visitor of trial ``seed``: the same seed, the same person."""
+    """The visitor of trial ``seed``: the same seed, the same person (the draws in a fixed
+    order; a quantity added later is drawn after the others, so earlier draws keep their
+    values)."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, POPULATION_STREAM]))
     free_speed, gap = _draw(rng, follower, "free_speed"), _draw(rng, follower, "gap")
     side = _draw(rng, follower, "side_offset") * (1.0 if rng.random() < 0.5 else -1.0)
-    return Individual(free_speed=free_speed, gap=gap, side_offset=side,
-                      delay=_draw(rng, follower, "delay"),
-                      attention=_draw(rng, exhibits, "attention"))
+    delay = _draw(rng, follower, "delay")
+    attention = _draw(rng, exhibits, "attention")
+    return Individual(free_speed=free_speed, gap=gap, side_offset=side, delay=delay,
+                      attention=attention,
+                      personal_distance=_draw(rng, follower, "personal_distance"))
 
 
 def dwell_time(rng: np.random.Generator, params: ExhibitParams) -> float:
