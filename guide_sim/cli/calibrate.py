@@ -14,6 +14,7 @@ from pathlib import Path
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.study.calibration import calibrate_study, fits_json, fits_markdown
+from guide_sim.study.calibration_fit import FitPlan
 from guide_sim.study.calibration_inputs import MIN_TRIALS
 
 
@@ -34,20 +35,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--fit", action="store_true",
                    help="fit the follower population to the paper's real-world APF row, "
                    "running its trials into DIR (resumes a fit stopped there)")
-    f.add_argument("--seeds", type=int, default=16, metavar="N",
+    f.add_argument("--seeds", type=int, default=FitPlan.seeds, metavar="N",
                    help="paired seeds per point and scene (default %(default)s)")
-    f.add_argument("--design", type=int, default=16, metavar="N",
+    f.add_argument("--design", type=int, default=FitPlan.design, metavar="N",
                    help="Sobol points of the design (default %(default)s)")
-    f.add_argument("--rounds", type=int, default=3, metavar="N",
+    f.add_argument("--rounds", type=int, default=FitPlan.rounds, metavar="N",
                    help="rounds of surrogate proposals (default %(default)s)")
-    f.add_argument("--batch", type=int, default=4, metavar="N",
+    f.add_argument("--batch", type=int, default=FitPlan.batch, metavar="N",
                    help="points per round (default %(default)s)")
-    f.add_argument("--check-seeds", type=int, default=20, metavar="N",
+    f.add_argument("--check-seeds", type=int, default=FitPlan.check_seeds, metavar="N",
                    help="fresh seeds for the fit's row and the held-out scenes "
                    "(default %(default)s)")
-    f.add_argument("--workers", type=int, default=2, metavar="N",
+    f.add_argument("--workers", type=int, default=FitPlan.workers, metavar="N",
                    help="worker processes (default %(default)s)")
-    f.add_argument("--fit-seed", type=int, default=0, metavar="N",
+    f.add_argument("--fit-seed", type=int, default=FitPlan.seed, metavar="N",
                    help="seed of the design and the surrogate's searches (default %(default)s)")
     f.add_argument("--save", metavar="FILE.json", default=None,
                    help="write the fitted values, their provenance and fingerprint there "
@@ -57,7 +58,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from guide_sim.study.calibration_fit import FIGURE_FILE, FIT_FILE, Fit, FitPlan
+    from guide_sim.study.calibration_fit import FIGURE_FILE, FIT_FILE, Fit
     from guide_sim.study.calibration_record import write_record
 
     plan = FitPlan(seeds=args.seeds, design=args.design, rounds=args.rounds, batch=args.batch,

@@ -73,7 +73,7 @@ class FitPlan:
         scenes: The paper's scenes fitted.
     """
 
-    seeds: int = 16
+    seeds: int = 12
     design: int = 16
     rounds: int = 3
     batch: int = 4
