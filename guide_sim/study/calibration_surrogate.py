@@ -1,8 +1,11 @@
 """A surrogate of the fit's noisy objective, in the style of Bayesian optimisation, written with
 numpy and scipy: per scene and metric, a weighted quadratic response surface of the trials'
 means over the unit cube of the free parameters (weights: one over the squared standard error
-of each point's mean, with a floor; a ridge penalty keeps it tame with few points). The
-objective predicted from those surfaces is minimised with scipy's differential evolution.
+of each point's mean, with a floor; a ridge penalty keeps it tame with few points), and a
+Gaussian process on what the quadratic leaves (squared-exponential kernel, each point's noise
+its squared standard error, length scale and amplitude by marginal likelihood over a grid):
+universal kriging. The objective predicted from those surfaces is minimised with scipy's
+differential evolution.
 
 New points come from **bootstrap Thompson sampling**: each point of a batch minimises the
 objective of surfaces refit on a resample of the measured points (with replacement), so a
@@ -50,6 +53,52 @@ def full_size(d: int) -> int:
     return 1 + d + d * (d + 1) // 2
 
 
+LENGTHS = (0.15, 0.25, 0.4, 0.7, 1.2)
+"""Length scales (unit cube) the Gaussian process chooses from."""
+AMPLITUDES = (0.1, 0.3, 1.0, 3.0)
+"""Its amplitudes, in units of the residuals' variance (at least FLOOR^2)."""
+
+
+def _kernel(a: np.ndarray, b: np.ndarray, length: float) -> np.ndarray:
+    d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=-1)
+    return np.exp(-0.5 * d2 / length ** 2)
+
+
+@dataclass(frozen=True)
+class Residual:
+    """The Gaussian process on the quadratic's residuals: its points, weights, length scale
+    and amplitude."""
+
+    points: np.ndarray
+    alpha: np.ndarray
+    length: float
+    amplitude: float
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        return self.amplitude * _kernel(u, self.points, self.length) @ self.alpha
+
+
+def fit_residual(u: np.ndarray, r: np.ndarray, noise: np.ndarray) -> Residual:
+    """The process of largest marginal likelihood over LENGTHS x AMPLITUDES."""
+    var = max(float(np.mean(r * r)), FLOOR ** 2)
+    best: tuple[float, Residual] | None = None
+    for length in LENGTHS:
+        k = _kernel(u, u, length)
+        for a in AMPLITUDES:
+            amp = a * var
+            try:
+                c = np.linalg.cholesky(amp * k + np.diag(noise))
+            except np.linalg.LinAlgError:
+                continue
+            alpha = np.linalg.solve(c.T, np.linalg.solve(c, r))
+            nll = 0.5 * float(r @ alpha) + float(np.log(np.diag(c)).sum())
+            if best is None or nll < best[0]:
+                best = (nll, Residual(u, alpha, length, amp))
+    if best is None:
+        return Residual(u, np.zeros(len(u)), LENGTHS[0], 0.0)
+    return best[1]
+
+
 @dataclass(frozen=True)
 class Surface:
     """One (scene, metric) response surface, fitted in units of the metric's scale about the
@@ -59,9 +108,13 @@ class Surface:
     offset: float
     scale: float
     cross: bool
+    residual: Residual | None = None
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
+        u = np.atleast_2d(u)
         z = features(u, self.cross) @ self.coef
+        if self.residual is not None:
+            z = z + self.residual(u)
         return np.clip(self.offset + self.scale * z, 0.0, 1.0)
 
 
@@ -78,7 +131,9 @@ def fit_surface(u: np.ndarray, y: np.ndarray, se: np.ndarray, offset: float,
     penalty = RIDGE * np.eye(x.shape[1])
     penalty[0, 0] = 0.0
     a = x.T @ (w[:, None] * x) + penalty
-    return Surface(np.linalg.solve(a, x.T @ (w * z)), offset, scale, cross)
+    coef = np.linalg.solve(a, x.T @ (w * z))
+    noise = np.maximum(np.minimum(s, 1e3), FLOOR) ** 2
+    return Surface(coef, offset, scale, cross, fit_residual(u, z - x @ coef, noise))
 
 
 class Surrogate:
