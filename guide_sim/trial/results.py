@@ -232,6 +232,7 @@ class TrialSummary(TrialMetrics):
                  "left, < 0 right"),
             Part("delay", "its reaction delay to a leader [s]"),
             Part("attention", "its probability of stopping at a board it passes"),
+            Part("personal_distance", "the gap it keeps between its body and the robot's [m]"),
             Part("observer_bias_azimuth", "the bias with which it reads pointing gestures, "
                  "about the vertical [rad] ..."),
             Part("observer_bias_elevation", "... and in elevation [rad]"))),
