@@ -40,7 +40,7 @@ def fit_figure(path: str | Path, result: Mapping[str, Any],
     for ax, m in zip(axes, METRICS, strict=False):
         target = np.array([row[s]["paper"][m] for s in scenes])
         ax.bar(x, 2 * SCALE[m], bottom=target - SCALE[m], width=0.7, color="0.88",
-               label=f"target +-{SCALE[m]:g}")
+               label="target band")
         ax.scatter(x, target, marker="_", s=400, color="k", label="paper, real world, APF")
         mean = np.array([_num(row[s]["mean"][m]) for s in scenes])
         se = np.array([_num(row[s]["se"][m]) for s in scenes])
