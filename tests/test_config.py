@@ -70,7 +70,7 @@ from guide_sim.trial.config import PAIR_CHECKS  # noqa: E402
     (["visitor.follower.gap=1.1", "visitor.follower.personal_distance=0.5"],
      "visitor.follower.gap"),
     (["bystanders.update_period=1"], "bystanders.speed"),
-    (["visitor.follower.influence_range=2"], "visitor.follower.gap"),
+    (["visitor.follower.influence_range=1.5"], "visitor.follower.gap"),
     (["visitor.follower.influence_range=1", "visitor.follower.gap=1.1"],
      "visitor.follower.influence_range"),
     (["bystanders.update_period=0.4", "bystanders.speed=1.5"], "bystanders.speed"),

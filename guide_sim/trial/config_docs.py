@@ -96,9 +96,9 @@ def configuration_markdown() -> str:
         *[f"- {c.rule}{';' if i < len(PAIR_CHECKS) - 1 else '.'}"
           for i, c in enumerate(PAIR_CHECKS)],
         "",
-        "A refusal names both keys (`--set visitor.follower.influence_range=2`:",
-        "`visitor.follower.gap=...: accepted: below 2 m: ... (with",
-        "visitor.follower.influence_range = 2.0)`). A sweep over a key that none of the",
+        "A refusal names both keys (`--set visitor.follower.influence_range=1.5`:",
+        "`visitor.follower.gap=...: accepted: below 1.5 m: ... (with",
+        "visitor.follower.influence_range = 1.5)`). A sweep over a key that none of the",
         "study's guides and visitors reads is refused (`guide-sim experiment`), and `run`",
         "warns of such a key (guide_sim/trial/readers.py says which parts read which keys).",
         "",
