@@ -238,8 +238,7 @@ class TrialSummary(TrialMetrics):
         Mapping(Number(), (
             Part("free_speed", "its free walking speed [m/s]"),
             Part("gap", "the spacing at which it follows at its free speed [m]"),
-            Part("side_offset", "how far to the side of its leader's track it walks [m]: > 0 "
-                 "left, < 0 right"),
+            Part("side_offset", "its side offset from its leader's track [m]: > 0 left, < 0 right"),
             Part("delay", "its reaction delay to a leader [s]"),
             Part("attention", "its probability of stopping at a board it passes"),
             Part("personal_distance", "the gap it keeps between its body and the robot's [m]"),
