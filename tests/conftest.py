@@ -6,6 +6,7 @@ import pytest
 
 from guide_sim.scene import Scene, load_scene
 from planner.prediction import HumanMotionPredictor
+from tests.hostile import kill_started
 
 SCENE_NAMES = ("scene1", "scene2", "scene3")
 
@@ -23,3 +24,10 @@ def scene1(scenes: dict[str, Scene]) -> Scene:
 @pytest.fixture(scope="session")
 def predictor1(scene1: Scene) -> HumanMotionPredictor:
     return HumanMotionPredictor(scene1.layout)
+
+
+@pytest.fixture(autouse=True)
+def _no_child_outlives_its_test():
+    """A test that fails half-way must not leave a command it started running."""
+    yield
+    kill_started()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -45,7 +44,7 @@ from guide_sim.sim.params import GestureParams
 from guide_sim.sim.robot_checks import servo_stability_ratio, unstable_servos
 from guide_sim.sim.world import WorldParams
 from guide_sim.trial.config import TrialConfig
-from tests.hostile import GOOD, REPO, listing
+from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
 DATA = Path(__file__).parent / "data"
 LONG_ARMS = DATA / "robot_long_arms.xml"
@@ -878,59 +877,9 @@ def test_documented_bounds_are_the_code_s(tmp_path):
 SHORT = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
 
 
-_STARTED: list[subprocess.Popen] = []
-
-
-@pytest.fixture(autouse=True)
-def _kill_leftovers():
-    yield
-    while _STARTED:
-        proc = _STARTED.pop()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
-def _env(tmpdir: Path | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    if tmpdir is not None:
-        env["TMPDIR"] = str(tmpdir)
-    return env
-
-
-def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
-           limit: int | None = None) -> subprocess.Popen:
-    def setup() -> None:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        if limit is not None:
-            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
-                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=setup, start_new_session=True)
-    _STARTED.append(proc)
-    return proc
-
-
-def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
-    _, err = proc.communicate(timeout=timeout)
-    lines = err.strip().splitlines()
-    assert proc.returncode == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
-
-
 @pytest.fixture
 def workdir(tmp_path):
-    (tmp_path / "S.toml").write_text(SHORT)
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    return tmp_path
+    return scene_workdir(tmp_path, SHORT)
 
 
 @pytest.mark.processes
@@ -940,13 +889,13 @@ def test_a_full_disk_leaves_no_partial_gesture_set(workdir):
     --out directory the run created is removed again."""
     args = ["gestures", "S.toml", "--azimuth", "-30:30:30", "--elevation", "0:0:1",
             "--distance", "2", "--out", "o", "--no-progress"]
-    proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
-    _one_line(proc, 2, "cannot write")
+    proc = popen_cli(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
+    one_line(proc, 2, "cannot write")
     assert listing(workdir) == {"S.toml", "tmp"}
     (workdir / "o").mkdir()
     (workdir / "o" / "gestures.md").write_text("old report\n")
-    proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
-    _one_line(proc, 2, "cannot write")
+    proc = popen_cli(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
+    one_line(proc, 2, "cannot write")
     assert listing(workdir / "o") == {"gestures.md"}  # the old set untouched, nothing added
     assert (workdir / "o" / "gestures.md").read_text() == "old report\n"
 
@@ -957,7 +906,7 @@ def test_a_full_disk_leaves_no_partial_gesture_set(workdir):
 @pytest.mark.hostile
 def test_a_signal_during_gestures_leaves_no_new_directory(workdir, sig):
     """SG05, SG06: the new, empty --out directory is removed with the temporary files."""
-    proc = _popen(["gestures", "S.toml", "--out", "o", "--no-progress"], workdir)
+    proc = popen_cli(["gestures", "S.toml", "--out", "o", "--no-progress"], workdir)
     deadline = time.monotonic() + 60
     while not (workdir / "o").exists() and time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
@@ -965,5 +914,5 @@ def test_a_signal_during_gestures_leaves_no_new_directory(workdir, sig):
     time.sleep(1.0)  # into the sweep
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(sig)
-    _one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
+    one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
     assert listing(workdir) == {"S.toml", "tmp"}

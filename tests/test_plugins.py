@@ -3,10 +3,8 @@ end to end, and plug-ins in a study next to the built-in guides."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -27,7 +25,18 @@ from guide_sim.trial.results import Trajectory
 from planner.cost import GuidingMap
 from planner.guide import Observation
 from planner.mcts_guide import pointing_cue
-from tests.hostile import GOOD, REPO, assert_refused, guarded, listing, run_cli
+from tests.hostile import (
+    GOOD,
+    assert_refused,
+    children_of,
+    gone,
+    guarded,
+    listing,
+    one_line,
+    popen_cli,
+    run_cli,
+    scene_workdir,
+)
 
 EXAMPLE = "guide_sim.examples.next_turn:NextTurnGuide"
 
@@ -543,23 +552,13 @@ BAD_PLUGINS = [k for k, (_, needle) in PLUGINS.items() if needle]
 def test_a_misbehaving_plugin_is_one_line_naming_it(plugins, module):
     """P02-P27, P39, P41, P43: whatever a plug-in does, the run ends with one line naming it
     and what was wrong, exit 2, nothing written; no process of it survives."""
-    before, children = listing(plugins), set(_children(os.getpid()))
+    before, children = listing(plugins), set(children_of(os.getpid()))
     code, out, err = guarded(["run", "S.toml", "--kinematic", "--planner", f"{module}:G",
                               "--summary", "s.json", "--plugin-timeout", "1"])
     line = assert_refused(code, err, f"{module}:G", PLUGINS[module][1])
     assert len(line) < 500, line
     assert out == "" and listing(plugins) == before
-    assert set(_children(os.getpid())) <= children
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        for c in (task / "children").read_text().split():
-            with contextlib.suppress(FileNotFoundError):
-                if Path(f"/proc/{c}/stat").read_text().split()[2] != "Z":
-                    out.append(int(c))
-    return out
+    assert set(children_of(os.getpid())) <= children
 
 
 @pytest.mark.hostile
@@ -615,81 +614,10 @@ def test_a_study_with_a_failing_plugin_is_not_a_success(plugins, module):
 
 # --- hostile: plug-ins that end or block a real process ---------------------------------------
 
-_STARTED: list[subprocess.Popen] = []
-
-
-@pytest.fixture(autouse=True)
-def _kill_leftovers():
-    yield
-    while _STARTED:
-        proc = _STARTED.pop()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
-def _env(tmpdir: Path | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    if tmpdir is not None:
-        env["TMPDIR"] = str(tmpdir)
-    return env
-
-
-def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
-           limit: int | None = None) -> subprocess.Popen:
-    def setup() -> None:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        if limit is not None:
-            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
-                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=setup, start_new_session=True)
-    _STARTED.append(proc)
-    return proc
-
-
-def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
-    _, err = proc.communicate(timeout=timeout)
-    lines = err.strip().splitlines()
-    assert proc.returncode == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
-
 
 @pytest.fixture
 def tmpdir_workdir(tmp_path):
-    (tmp_path / "S.toml").write_text(SHORT)
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    return tmp_path
-
-
-def _children_of(pid: int) -> list[int]:
-    out = []
-    with contextlib.suppress(FileNotFoundError):
-        for task in Path(f"/proc/{pid}/task").iterdir():
-            out += [int(c) for c in (task / "children").read_text().split()]
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-
-
-def _gone(pids: list[int], timeout: float = 15) -> bool:
-    deadline = time.monotonic() + timeout
-    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return not any(_alive(p) for p in pids)
+    return scene_workdir(tmp_path, SHORT)
 
 
 ENDING_PLUGIN = """
@@ -721,9 +649,9 @@ class Sleep:
 def test_a_plugin_cannot_end_or_hang_a_real_run(tmpdir_workdir, cls, needle):
     """P19, P14: a real `guide-sim run` exits 2 with one line, its plug-in's process gone."""
     (tmpdir_workdir / "pp.py").write_text(ENDING_PLUGIN)
-    proc = _popen(["run", "S.toml", "--kinematic", "--planner", f"pp:{cls}", "--summary",
+    proc = popen_cli(["run", "S.toml", "--kinematic", "--planner", f"pp:{cls}", "--summary",
                    "s.json", "--plugin-timeout", "1"], tmpdir_workdir)
-    _one_line(proc, 2, f"pp:{cls}", needle)
+    one_line(proc, 2, f"pp:{cls}", needle)
     assert not (tmpdir_workdir / "s.json").exists()
 
 
@@ -733,17 +661,17 @@ def test_a_plugin_cannot_end_or_hang_a_real_run(tmpdir_workdir, cls, needle):
 def test_a_signal_while_a_plugin_blocks_stops_the_run_and_its_process(tmpdir_workdir, sig):
     """The plug-in's process ignores the signal (it is guide-sim's); guide-sim stops it."""
     (tmpdir_workdir / "pp.py").write_text(ENDING_PLUGIN)
-    proc = _popen(["run", "S.toml", "--kinematic", "--planner", "pp:Sleep", "--summary",
+    proc = popen_cli(["run", "S.toml", "--kinematic", "--planner", "pp:Sleep", "--summary",
                    "s.json", "--plugin-timeout", "600"], tmpdir_workdir)
     deadline = time.monotonic() + 60
-    while not _children_of(proc.pid) and time.monotonic() < deadline:
+    while not children_of(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(2.0)  # past the check of the import: the trial's plug-in process blocks
-    hosts = _children_of(proc.pid)
+    hosts = children_of(proc.pid)
     assert hosts, proc.communicate()
     os.killpg(proc.pid, sig)  # the whole group, as a terminal or a service manager does
-    _one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
-    assert _gone(hosts)
+    one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
+    assert gone(hosts)
     assert not (tmpdir_workdir / "s.json").exists()
 
 

@@ -8,7 +8,6 @@ import importlib.util
 import json
 import os
 import random
-import resource
 import shutil
 import signal
 import socket
@@ -40,7 +39,20 @@ from guide_sim.study.worker import TrialTask, run_task
 from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.loop import run_trial
 from guide_sim.trial.results import WALL_CLOCK_FIELDS, Trajectory
-from tests.hostile import GOOD, assert_refused, guarded, listing, run_cli
+from tests.hostile import (
+    GOOD,
+    STARTED,
+    alive,
+    assert_refused,
+    children_of,
+    gone,
+    guarded,
+    listing,
+    one_line,
+    popen_cli,
+    run_cli,
+    scene_workdir,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 RATIOS = ("ambiguity_ratio", "discomfort_intimate_ratio", "discomfort_personal_ratio")
@@ -227,27 +239,12 @@ def test_read_trials_ignores_a_trailing_partial_line_and_refuses_damage(tmp_path
         read_trials(f)
 
 
-_STARTED: list[subprocess.Popen] = []
-
-
-@pytest.fixture(autouse=True)
-def _no_study_outlives_its_test():
-    """A test that fails half-way must not leave its study running (its own session)."""
-    yield
-    while _STARTED:
-        proc = _STARTED.pop()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
 def _run_cli(out: Path, trials: int) -> subprocess.Popen:
     argv = [sys.executable, "-m", "guide_sim",
             *_experiment_argv(out, "scene1,scene2", "apf", trials)]
     proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
-    _STARTED.append(proc)
+    STARTED.append(proc)
     return proc
 
 
@@ -309,14 +306,6 @@ def test_interrupt_and_kill_lose_nothing_and_duplicate_nothing(
         assert {k: v for k, v in r.items() if k not in WALL_CLOCK_FIELDS} == want
 
 
-def _children(pid: int) -> list[int]:
-    out = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        text = (task / "children").read_text().split()
-        out += [int(c) for c in text]
-    return out
-
-
 @pytest.mark.processes
 def test_a_killed_worker_keeps_finished_trials_and_names_the_lost_ones(tmp_path: Path) -> None:
     out, trials = tmp_path / "study", 25
@@ -325,8 +314,8 @@ def test_a_killed_worker_keeps_finished_trials_and_names_the_lost_ones(tmp_path:
     _wait_for_lines(out, 3, proc)
     # forkserver: the parent's child is the fork server, whose children are the workers;
     # with spawn the workers are the parent's children (besides the resource tracker).
-    grandchildren = [g for c in _children(proc.pid) for g in _children(c)]
-    victim = (grandchildren or _children(proc.pid))[0]
+    grandchildren = [g for c in children_of(proc.pid) for g in children_of(c)]
+    victim = (grandchildren or children_of(proc.pid))[0]
     os.kill(victim, signal.SIGKILL)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 2, err
@@ -657,16 +646,8 @@ def test_bad_executor_options_exit_2(tmp_path: Path, capsys, option, message) ->
 
 
 def _workers_of(proc: subprocess.Popen) -> list[int]:
-    grandchildren = [g for c in _children(proc.pid) for g in _children(c)]
-    return grandchildren or _children(proc.pid)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().split()[2]
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-    return state != "Z"
+    grandchildren = [g for c in children_of(proc.pid) for g in children_of(c)]
+    return grandchildren or children_of(proc.pid)
 
 
 def _no_unrecorded_trajectories(out: Path) -> None:
@@ -688,9 +669,9 @@ def test_sigterm_and_sighup_stop_cleanly_like_ctrl_c(tmp_path: Path, sig: int) -
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "guide-sim: interrupted"
     deadline = time.monotonic() + 10
-    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+    while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not any(_alive(w) for w in workers)
+    assert not any(alive(w) for w in workers)
     hidden = [p for p in out.rglob(".*") if p.name != ".experiment.lock"]
     assert not hidden, hidden  # no temporary files left
     _assert_each_once(out, {(s, "apf", k) for s in ("scene1", "scene2") for k in range(trials)})
@@ -708,9 +689,9 @@ def test_workers_die_with_a_killed_parent(tmp_path: Path) -> None:
     os.kill(proc.pid, signal.SIGKILL)  # the parent only: nobody stops the workers
     proc.communicate(timeout=30)
     deadline = time.monotonic() + 10
-    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+    while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not any(_alive(w) for w in workers)
+    assert not any(alive(w) for w in workers)
     n = len(_assert_each_once(out, expected))
     time.sleep(1.0)  # a surviving worker would still be writing
     assert len(_assert_each_once(out, expected)) == n
@@ -1081,45 +1062,10 @@ def test_report_into_a_read_only_directory_is_one_line(study_copy):
 
 # --- hostile: stopped, killed and Dask studies ------------------------------------------------
 
-def _env(tmpdir: Path | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    if tmpdir is not None:
-        env["TMPDIR"] = str(tmpdir)
-    return env
-
-
-def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
-           limit: int | None = None) -> subprocess.Popen:
-    def setup() -> None:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        if limit is not None:
-            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
-                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=setup, start_new_session=True)
-    _STARTED.append(proc)
-    return proc
-
-
-def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
-    _, err = proc.communicate(timeout=timeout)
-    lines = err.strip().splitlines()
-    assert proc.returncode == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
-
 
 @pytest.fixture
 def tmpdir_workdir(tmp_path):
-    (tmp_path / "S.toml").write_text(SHORT)
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    return tmp_path
+    return scene_workdir(tmp_path, SHORT)
 
 
 def _wait_for_trials(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
@@ -1131,28 +1077,6 @@ def _wait_for_trials(out: Path, n: int, proc: subprocess.Popen, timeout: float =
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
     raise AssertionError(f"fewer than {n} trials after {timeout} s")
-
-
-def _children_of(pid: int) -> list[int]:
-    out = []
-    with contextlib.suppress(FileNotFoundError):
-        for task in Path(f"/proc/{pid}/task").iterdir():
-            out += [int(c) for c in (task / "children").read_text().split()]
-    return out
-
-
-def _alive_pid(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-
-
-def _gone(pids: list[int], timeout: float = 15) -> bool:
-    deadline = time.monotonic() + timeout
-    while any(_alive_pid(p) for p in pids) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return not any(_alive_pid(p) for p in pids)
 
 
 KILLED_STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "mcts,apf",
@@ -1168,15 +1092,15 @@ def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(tmpdir_workdir
     the study (SIGKILL of the parent alone included); the resumed study completes, and leaves
     nothing either."""
     tmpdir = tmpdir_workdir / "tmp"
-    proc = _popen(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
+    proc = popen_cli(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
     _wait_for_trials(tmpdir_workdir / "o", 3, proc)
-    workers = _children_of(proc.pid)
+    workers = children_of(proc.pid)
     assert workers
     os.kill(proc.pid, sig)  # the parent only
     proc.communicate(timeout=60)
-    assert _gone(workers)
+    assert gone(workers)
     assert list(tmpdir.iterdir()) == []
-    proc = _popen(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
+    proc = popen_cli(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     assert (tmpdir_workdir / "o" / TRIALS_FILE).read_bytes().count(b"\n") == 24
@@ -1186,11 +1110,11 @@ def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(tmpdir_workdir
 @pytest.mark.processes
 @pytest.mark.hostile
 def test_a_killed_worker_names_its_trial_and_the_others_finish(tmpdir_workdir):
-    proc = _popen(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir_workdir / "tmp")
+    proc = popen_cli(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir_workdir / "tmp")
     _wait_for_trials(tmpdir_workdir / "o", 3, proc)
-    victim = _children_of(proc.pid)[0]
+    victim = children_of(proc.pid)[0]
     os.kill(victim, signal.SIGKILL)
-    line = _one_line(proc, 2, "a worker process died (killed by SIGKILL)", "rerun")
+    line = one_line(proc, 2, "a worker process died (killed by SIGKILL)", "rerun")
     assert "1 trials lost (scene" in line
     lines = (tmpdir_workdir / "o" / TRIALS_FILE).read_bytes().count(b"\n")
     assert lines >= 3
@@ -1267,9 +1191,9 @@ def test_a_bad_dask_address_is_one_line_and_exit_2(tmpdir_workdir, address):
         srv, port = _silent_server()
         address = f"tcp://127.0.0.1:{port}"
     try:
-        proc = _popen([*DASK_STUDY, "--address", address], tmpdir_workdir,
+        proc = popen_cli([*DASK_STUDY, "--address", address], tmpdir_workdir,
                       tmpdir=tmpdir_workdir / "tmp")
-        _one_line(proc, 2, "--address", timeout=60)
+        one_line(proc, 2, "--address", timeout=60)
     finally:
         if srv is not None:
             srv.close()
@@ -1300,7 +1224,7 @@ class Stand:
 """)
     argv = [*DASK_STUDY[:5], "apf,pp:Stand", *DASK_STUDY[6:]]
     argv[argv.index("--scenes") + 1] = str(SCENES_DIR / "scene1.toml")
-    proc = _popen(argv, tmpdir_workdir, tmpdir=tmpdir)
+    proc = popen_cli(argv, tmpdir_workdir, tmpdir=tmpdir)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     rows = (tmpdir_workdir / "o" / TRIALS_FILE).read_text().splitlines()

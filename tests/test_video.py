@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import resource
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -31,7 +28,7 @@ from guide_sim.sim import names
 from guide_sim.sim.render import HallRenderer, RenderingUnavailableError
 from guide_sim.sim.world import build_model, make_data
 from guide_sim.trial.results import WALL_CLOCK_FIELDS
-from tests.hostile import GOOD, REPO, listing
+from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
 SHORT = 6.0  # s of simulated time per filmed trial
 
@@ -253,59 +250,9 @@ def test_no_gl_backend_is_one_line_before_the_run(tmp_path: Path, command: list[
 SHORT_TOML = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
 
 
-_STARTED: list[subprocess.Popen] = []
-
-
-@pytest.fixture(autouse=True)
-def _kill_leftovers():
-    yield
-    while _STARTED:
-        proc = _STARTED.pop()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
-def _env(tmpdir: Path | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    if tmpdir is not None:
-        env["TMPDIR"] = str(tmpdir)
-    return env
-
-
-def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
-           limit: int | None = None) -> subprocess.Popen:
-    def setup() -> None:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        if limit is not None:
-            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
-                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=setup, start_new_session=True)
-    _STARTED.append(proc)
-    return proc
-
-
-def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
-    _, err = proc.communicate(timeout=timeout)
-    lines = err.strip().splitlines()
-    assert proc.returncode == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
-
-
 @pytest.fixture
 def workdir(tmp_path):
-    (tmp_path / "S.toml").write_text(SHORT_TOML)
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    return tmp_path
+    return scene_workdir(tmp_path, SHORT_TOML)
 
 
 @needs_gl
@@ -319,6 +266,6 @@ def workdir(tmp_path):
 @pytest.mark.hostile
 def test_a_full_disk_leaves_no_truncated_video(workdir, case, args, limit):
     """One line (no ffmpeg messages), exit 2, no .mp4 and no temporary file."""
-    proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=limit)
-    _one_line(proc, 2, "cannot write")
+    proc = popen_cli(args, workdir, tmpdir=workdir / "tmp", limit=limit)
+    one_line(proc, 2, "cannot write")
     assert listing(workdir) == {"S.toml", "tmp"}
