@@ -1,14 +1,16 @@
 """Guiding behaviors as named records of an execution kind: adding one is a record and its
-registration, not a new code path.
+line in the built-in list, not a new code path.
 
 A :class:`Behavior` carries what the prediction model and the search need (the legibility gain
 xi, the sample arc's radius, the base's speed, the room it needs) and the name of its
 execution kind: how the robot carries it out, ``drive`` (the base drives to the commanded
-spot) or ``drive-then-gesture`` (it drives there, stops, points, looks at the visitor and
-speaks). Each kind has one executor in guide_sim/trial/execution.py; a new way of moving is a
-new executor registered under a new kind (``register_kind`` here, done by the executor's
-registration). The registered behaviors make the trial configuration's behavior set
-(configuration keys ``behaviors.<name>.*``).
+spot), ``drive-then-gesture`` (it drives there, stops, points, looks at the visitor and
+speaks) or ``drive-then-beckon`` (it stops, turns to the visitor, waves it over and calls).
+Each kind has one executor in the trial layer (guide_sim/trial/kinds.py) and the visitors'
+reactions to it in guide_sim/visitors/reactions.py. This file lists the built-in kinds
+(:data:`KINDS`) and behaviors (:data:`BEHAVIORS`); a trial configuration's behavior set
+(configuration keys ``behaviors.<name>.*``) is the built-in behaviors unless it is given
+others, so what has been registered at run time never changes a configuration's digest.
 """
 
 from __future__ import annotations
@@ -17,27 +19,29 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
 from planner.params import Checked, ParameterError, param
+from planner.registry import Registry
 
 DRIVE = "drive"
 """Execution kind: drive the base to the commanded spot, arms at rest, silent."""
 DRIVE_THEN_GESTURE = "drive-then-gesture"
 """Execution kind: drive to the spot (no further than a step at the behavior's speed), stop,
 point at the command's target with the arm on its side, look at the visitor and speak."""
+BECKON = "drive-then-beckon"
+"""Execution kind: drive to the spot (no further than a step at the behavior's speed), stop,
+turn to the visitor, beckon with the arm on its side, look at it and call it over."""
 
-_KINDS: set[str] = {DRIVE, DRIVE_THEN_GESTURE}
+KINDS: Registry[str] = Registry("execution kind", {
+    DRIVE: DRIVE,
+    DRIVE_THEN_GESTURE: DRIVE_THEN_GESTURE,
+    BECKON: BECKON,
+})
+"""The execution kinds a behavior may name (each has an executor in the trial layer); a new
+kind is registered with its executor (``KINDS.register(kind, kind)``)."""
 
 
 def execution_kinds() -> frozenset[str]:
-    """The execution kinds a behavior may name (each has an executor in the trial layer)."""
-    return frozenset(_KINDS)
-
-
-def register_kind(kind: str) -> None:
-    """Accept ``kind`` as a behavior's execution kind (the trial layer's executor
-    registration calls this)."""
-    if not kind or not all(c.isalnum() or c == "-" for c in kind):
-        raise ValueError(f"execution kind {kind!r}: letters, digits and '-' only")
-    _KINDS.add(kind)
+    """The execution kinds a behavior may name."""
+    return frozenset(KINDS)
 
 
 @dataclass(frozen=True)
@@ -52,8 +56,7 @@ class Behavior(Checked):
         speed: Robot base speed limit [m/s] while executing the behavior (the shipped base
             drives at up to 1.5 m/s; its velocity actuators clip at that).
         kind: How the robot executes it: ``drive``, ``drive-then-gesture`` or
-            ``drive-then-beckon`` (planner/beckoning.py), or a kind registered with its
-            executor.
+            ``drive-then-beckon``, or a kind registered with its executor.
         clearance: Free space [m] the robot needs around its base centre at the behavior's
             positions (its base, or its reach with an arm out).
     """
@@ -73,45 +76,47 @@ POINTING = Behavior("pointing", legibility_gain=4.0, sample_radius=2.2, speed=0.
                     kind=DRIVE_THEN_GESTURE, clearance=1.0)
 """Pointing guide: speech and an arm gesture, closer to the visitor (xi = 4)."""
 
-_REGISTERED: dict[str, Behavior] = {}
+BECKONING = Behavior("beckoning", legibility_gain=4.0, sample_radius=3.6, speed=0.6,
+                     kind=BECKON, clearance=1.0)
+"""Beckoning guide: stop, turn, wave the visitor over and call it ("Please follow me to board
+C."; xi = 4, radius 3.6 m). The paper closes asking for "more types of guiding behaviors";
+beckoning is the first added, and the example of adding one (docs/architecture.md). In the
+prediction model it is a behavior like the other two: its legibility factor kappa raises the
+destination goal and the modality-impact fan about the visitor -> robot line
+(planner.prediction) -- a visitor called over walks towards the robot. Its values
+(docs/paper-reading.md says where each comes from):
 
+- xi = 4: the paper's pointing value. A call is speech plus an arm gesture addressed to the
+  visitor, as pointing is; the paper gives no value of its own for it.
+- sample radius 3.6 m: the far limit of Hall's social zone (Hall 1966, 12 ft; the metrics'
+  ``d_social``): a robot that calls stands ahead, where a visitor lagging behind still counts
+  it as addressing it, beyond the pointing arc (2.2 m) and the leading one (3.0 m).
+- speed 0.6 m/s and clearance 1 m: the pointing values (it drives to its spot as a pointing
+  step does, and it needs room for the arm).
 
-def register_behavior(behavior: Behavior) -> Behavior:
-    """Add ``behavior`` to the behaviors every trial configuration made from now on holds
-    (``behaviors.<name>.*``); a guide searches over the ones it names (``mcts`` the paper's
-    two, ``mcts-beckoning`` beckoning as well)."""
-    if behavior.name in _REGISTERED and _REGISTERED[behavior.name] != behavior:
-        raise ValueError(f"behavior {behavior.name!r} is already registered")
-    _REGISTERED[behavior.name] = behavior
-    return behavior
+The guides that search over it name it (``mcts-beckoning``), ``mcts`` keeps the paper's two."""
 
-
-def unregister_behavior(name: str) -> None:
-    """Remove a registered behavior (tests; the built-in ones stay)."""
-    if name in (LEADING.name, POINTING.name):
-        raise ValueError(f"behavior {name!r} is built in")
-    _REGISTERED.pop(name, None)
-
-
-register_behavior(LEADING)
-register_behavior(POINTING)
-
-
-def registered_behaviors() -> tuple[Behavior, ...]:
-    """Every registered behavior, in registration order (leading, pointing, ...)."""
-    return tuple(_REGISTERED.values())
+BEHAVIORS: Registry[Behavior] = Registry("behavior", {
+    LEADING.name: LEADING,
+    POINTING.name: POINTING,
+    BECKONING.name: BECKONING,
+})
+"""The built-in behaviors, in order; ``BEHAVIORS.register(b.name, b)`` adds one at run time
+(a configuration holds it when built with ``BehaviorSet.registered()``)."""
 
 
 @dataclass(frozen=True, eq=True)
 class BehaviorSet(Mapping[str, Behavior]):
     """The behaviors of a trial configuration by name (keys ``behaviors.<name>.*``); default:
-    every registered behavior. ``behaviors["pointing"]`` or ``behaviors.pointing``."""
+    the built-in behaviors (:data:`BEHAVIORS`' built-ins, whatever has been registered since).
+    ``behaviors["pointing"]`` or ``behaviors.pointing``."""
 
     members: tuple[Behavior, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.members:
-            object.__setattr__(self, "members", registered_behaviors())
+            object.__setattr__(self, "members",
+                               tuple(BEHAVIORS[n] for n in BEHAVIORS.builtin()))
         names = [b.name for b in self.members]
         for b in self.members:
             if not isinstance(b, Behavior):
@@ -141,6 +146,11 @@ class BehaviorSet(Mapping[str, Behavior]):
 
     def __hash__(self) -> int:
         return hash(self.members)
+
+    @classmethod
+    def registered(cls) -> BehaviorSet:
+        """Every behavior of :data:`BEHAVIORS`, the ones registered at run time included."""
+        return cls(BEHAVIORS.values())
 
     def all(self) -> tuple[Behavior, ...]:
         """The behaviors in order."""

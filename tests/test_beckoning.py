@@ -17,18 +17,18 @@ from guide_sim.perception.percept import Percept
 from guide_sim.perception.pointing import pointing_arm
 from guide_sim.recording.planner_drawing import plan_colors
 from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.trial.beckoning import call_quality, call_sentence, called_over
+from guide_sim.trial.beckoning import call_sentence
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
-from guide_sim.trial.execution import BehaviorExecutor
 from guide_sim.trial.guides import make_guide
+from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.loop import ClosedLoop, make_plant, run_trial, trial_scene
 from guide_sim.trial.metrics import compute_metrics, visitor_lost
 from guide_sim.trial.results import Trajectory
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.base import RobotCue
-from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
-from guide_sim.visitors.pedestrian import FOLLOWING, REACTIONS
-from planner.beckoning import BECKON, BECKONING
+from guide_sim.visitors.pedestrian import FOLLOWING
+from guide_sim.visitors.reactions import REACTIONS, call_quality, called_over
+from planner.behaviors import BECKON, BECKONING
 from planner.guide import Command
 
 FAST = DEFAULT_CONFIG.with_overrides(["planner.iterations=100", "planner.time_budget=30"])
@@ -142,7 +142,7 @@ def test_without_room_for_the_arm_it_still_calls_and_beckons(scene1, robot_xy, w
 
 
 def test_the_model_visitor_counts_a_call_seen_or_heard():
-    assert PERCEIVED_QUALITY[BECKON] is call_quality
+    assert REACTIONS[BECKON].quality is call_quality
     p = DEFAULT_CONFIG.perception
 
     def percept(seen: bool, heard: str | None) -> Percept:
@@ -155,7 +155,7 @@ def test_the_model_visitor_counts_a_call_seen_or_heard():
 
 def test_the_independent_visitor_called_over_follows_the_robot_to_the_named_board(scene1):
     pytest.importorskip("navground")
-    assert REACTIONS[BECKON] is called_over
+    assert REACTIONS[BECKON].independent is called_over
     config = TrialConfig()
     start = np.array(scene1.task.human_start)
     robot = start + [2.5, 0.0]

@@ -1,6 +1,6 @@
 """Behaviors as named kinds: a registered behavior that only changes numbers runs with no other
 code; a new kind needs only its executor; the visitors take a behavior's numbers from the
-configuration and react to its kind."""
+configuration and react to its kind; a registration never changes a configuration's digest."""
 
 from __future__ import annotations
 
@@ -9,12 +9,13 @@ import pytest
 
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.trial import execution
-from guide_sim.trial.config import TrialConfig
+from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.trial.kinds import EXECUTORS
 from guide_sim.trial.loop import ClosedLoop, run_trial
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.base import RobotCue
-from planner import behaviors as registry
-from planner.behaviors import LEADING, POINTING, Behavior, register_behavior
+from guide_sim.visitors.reactions import REACTIONS
+from planner.behaviors import BEHAVIORS, KINDS, LEADING, POINTING, Behavior, BehaviorSet
 from planner.guide import Command
 from planner.mcts_guide import MCTSPlanner
 
@@ -22,10 +23,10 @@ from planner.mcts_guide import MCTSPlanner
 @pytest.fixture
 def hurrying():
     """A behavior that only changes numbers: its record and its registration."""
-    b = register_behavior(Behavior("hurrying", legibility_gain=3.0, sample_radius=2.6,
-                                   speed=1.0, kind="drive"))
+    b = BEHAVIORS.register("hurrying", Behavior("hurrying", legibility_gain=3.0,
+                                                sample_radius=2.6, speed=1.0, kind="drive"))
     yield b
-    registry.unregister_behavior(b.name)
+    BEHAVIORS.unregister(b.name)
 
 
 @pytest.fixture
@@ -34,7 +35,6 @@ def waiting_kind():
     it is and says the command's utterance)."""
     started: list[str] = []
 
-    @execution.register_executor("wait")
     class WaitExecutor:
         def __init__(self, context: execution.ExecutionContext) -> None:
             self.context = context
@@ -49,22 +49,38 @@ def waiting_kind():
         def tick(self, plant) -> None:
             plant.face(None)
 
-    b = register_behavior(Behavior("waiting", legibility_gain=1.5, sample_radius=1.5,
-                                   speed=0.3, kind="wait"))
+    KINDS.register("wait", "wait")
+    EXECUTORS.register("wait", WaitExecutor)
+    b = BEHAVIORS.register("waiting", Behavior("waiting", legibility_gain=1.5,
+                                               sample_radius=1.5, speed=0.3, kind="wait"))
     yield b, started
-    registry.unregister_behavior(b.name)
-    execution.EXECUTORS.pop("wait")
-    registry._KINDS.discard("wait")
+    BEHAVIORS.unregister(b.name)
+    EXECUTORS.unregister("wait")
+    KINDS.unregister("wait")
 
 
-def test_the_shipped_kinds_each_have_an_executor():
-    assert set(execution.EXECUTORS) == set(registry.execution_kinds())
+def test_the_shipped_kinds_each_have_an_executor_and_the_visitors_reactions():
+    assert set(EXECUTORS) == set(KINDS) == set(REACTIONS)
     assert (LEADING.kind, POINTING.kind) == ("drive", "drive-then-gesture")
     assert TrialConfig().behaviors["beckoning"].kind == "drive-then-beckon"
 
 
+def test_a_registration_never_changes_a_configurations_digest():
+    """The default behavior set is the built-in one, whatever has been registered since."""
+    before = TrialConfig().digest()
+    assert before == DEFAULT_CONFIG.digest()
+    BEHAVIORS.register("strolling", Behavior("strolling", speed=0.8))
+    try:
+        assert TrialConfig().digest() == before
+        assert "strolling" not in TrialConfig().behaviors
+        assert TrialConfig(behaviors=BehaviorSet.registered()).digest() != before
+    finally:
+        BEHAVIORS.unregister("strolling")
+    assert TrialConfig().digest() == before
+
+
 def test_a_behavior_that_only_changes_numbers_is_one_registration(scene1, hurrying):
-    config = TrialConfig()
+    config = TrialConfig(behaviors=BehaviorSet.registered())
     assert list(config.behaviors) == ["leading", "pointing", "beckoning", "hurrying"]
     assert config.with_overrides(["behaviors.hurrying.speed=1.2"]).behaviors[
         "hurrying"].speed == 1.2
@@ -110,7 +126,7 @@ def _run(scene, config, guide, visitor="model", steps=3):
 
 def test_a_new_kind_is_its_executor_and_the_record(scene1, waiting_kind):
     behavior, started = waiting_kind
-    config = TrialConfig()
+    config = TrialConfig(behaviors=BehaviorSet.registered())
     assert config.behaviors["waiting"].kind == "wait"
     loop, cues = _run(scene1, config, _Always(behavior))
     assert started == ["waiting"] * 3
@@ -140,7 +156,7 @@ def test_the_visitor_takes_the_behavior_from_the_configuration(scene1):
 def test_the_pedestrian_reacts_by_kind_not_to_anything_that_does_not_gesture(scene1,
                                                                               waiting_kind):
     pytest.importorskip("navground")
-    config = TrialConfig()
+    config = TrialConfig(behaviors=BehaviorSet.registered())
     assert waiting_kind[0].name in config.behaviors
     person = VISITORS["sfm"](scene1, config, 0)
     start = np.array(scene1.task.human_start)

@@ -221,7 +221,7 @@ def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
     """A pointing step with a bystander in the arm's way (on the line from the robot to the
     aim, within the arm's length) keeps the arm at rest; once the bystander has walked off,
     the arm points."""
-    from guide_sim.trial.execution import BehaviorExecutor
+    from guide_sim.trial.kinds import BehaviorExecutor
     from planner.guide import Command
 
     config = DEFAULT_CONFIG

@@ -136,7 +136,7 @@ def test_a_gesture_does_not_start_towards_the_visitor(scene1) -> None:
     """The visitor standing where the pointing arm would swing: the step is the pointing step
     the guide chose (its utterance, its aim), the arm stays down; once the visitor has
     stepped aside, the arm points."""
-    from guide_sim.trial.execution import BehaviorExecutor
+    from guide_sim.trial.kinds import BehaviorExecutor
     from planner.guide import Command
 
     config = DEFAULT_CONFIG
@@ -252,10 +252,14 @@ class _Charger:
 
 
 @pytest.fixture
-def close_visitors(monkeypatch):
-    monkeypatch.setitem(visitor_registry.VISITORS, "charger", _Charger)
-    monkeypatch.setitem(visitor_registry.VISITORS, "stopper",
-                        lambda s, c, seed: _Charger(s, c, seed, at_heading=True, stop_after=3))
+def close_visitors():
+    visitors = visitor_registry.VISITORS
+    visitors.register("charger", _Charger)
+    visitors.register("stopper",
+                      lambda s, c, seed: _Charger(s, c, seed, at_heading=True, stop_after=3))
+    yield
+    visitors.unregister("charger")
+    visitors.unregister("stopper")
 
 
 def _touch_only_standing(s) -> None:

@@ -24,11 +24,21 @@ from typing import NoReturn
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.provenance import package_version
 from guide_sim.common.streams import UnwritableStreamError, guarded_streams, silence
+from planner.registry import Registry
 
-COMMANDS = {"run": "run", "experiment": "experiment", "report": "report",
-            "calibrate": "calibrate", "predict": "predict", "gesture": "single_gesture",
-            "gestures": "gesture_sweep", "show": "show", "export-mjcf": "export_mjcf",
-            "bench": "bench", "halls": "halls"}
+COMMANDS: Registry[str] = Registry("command", {
+    "run": "run",
+    "experiment": "experiment",
+    "report": "report",
+    "calibrate": "calibrate",
+    "predict": "predict",
+    "gesture": "single_gesture",
+    "gestures": "gesture_sweep",
+    "show": "show",
+    "export-mjcf": "export_mjcf",
+    "bench": "bench",
+    "halls": "halls",
+}, error=GuideSimError)
 """Each subcommand and its module in guide_sim.cli, in the order ``--help`` lists them."""
 
 PROG = "guide-sim"

@@ -32,8 +32,13 @@ from guide_sim.common import messages
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.processes import pid_alive
 from guide_sim.study.worker import TrialTask, run_task
+from planner.registry import Registry
 
-EXECUTORS = ("local", "dask")
+EXECUTORS: Registry[str] = Registry("executor", {
+    "local": "local worker processes",
+    "dask": "a Dask cluster",
+}, error=GuideSimError)
+"""Where a study's trials may run (``--executor``)."""
 DASK_POLL_S = 0.02
 """How often [s] the parent looks at its Dask futures while waiting."""
 CONNECT_TIMEOUT_S = 10.0

@@ -239,9 +239,7 @@ def validate(config: ExperimentConfig) -> StudyPlan:
     _check_int(config.trials, "--trials", 1, MAX_TRIALS)
     if config.workers is not None:
         _check_int(config.workers, "--workers", 1, MAX_WORKERS)
-    if config.executor not in EXECUTORS:
-        raise GuideSimError(f"--executor: unknown {config.executor!r} "
-                            f"(choose {' or '.join(EXECUTORS)})")
+    EXECUTORS.check(config.executor, "--executor")
     if config.address is not None and config.executor != "dask":
         raise GuideSimError("--address: only with --executor dask")
     if config.address is not None and not config.address.strip():

@@ -1,5 +1,6 @@
-"""Beckoning in the closed loop: the executor of its kind and how the visitors perceive it
-(the behavior's record and its prediction values: planner/beckoning.py).
+"""Beckoning in the closed loop: the executor of its kind (the behavior's record and its
+prediction values: planner.behaviors.BECKONING; how the visitors perceive it:
+guide_sim.visitors.reactions).
 
 The executor (``drive-then-beckon``) drives to the step's spot as a pointing step does (no
 further than the behavior's speed allows in a decision period, at
@@ -11,13 +12,6 @@ clearance, checked as for pointing), where the visitor is within the arm's reach
 clearance plus the visitor's body radius: the wave would touch it), or
 ``execution.arm_gestures`` is false, it turns, looks and calls with its arms at rest: still
 beckoning; an arm that waves comes down when either happens during the step.
-
-The visitors perceive it through guide_sim.perception: a call is seen (the robot in sight) or
-heard (within earshot). The model visitor applies the behavior's xi times q, q = 1 when the
-robot is seen or heard, else 0 (:func:`call_quality`; a kinematic trial's ideal robot is
-perceived the same way, exactly); the independent visitor takes the robot as its leader again
-(:meth:`IndependentPedestrian.acquire_leader`), and the board it hears named becomes its
-intended one. Importing this module registers all three.
 """
 
 from __future__ import annotations
@@ -27,17 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.perception.params import PerceptionParams
-from guide_sim.perception.percept import Percept
 from guide_sim.sim.plant import Plant, target_side
-from guide_sim.trial.execution import (
-    Execution,
-    ExecutionContext,
-    register_executor,
-)
-from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
-from guide_sim.visitors.pedestrian import REACTIONS, IndependentPedestrian
-from planner.beckoning import BECKON
+from guide_sim.trial.execution import Execution, ExecutionContext
 from planner.guide import Command
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
@@ -49,7 +34,6 @@ def call_sentence(board: str) -> str:
     return f"Please follow me to board {board}."
 
 
-@register_executor(BECKON)
 class BeckoningExecutor:
     """Drive to the spot, stop, turn to the visitor, wave it over where there is room for the
     arm, look at it and call it."""
@@ -105,22 +89,3 @@ class BeckoningExecutor:
         centre: a wave there would touch it, and a visitor that close is called by voice."""
         d = np.asarray(visitor_xy, float) - np.asarray(robot_xy, float)
         return float(np.hypot(*d)) < self._near
-
-
-def call_quality(percept: Percept, params: PerceptionParams) -> float:
-    """q of a call for the model visitor: 1 when the robot is seen or its call heard, else 0."""
-    return 1.0 if percept.robot_seen or percept.heard is not None else 0.0
-
-
-def called_over(pedestrian: IndependentPedestrian, xy: np.ndarray, robot: np.ndarray,
-                percept: Percept) -> bool:
-    """The independent visitor called over takes the robot as its leader again; the board
-    the call names, heard, becomes its intended one."""
-    named = pedestrian.named_board(percept.heard)
-    if named is not None:
-        pedestrian.intended = named
-    return pedestrian.acquire_leader(percept)
-
-
-PERCEIVED_QUALITY[BECKON] = call_quality
-REACTIONS[BECKON] = called_over

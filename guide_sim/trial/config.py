@@ -38,7 +38,6 @@ from guide_sim.sim.params import (
 )
 from guide_sim.trial import keys
 from guide_sim.visitors.params import FOLLOWER_RAMP, BystanderParams, VisitorParams
-from planner import beckoning  # noqa: F401  (registers beckoning: behaviors.beckoning.*)
 from planner.apf import APFParams
 from planner.behaviors import BehaviorSet
 from planner.cost import CostParams
@@ -218,7 +217,8 @@ class TrialConfig:
     planner: MCTSParams = field(default_factory=MCTSParams)
     cost: CostParams = field(default_factory=CostParams)
     behaviors: BehaviorSet = field(default_factory=BehaviorSet)
-    """The behaviors by name: every registered one (planner.behaviors.register_behavior)."""
+    """The behaviors by name: the built-in ones (planner.behaviors.BEHAVIORS); a
+    configuration holding others is given them (``BehaviorSet.registered()``)."""
     apf: APFParams = field(default_factory=APFParams)
     visitor: VisitorParams = field(default_factory=VisitorParams)
     bystanders: BystanderParams = field(default_factory=BystanderParams)

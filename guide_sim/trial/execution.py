@@ -1,10 +1,10 @@
 """How a guide's Command becomes plant commands: one executor per execution kind.
 
-A behavior names its kind (planner.behaviors); :data:`EXECUTORS` holds the executor of each,
-registered with :func:`register_executor` (beckoning's, ``drive-then-beckon``, in
-guide_sim.trial.beckoning); :class:`BehaviorExecutor` runs a trial's commands,
-each with the executor of its behavior's kind. A new way of moving is a new executor class
-registered under a new kind; nothing else branches on kinds but the visitors' reactions.
+A behavior names its kind (planner.behaviors); guide_sim.trial.kinds lists the executor of
+each (beckoning's, ``drive-then-beckon``, in guide_sim.trial.beckoning) and runs a trial's
+commands, each with the executor of its behavior's kind. A new way of moving is a new executor
+class listed under a new kind; nothing else branches on kinds but the visitors' reactions
+(guide_sim.visitors.reactions).
 
 ``drive`` (leading): drives to the commanded position at the behavior's speed, facing the
 direction of travel, arms at rest, silent. ``drive-then-gesture`` (pointing): drives to its
@@ -43,7 +43,6 @@ from guide_sim.sim.params import BeckonParams, SeparationParams
 from guide_sim.sim.plant import Plant, stop_point, target_side
 from guide_sim.sim.separation import arm_clear
 from guide_sim.trial.config import ExecutionParams, TrialConfig
-from planner.behaviors import DRIVE, DRIVE_THEN_GESTURE, register_kind
 from planner.cost import GuidingMap
 from planner.guide import Command
 from planner.paths import resample, truncate
@@ -247,23 +246,6 @@ class KindExecutor(Protocol):
 
 ExecutorFactory = Callable[[ExecutionContext], KindExecutor]
 
-EXECUTORS: dict[str, ExecutorFactory] = {}
-"""The executor of each execution kind."""
-
-
-def register_executor(kind: str) -> Callable[[ExecutorFactory], ExecutorFactory]:
-    """Class decorator: ``cls(context)`` executes behaviors of ``kind`` (which becomes a kind
-    a Behavior may name)."""
-
-    def register(factory: ExecutorFactory) -> ExecutorFactory:
-        register_kind(kind)
-        EXECUTORS[kind] = factory
-        return factory
-
-    return register
-
-
-@register_executor(DRIVE)
 class DriveExecutor:
     """Drive to the commanded spot at the behavior's speed, facing the direction of travel,
     arms at rest, looking ahead, silent."""
@@ -282,7 +264,6 @@ class DriveExecutor:
         plant.face(None)
 
 
-@register_executor(DRIVE_THEN_GESTURE)
 class DriveThenGestureExecutor:
     """Drive to the spot (no further than a step at the behavior's speed), stop, point at the
     command's target where there is room for the arm, look at the visitor and speak."""
@@ -360,29 +341,3 @@ class DriveThenGestureExecutor:
         plant.point(self._side(plant), self.gesture.target_xyz, base_yaw=facing)
         self._solved_at = pose
         self._solved_time = plant.sim_time
-
-
-class BehaviorExecutor:
-    """Executes one trial's commands on a plant, each with the executor of its behavior's
-    kind: ``start`` at each decision, ``tick`` before every control period."""
-
-    def __init__(self, scene: Scene, config: TrialConfig) -> None:
-        self.context = ExecutionContext(scene, config)
-        self._executors: dict[str, KindExecutor] = {}
-        self._current: KindExecutor | None = None
-
-    def executor(self, kind: str) -> KindExecutor:
-        """The trial's executor of ``kind`` (built on first use)."""
-        if kind not in self._executors:
-            self._executors[kind] = EXECUTORS[kind](self.context)
-        return self._executors[kind]
-
-    def start(self, plant: Plant, cmd: Command) -> Execution:
-        """Turn a decision into base waypoints, heading, gesture and speech."""
-        self._current = self.executor(cmd.behavior.kind)
-        return self._current.start(plant, cmd)
-
-    def tick(self, plant: Plant) -> None:
-        self.context.track(plant)
-        if self._current is not None:
-            self._current.tick(plant)

@@ -1,12 +1,13 @@
 """The guide registry: planner name -> a factory building that guide for a scene.
 
-A new guide is one entry here or a plug-in (docs/guides.md): a name ``package.module:Class``
-names a class implementing the Guide protocol (planner/guide.py), imported from Python's path
-or the current directory and built per trial with ``Class.from_scene(scene, config)`` when
-the class defines it, else ``Class(layout)`` with the scene's planner.layout.Layout, in a
-process of its own behind a checked boundary (guide_sim.trial.plugins). The trial loop, the
-study and the report take every name from this registry; a plug-in's name is its
-``package.module:Class`` text, in summaries and tables alike.
+A new guide is one line in :data:`GUIDES` or a plug-in (docs/guides.md): a name
+``package.module:Class`` names a class implementing the Guide protocol (planner/guide.py),
+imported from Python's path or the current directory and built per trial with
+``Class.from_scene(scene, config)`` when the class defines it, else ``Class(layout)`` with
+the scene's planner.layout.Layout, in a process of its own behind a checked boundary
+(guide_sim.trial.plugins). The trial loop, the study and the report take every name from this
+registry; a plug-in's name is its ``package.module:Class`` text, in summaries and tables
+alike.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ from collections.abc import Callable
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.scene import Scene
-from guide_sim.trial import beckoning  # noqa: F401  (beckoning's executor and reactions)
 from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.plugins import PLUGIN_FORM, PluginGuide, load_plugin
 from planner.adaptive import AdaptivePlanner
@@ -23,6 +23,7 @@ from planner.apf import APFGuide
 from planner.cost import GuidingMap
 from planner.guide import Guide
 from planner.mcts_guide import MCTSPlanner, destination_keep_free
+from planner.registry import Registry, is_entry_point
 
 GuideFactory = Callable[[Scene, TrialConfig], Guide]
 
@@ -36,7 +37,7 @@ def _mcts(scene: Scene, config: TrialConfig) -> Guide:
 
 
 def _mcts_beckoning(scene: Scene, config: TrialConfig) -> Guide:
-    """MCTS over leading, pointing and beckoning (planner/beckoning.py)."""
+    """MCTS over leading, pointing and beckoning (planner.behaviors.BECKONING)."""
     behaviors = config.behaviors
     return MCTSPlanner(scene.layout, config.planner, config.prediction,
                        behaviors=(behaviors.leading, behaviors.pointing, behaviors.beckoning),
@@ -73,10 +74,22 @@ def _apf(scene: Scene, config: TrialConfig) -> Guide:
                                                     config.prediction.personal_distance))
 
 
-GUIDES: dict[str, GuideFactory] = {"mcts": _mcts, "mcts-beckoning": _mcts_beckoning,
-                                   "mcts-leading": _mcts_leading,
-                                   "mcts-adaptive": _mcts_adaptive, "apf": _apf}
-"""Built-in guides, in the order the report lists them."""
+def _plugin(name: str) -> GuideFactory:
+    """A plug-in's factory, once ``load_plugin`` has checked it (one line naming what is
+    wrong otherwise)."""
+    load_plugin(name)
+    return lambda scene, config: _plugin_guide(name, scene, config)
+
+
+GUIDES: Registry[GuideFactory] = Registry("guide", {
+    "mcts": _mcts,
+    "mcts-beckoning": _mcts_beckoning,
+    "mcts-leading": _mcts_leading,
+    "mcts-adaptive": _mcts_adaptive,
+    "apf": _apf,
+}, error=GuideSimError, entry_points=_plugin, entry_text=f"a plug-in {PLUGIN_FORM}")
+"""Built-in guides, in the order the report lists them; plug-ins by their
+``package.module:Class`` name."""
 
 __all__ = ["GUIDES", "PLUGIN_FORM", "check_guide", "file_safe", "is_plugin", "load_plugin",
            "make_guide", "plugin_sources"]
@@ -84,7 +97,7 @@ __all__ = ["GUIDES", "PLUGIN_FORM", "check_guide", "file_safe", "is_plugin", "lo
 
 def is_plugin(name: str) -> bool:
     """Whether ``name`` names a plug-in (``package.module:Class``) rather than a built-in."""
-    return ":" in name
+    return is_entry_point(name)
 
 
 def file_safe(name: str) -> str:
@@ -98,21 +111,21 @@ def check_guide(name: str, flag: str = "--planner") -> str:
     implement the Guide protocol, with one line naming it and what is wrong."""
     if is_plugin(name):
         load_plugin(name, flag)
-    elif name not in GUIDES:
-        raise GuideSimError(f"{flag}: unknown {name!r} (choose {', '.join(GUIDES)}, or a "
-                            f"plug-in {PLUGIN_FORM})")
-    return name
+        return name
+    return GUIDES.check(name, flag)
+
+
+def _plugin_guide(name: str, scene: Scene, config: TrialConfig) -> Guide:
+    # Imported here: reading the robot's speed limit compiles its MJCF, and a kinematic
+    # trial with a built-in guide must not load MuJoCo at all.
+    from guide_sim.sim.world import base_speed_limit
+
+    return PluginGuide(name, scene, config, config.behaviors.all(),
+                       base_speed_limit(config.world.robot_xml))
 
 
 def make_guide(name: str, scene: Scene, config: TrialConfig) -> Guide:
     """The guide called ``name`` for ``scene``."""
-    if is_plugin(name):
-        # Imported here: reading the robot's speed limit compiles its MJCF, and a kinematic
-        # trial with a built-in guide must not load MuJoCo at all.
-        from guide_sim.sim.world import base_speed_limit
-
-        return PluginGuide(name, scene, config, config.behaviors.all(),
-                           base_speed_limit(config.world.robot_xml))
     return GUIDES[check_guide(name)](scene, config)
 
 

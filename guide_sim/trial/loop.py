@@ -32,8 +32,9 @@ from guide_sim.sim.separation import min_separation
 from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.crowd import TrialCrowd, make_crowd
-from guide_sim.trial.execution import BehaviorExecutor, Execution
+from guide_sim.trial.execution import Execution
 from guide_sim.trial.guides import make_guide
+from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
 from guide_sim.trial.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
@@ -55,7 +56,7 @@ def perceived_behavior(config: TrialConfig, behavior: Behavior) -> Behavior:
         names = ", ".join(config.behaviors)
         raise GuideSimError(f"Command.behavior: {getattr(behavior, 'name', behavior)!r} is not "
                             f"a behavior of the configuration ({names}; a new one is "
-                            "registered with planner.behaviors.register_behavior)") from None
+                            "listed in planner.behaviors.BEHAVIORS)") from None
 
 
 def perceived_robot_position(robot_xy: np.ndarray, goal_xy: np.ndarray,

@@ -1,4 +1,5 @@
-"""The visitor registry: visitor name -> a factory building that visitor for a trial."""
+"""The visitor registry: visitor name -> a factory building that visitor for a trial; the
+built-ins listed in :data:`VISITORS`."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from guide_sim.visitors.base import Visitor
 from guide_sim.visitors.locomotion import require_navground
 from guide_sim.visitors.model_visitor import StochasticVisitor, mismatched_prediction
 from guide_sim.visitors.pedestrian import IndependentPedestrian
+from planner.registry import Registry
 
 VisitorFactory = Callable[[Scene, TrialConfig, int], Visitor]
 """(scene, configuration, trial seed) -> a visitor at the scene's human start."""
@@ -53,8 +55,12 @@ def _sfm(scene: Scene, config: TrialConfig, seed: int) -> Visitor:
                                  perceiver(scene, config, seed))
 
 
-VISITORS: dict[str, VisitorFactory] = {"model": _model, "mismatched": _mismatched, "sfm": _sfm,
-                                       "follower": _sfm}
+VISITORS: Registry[VisitorFactory] = Registry("visitor", {
+    "model": _model,
+    "mismatched": _mismatched,
+    "sfm": _sfm,
+    "follower": _sfm,
+}, error=GuideSimError)
 """``follower`` is an alias of ``sfm`` (the name it has had since the first studies): the same
 visitor; a summary records the name a trial was given."""
 
@@ -64,8 +70,7 @@ NEEDS_NAVGROUND = frozenset({"sfm", "follower"})
 
 def check_visitor(name: str, flag: str = "--visitor") -> str:
     """Refuse an unknown visitor name with the choices, or one whose library is missing."""
-    if name not in VISITORS:
-        raise GuideSimError(f"{flag}: unknown {name!r} (choose {', '.join(VISITORS)})")
+    VISITORS.check(name, flag)
     if name in NEEDS_NAVGROUND:
         require_navground()
     return name

@@ -4,7 +4,7 @@ perceives of the robot.
 At each of its decision steps the visitor samples its goal and next cell from the model given
 its own recent positions and the robot's guidance as it perceives it: the behavior the robot's
 body executes, with its legibility gain xi scaled by the perceived quality q in [0, 1]
-(:data:`PERCEIVED_QUALITY`): a gesture counts as far as it is seen and points right (q = 1 for
+(guide_sim.visitors.reactions): a gesture counts as far as it is seen and points right (q = 1 for
 a seen gesture within the perception's tolerance of its target: the paper's model exactly), a
 leading robot as far as it is seen. Its body (kinematic or MuJoCo) is then driven to that cell.
 ``mismatched`` visitors differ from the planner's model, for robustness studies.
@@ -13,15 +13,13 @@ leading robot as far as it is seen. Its body (kinematic or MuJoCo) is then drive
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
-from guide_sim.perception.params import PerceptionParams
-from guide_sim.perception.percept import Perceiver, Percept, pointing_quality
+from guide_sim.perception.percept import Perceiver, Percept
 from guide_sim.visitors.base import RobotCue
-from planner.behaviors import DRIVE, DRIVE_THEN_GESTURE
+from guide_sim.visitors.reactions import REACTIONS, UNDECLARED
 from planner.layout import Layout
 from planner.prediction import HumanMotionPredictor, PredictionParams
 
@@ -34,27 +32,6 @@ def mismatched_prediction(p: PredictionParams) -> PredictionParams:
     """A visitor less rational (beta 0.35 against 0.5) and slower (up to 1.0 m/s against
     1.2 m/s) than the planner's model ``p``."""
     return replace(p, beta_g=0.35, beta_a=0.35, motion=replace(p.motion, speeds=(0.0, 0.5, 1.0)))
-
-
-def seen_quality(percept: Percept, params: PerceptionParams) -> float:
-    """A behavior that shows the destination by where the robot goes (leading): q = 1 while
-    the robot is seen (line of sight, distance, field of view while the visitor walks), else
-    0: a visitor walking away from a robot behind it is not led by it. A leading robot waiting
-    ahead (APF holds back when it is far ahead) still shows the way by where it stands."""
-    return 1.0 if percept.robot_seen else 0.0
-
-
-def gesture_quality(percept: Percept, params: PerceptionParams) -> float:
-    """A pointing behavior: q of its seen gesture (guide_sim.perception.pointing_quality); 0
-    while no gesture is seen (an arm at rest, or still on its way up)."""
-    return pointing_quality(percept, params.pointing_tolerance)
-
-
-Quality = Callable[[Percept, PerceptionParams], float]
-
-PERCEIVED_QUALITY: dict[str, Quality] = {DRIVE: seen_quality, DRIVE_THEN_GESTURE: gesture_quality}
-"""q of a behavior of each execution kind as the visitor perceives it; a kind without an
-entry counts while the robot is seen (:func:`seen_quality`)."""
 
 
 class StochasticVisitor:
@@ -137,8 +114,8 @@ class StochasticVisitor:
         return np.asarray(visitor_xy, float) + velocity * remaining
 
     def _quality(self, cue: RobotCue, percept: Percept) -> float:
-        return PERCEIVED_QUALITY.get(cue.behavior.kind, seen_quality)(percept,
-                                                                      self.perceiver.params)
+        return REACTIONS.get(cue.behavior.kind, UNDECLARED).quality(percept,
+                                                                    self.perceiver.params)
 
     def _draw(self, cells: tuple, cue: RobotCue | None) -> np.ndarray:
         """A cell centre [m] drawn from the model, with the robot's guidance at the visitor's

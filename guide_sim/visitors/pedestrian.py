@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
 
 import numpy as np
 from scipy import ndimage
@@ -44,10 +43,10 @@ from guide_sim.visitors.following import Pursuit
 from guide_sim.visitors.locomotion import HLSettings, HLWalker, Neighbour, require_navground
 from guide_sim.visitors.params import ExhibitParams, FollowerParams
 from guide_sim.visitors.population import sample_individual
-from planner.behaviors import DRIVE, DRIVE_THEN_GESTURE
+from guide_sim.visitors.reactions import REACTIONS, UNDECLARED
 from planner.paths import DistanceField, distance_field, grid_graph
 
-__all__ = ["ALONE", "FOLLOWING", "REACTIONS", "SEARCHING", "IndependentPedestrian",
+__all__ = ["ALONE", "FOLLOWING", "SEARCHING", "IndependentPedestrian",
            "require_navground"]
 
 FOLLOWING = "following"
@@ -185,10 +184,11 @@ class IndependentPedestrian:
             self.percept = percept = self.perceiver.perceive(
                 cue.bodies, heading=self._heading if self._walking else None,
                 utterance=cue.utterance, aim_xyz=cue.aim_xyz)
-            react = REACTIONS.get(cue.behavior.kind)
-            if react is not None:
-                fresh = react(self, xy, np.asarray(cue.position_xy, float), percept)
-                if react is IndependentPedestrian._shown and percept.pointing is None:
+            reactions = REACTIONS.get(cue.behavior.kind, UNDECLARED)
+            if reactions.independent is not None:
+                fresh = reactions.independent(self, xy, np.asarray(cue.position_xy, float),
+                                              percept)
+                if reactions.watched and percept.pointing is None:
                     self._watch = cue  # a gesture it has not seen yet: watched (reconsider)
             else:
                 self._track_leader(percept, leads=False, held=held)
@@ -433,18 +433,3 @@ class IndependentPedestrian:
                 self.params.waypoint_tolerance:
             self._path = self._path[1:]
         return self._path[0] if len(self._path) else None
-
-
-Reaction = Callable[[IndependentPedestrian, np.ndarray, np.ndarray, Percept], bool]
-"""(pedestrian, its position, where the robot is visibly heading, what it perceives) ->
-whether its waypoint is new. A reaction calls the pedestrian's leader bookkeeping
-(``_track_leader``) or :meth:`IndependentPedestrian.acquire_leader` itself."""
-
-REACTIONS: dict[str, Reaction] = {
-    DRIVE: IndependentPedestrian._led,
-    DRIVE_THEN_GESTURE: IndependentPedestrian._shown,
-}
-"""How the pedestrian reacts to a behavior of each execution kind (planner.behaviors), from
-what it perceives of it: it follows a robot that drives ahead and goes where it perceives a
-pointing robot to show; a kind without a reaction here leads nothing (the pedestrian keeps
-to what it was doing: a leader it follows stays its leader while it sees it)."""
