@@ -98,7 +98,7 @@ def test_in_physics_the_robot_turns_to_the_visitor_waves_towards_its_body_and_ca
     execution = executor.start(plant, cmd)
     assert execution.utterance == call_sentence("C") == "Please follow me to board C."
     assert execution.gesturing and execution.aim_xyz is None
-    side = plant.beckoning_arm
+    side = plant.gesturing_arm
     visitor, robot = plant.visitor_xy(), plant.robot_xy()
     assert side == ("left" if (visitor - robot)[1] > 0 else "right")  # the visitor's side
     reach: list[float] = []
@@ -125,7 +125,7 @@ def test_a_call_is_said_once_and_counts_as_beckoning(scene1):
     for _ in range(3):
         loop.step(guide.command(loop.observe()))
     assert [s for _, s in loop.speech.said] == ["Please follow me to board C."]
-    assert loop.plant.beckoning_arm is not None
+    assert loop.plant.gesturing_arm is not None
     assert set(loop.log.trajectory().behavior) == {"beckoning"}
 
 
@@ -136,7 +136,7 @@ def test_without_room_for_the_arm_it_still_calls_and_beckons(scene1, robot_xy, w
     plant = KinematicPlant(np.array(robot_xy), np.array(scene1.task.human_start))
     loop = ClosedLoop(scene1, 0, config=FAST, plant=plant)
     loop.step(_Beckon(FAST).command(loop.observe()))
-    assert plant.beckoning_arm is None, why
+    assert plant.gesturing_arm is None, why
     assert loop.speech.said and loop.speech.said[0][1] == "Please follow me to board C."
     assert set(loop.log.trajectory().behavior) == {"beckoning"}
 

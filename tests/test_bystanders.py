@@ -235,12 +235,12 @@ def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
     near = start + 0.8 * towards  # where the stretched arm reaches
     plant.place_bystanders(near[None], np.zeros((1, 2)))
     execution = executor.start(plant, cmd)
-    assert execution.arm and plant.pointing_arm is None
+    assert execution.arm and plant.gesturing_arm is None
     executor.tick(plant)
-    assert plant.pointing_arm is None
+    assert plant.gesturing_arm is None
     far = start + np.array([0.0, pointing.clearance + scene1.layout.human_radius + 0.5])
     plant.place_bystanders(far[None], np.zeros((1, 2)))
     executor.tick(plant)
-    assert plant.pointing_arm is not None
+    assert plant.gesturing_arm is not None
     executor.start(plant, cmd)  # no bystander in the way: the gesture starts with the step
-    assert plant.pointing_arm is not None
+    assert plant.gesturing_arm is not None

@@ -90,10 +90,10 @@ def test_pointing_axis_hits_its_target_and_arms_rest_while_leading(short_scene):
         state = {"leading_since": None}
 
         def on_tick(p, rest=rest, lowered=lowered, state=state):
-            g = p.pointing_target
-            if g is not None and p.pointing_arm is not None:
+            g = (p.gesture_motion.aim_xyz if p.gesture_motion is not None else None)
+            if g is not None and p.gesturing_arm is not None:
                 state["leading_since"] = None
-                arm = p.pointing_arm
+                arm = p.gesturing_arm
                 u = p.robot.arm_actuator_ids(arm)
                 executed = np.abs(p.data.ctrl[u] - p.arm_goal(arm)).max() < 1e-9
                 still = abs(p.robot.base_velocity(p.data)[2]) < 0.1  # not turning
@@ -236,7 +236,7 @@ def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
     raised = []
 
     def on_tick(p):
-        if p.pointing_arm is not None:
+        if p.gesturing_arm is not None:
             raised.append(p.sim_time)
 
     worse = []

@@ -20,6 +20,7 @@ from guide_sim.sim.gestures import (
 )
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.mujoco_plant import MujocoPlant
+from guide_sim.sim.point_at import PointAt
 from guide_sim.sim.robot import RobotHandle
 
 
@@ -299,7 +300,7 @@ def test_gesture_runner_is_the_plant_driven_directly(scene) -> None:
     assert n_settled % plant.substeps  # settled inside a control period, not at its end
     side = "left" if target[1] > plant.robot_xy()[1] else "right"
     plant.face(plant.robot_pose()[2])
-    plant.point(side, target)
+    plant.gesture(side, PointAt(target))
     plant.look_at(target)
     steps = {"n": 0}
 
@@ -315,7 +316,7 @@ def test_gesture_runner_is_the_plant_driven_directly(scene) -> None:
     assert out["pointing_error_deg"] == pointing_error_deg(model, data, side, target)
     assert out["gaze_error_deg"] == gaze_error_deg(model, data, target)
     assert out["joint_limit_margin_deg"] == joint_limit_margin_deg(model, data.qpos, side)
-    assert out["ik_error_deg"] == plant.pointing_solution.ik_error_deg
+    assert out["ik_error_deg"] == plant.gesture_motion.solution.ik_error_deg
     assert out["self_contact_pairs"] == [list(p) for p in plant.self_contacts()] == []
     assert len(seen) == n_settled + 1 and seen[-1] == data.time
     assert len(logged) == n_settled // 10 + 2  # t = 0, every 10th step, the settled state

@@ -25,6 +25,7 @@ from guide_sim.perception.pointing import (
     ray_hit,
     turned,
 )
+from guide_sim.sim.point_at import PointAt
 
 EXACT = PerceptionParams(observer_bias_sd=0.0, observer_noise_sd=0.0)
 """An observer who reads every ray exactly."""
@@ -134,7 +135,7 @@ def test_the_mujoco_plant_poses_its_arms_as_the_gesture_bench_measures_them(scen
     plant.advance()
     assert pointing_arm(plant.posed_bodies(), EXACT.raised_angle) is None
     target = np.array([6.0, 8.0, 0.0])
-    plant.point("left", target)
+    plant.gesture("left", PointAt(target))
     for _ in range(60):
         plant.advance()
     bodies = plant.posed_bodies()

@@ -18,6 +18,7 @@ from guide_sim.scene import load_scene
 from guide_sim.sim.base_limits import base_limits
 from guide_sim.sim.kinematic_plant import KinematicPlant
 from guide_sim.sim.params import DEFAULT_SEPARATION
+from guide_sim.sim.point_at import PointAt
 from guide_sim.sim.separation import SeparationMonitor, arm_clear, min_separation
 from guide_sim.trial import visitors as visitor_registry
 from guide_sim.trial.config import DEFAULT_CONFIG
@@ -148,10 +149,10 @@ def test_a_gesture_does_not_start_towards_the_visitor(scene1) -> None:
     towards = (aim - start) / np.linalg.norm(aim - start)
     plant = KinematicPlant(start, start + 0.9 * towards, base=config.base)
     execution = executor.start(plant, cmd)
-    assert execution.arm and execution.utterance == "board C" and plant.pointing_arm is None
+    assert execution.arm and execution.utterance == "board C" and plant.gesturing_arm is None
     plant._visitor = start - 2.0 * towards  # it stepped behind the robot
     executor.tick(plant)
-    assert plant.pointing_arm is not None
+    assert plant.gesturing_arm is not None
 
 
 # --- the kinematic plant keeps the MJCF's limits and its walls ----------------------------------
@@ -399,7 +400,7 @@ def test_a_raised_arm_is_kept_off_a_person(scene1) -> None:
     start = np.array([3.0, 6.0])
     person = start + np.array([2.5, 0.0])
     plant = KinematicPlant(start, np.array([1.0, 1.0]), scene=scene1)
-    plant.point("left", np.array([*(person + [3.0, 0.0]), 1.2]))
+    plant.gesture("left", PointAt(np.array([*(person + [3.0, 0.0]), 1.2])))
     plant.drive(np.array([person + [2.0, 0.0]]), 1.0)
     tips = []
     for _ in range(300):

@@ -14,6 +14,7 @@ from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.params import DEFAULT_BASE
 from guide_sim.sim.plant import PathFollower
+from guide_sim.sim.point_at import PointAt
 from tests.fused import dot, norm
 
 
@@ -178,7 +179,7 @@ def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
     from guide_sim.sim.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1)
-    plant.point("left", np.array([6.0, 8.0, 1.0]))
+    plant.gesture("left", PointAt(np.array([6.0, 8.0, 1.0])))
     plant.drive(np.array([[3.0, 3.0]]), 0.5)
     for _ in range(10):
         plant.advance()

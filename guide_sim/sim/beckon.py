@@ -1,6 +1,6 @@
-"""The beckoning wave: the arm on the visitor's side raised towards it, then drawn back
-towards the body and out again, stroke after stroke (parameters ``beckon.*``,
-guide_sim.sim.params.BeckonParams).
+"""The beckoning wave as an arm motion (:class:`Beckon`): the arm on the visitor's side raised
+towards it, then drawn back towards the body and out again, stroke after stroke (parameters
+``beckon.*``, guide_sim.sim.params.BeckonParams).
 
 The raised pose is the pointing IK's (guide_sim.sim.gestures, the same mink solve) aimed at
 the visitor's chest; the stroke towards the body bends the elbow by ``curl`` more. The arm's
@@ -10,16 +10,21 @@ previous one (or the raise) has ended.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from guide_sim.sim import names
-from guide_sim.sim.gestures import GestureSolver
-from guide_sim.sim.motion import MinimumJerk
-from guide_sim.sim.names import Side
+from guide_sim.sim.arm_motion import Arm, ArmMotion
 from guide_sim.sim.params import BeckonParams
 
-ELBOW = names.ARM_JOINT_SUFFIXES.index("elbow")
-"""Index of the elbow in an arm's joint vector (names.ARM_JOINTS)."""
+if TYPE_CHECKING:  # annotations only: these load MuJoCo and mink (a kinematic trial builds
+    # a Beckon without either)
+    from guide_sim.sim.gestures import GestureSolver
+    from guide_sim.sim.motion import MinimumJerk
+    from guide_sim.sim.names import Side
+
+ELBOW = "elbow"
+"""The joint the stroke bends (its index in an arm's joint vector: names.ARM_JOINT_SUFFIXES)."""
 
 
 def beckon_poses(solver: GestureSolver, q_current: np.ndarray, side: Side,
@@ -27,14 +32,17 @@ def beckon_poses(solver: GestureSolver, q_current: np.ndarray, side: Side,
     """(out, in) joint targets (6,) [rad] of ``side``'s arm: pointing at ``toward_xyz`` [m]
     from pose ``q_current`` (full qpos), and the same with the elbow bent by ``curl`` more,
     inside its range less the IK's limit margin."""
+    from guide_sim.sim import names  # loads MuJoCo: only where the arm is simulated
+
+    elbow = names.ARM_JOINT_SUFFIXES.index(ELBOW)
     out = solver.solve_pointing(q_current, toward_xyz, side=side).q_arm
-    joint = solver.model.joint(names.ARM_JOINTS[side][ELBOW])
+    joint = solver.model.joint(names.ARM_JOINTS[side][elbow])
     lo, hi = (float(v) for v in joint.range)
     margin = solver.params.limit_margin
     inward = out.copy()
-    inward[ELBOW] = min(max(out[ELBOW] + params.curl, lo + margin), hi - margin)
-    if inward[ELBOW] - out[ELBOW] < 0.5 * params.curl:  # an elbow near its end: unbend
-        inward[ELBOW] = max(out[ELBOW] - params.curl, lo + margin)
+    inward[elbow] = min(max(out[elbow] + params.curl, lo + margin), hi - margin)
+    if inward[elbow] - out[elbow] < 0.5 * params.curl:  # an elbow near its end: unbend
+        inward[elbow] = max(out[elbow] - params.curl, lo + margin)
     return out, inward
 
 
@@ -55,3 +63,35 @@ class BeckonWave:
         if motion.arrived(t):
             self.strokes += 1
             motion.move(self.poses[self.strokes % 2], t, self.stroke)
+
+
+class Beckon:
+    """Wave the visitor over with ``side``'s arm, raised towards ``toward_xyz`` [m], with the
+    stroke of ``params``; an arm that already waves keeps waving."""
+
+    def __init__(self, toward_xyz: np.ndarray, params: BeckonParams) -> None:
+        self.toward_xyz = np.asarray(toward_xyz, float).copy()
+        self.params = params
+        self.wave: BeckonWave | None = None
+        """The wave under way (None before it starts, and on a plant that poses ideally)."""
+
+    @property
+    def aim_xyz(self) -> np.ndarray:
+        return self.toward_xyz
+
+    def start(self, arm: Arm, side: Side, q: np.ndarray,
+              previous: ArmMotion | None) -> ArmMotion:
+        """Both arms to rest, then ``side``'s raised to the out pose (the pointing IK from
+        ``q``) in ``gesture.gesture_duration``; the strokes follow."""
+        if isinstance(previous, Beckon):
+            return previous
+        for s in ("left", "right"):  # names.SIDES
+            arm.rest_arm(s)
+        out, inward = beckon_poses(arm.solver, q, side, self.toward_xyz, self.params)
+        arm.arm_servo(side).move(out, arm.sim_time, arm.solver.params.gesture_duration)
+        self.wave = BeckonWave(side, out, inward, self.params.stroke_duration)
+        return self
+
+    def tick(self, arm: Arm, side: Side) -> None:
+        assert self.wave is not None
+        self.wave.tick(arm.sim_time, arm.arm_servo(side))

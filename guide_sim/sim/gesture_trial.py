@@ -32,6 +32,7 @@ from guide_sim.sim.gestures import (
 )
 from guide_sim.sim.mujoco_plant import CONTROL_DT, MujocoPlant
 from guide_sim.sim.names import Side
+from guide_sim.sim.point_at import PointAt
 from guide_sim.sim.robot_checks import unstable_servos
 from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams
@@ -190,9 +191,9 @@ class GestureRunner:
         plant.face(hold_yaw)  # hold the start pose (the arm's swing pushes the base)
         arm = out["arm"] = self.solver.target_side(data.qpos, p_target)
         t0 = time.perf_counter()
-        plant.point(arm, p_target)
+        plant.gesture(arm, PointAt(p_target))
         out["ik_solve_ms"] = (time.perf_counter() - t0) * 1e3
-        gesture = plant.pointing_solution
+        gesture = plant.gesture_motion.solution
         assert gesture is not None
         out["ik_error_deg"] = _finite(gesture.ik_error_deg)
         plant.look_at(p_target)

@@ -35,6 +35,7 @@ from planner.layout import Layout
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
     from guide_sim.scene import Scene
+    from guide_sim.sim.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
 
 
@@ -79,8 +80,8 @@ class KinematicPlant:
         self._bystander_v = np.zeros((0, 2))
         self._visitor_target = self._visitor.copy()
         self._visitor_speed = 0.0
-        self._pointing_arm: Side | None = None
-        self._beckoning_arm: Side | None = None
+        self._gesture: ArmMotion | None = None
+        self._gesture_side: Side | None = None
         self._aim: np.ndarray | None = None
         self._look_at: np.ndarray | None = None
 
@@ -99,38 +100,32 @@ class KinematicPlant:
     def face(self, yaw: float | None) -> None:
         """A point has no heading."""
 
-    def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        self._pointing_arm = side
-        self._beckoning_arm = None
-        self._aim = np.asarray(target_xyz, float).copy()
-
-    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """The ideal robot's arm raised at once towards ``toward_xyz`` (no wave is drawn)."""
-        self._pointing_arm = None
-        self._beckoning_arm = side
-        self._aim = np.asarray(toward_xyz, float).copy()
+    def gesture(self, side: Side, motion: ArmMotion, base_yaw: float | None = None) -> None:
+        """The ideal robot's arm on the motion's aim at once (whatever the motion)."""
+        self._gesture, self._gesture_side = motion, side
+        self._aim = np.asarray(motion.aim_xyz, float).copy()
 
     @property
-    def beckoning_arm(self) -> Side | None:
-        return self._beckoning_arm
+    def gesturing_arm(self) -> Side | None:
+        return self._gesture_side
+
+    @property
+    def gesture_motion(self) -> ArmMotion | None:
+        return self._gesture
 
     def rest_arms(self) -> None:
-        self._pointing_arm = None
-        self._beckoning_arm = None
+        self._gesture = None
+        self._gesture_side = None
         self._aim = None
-
-    @property
-    def pointing_arm(self) -> Side | None:
-        return self._pointing_arm
 
     def look_at(self, target_xyz: np.ndarray | None) -> None:
         """The ideal robot's head looks there at once (None: ahead)."""
         self._look_at = None if target_xyz is None else np.asarray(target_xyz, float).copy()
 
     def posed_bodies(self) -> PosedBodies:
-        """The ideal robot: the pointing (or beckoning) arm exactly on its aim, the head on its
+        """The ideal robot: the gesturing arm exactly on its motion's aim, the head on its
         point."""
-        arm = self._pointing_arm or self._beckoning_arm
+        arm = self._gesture_side
         pointing = None if arm is None or self._aim is None else (arm, self._aim)
         return ideal_bodies(self.sim_time, self._robot, self._visitor, pointing=pointing,
                             look_at_xyz=self._look_at, bystanders_xy=self._bystander_xy)

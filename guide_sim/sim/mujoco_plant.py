@@ -2,13 +2,13 @@
 
 Physics runs at the model's timestep; ``advance`` is one control period (~50 Hz). The base
 follows its waypoints with the velocity servos (yielding to the visitor) and turns to the
-commanded heading (or its direction of travel); a pointing gesture is solved by mink IK when
-commanded and executed by the arm's position servos, the head's by closed-form gaze, both with
-servo targets on minimum-jerk profiles (guide_sim.sim.motion), commanded every physics step
-(a beckoning wave, guide_sim.sim.beckon: the same IK's raise, then strokes): a new gesture (an
-arm starting to point, lowered to rest, or the head turning between straight ahead and a
-look-at point) takes GestureParams.gesture_duration; a re-solve of the arm or the gaze (the
-base moves) corrects the motion under way at GestureParams.reaim_speed; the visitor's body is
+commanded heading (or its direction of travel); an arm motion (guide_sim.sim.arm_motion:
+pointing is solved by mink IK when commanded) is executed by the arm's position servos, the
+head's gaze in closed form, both with servo targets on minimum-jerk profiles
+(guide_sim.sim.motion), commanded every physics step: a new gesture (an arm starting a
+motion, lowered to rest, or the head turning between straight ahead and a look-at point)
+takes GestureParams.gesture_duration; a re-solve of the arm or the gaze (the base moves)
+corrects the motion under way at GestureParams.reaim_speed; the visitor's body is
 driven to its target by its own velocity servos. Contacts are counted as onsets per kind, the
 robot's self-contacts as the pairs of bodies that touched (guide_sim.sim.contacts). Every control
 period the simulation's validity is checked (guide_sim.sim.stability): a MuJoCo warning, a
@@ -27,21 +27,20 @@ from guide_sim.common.planar import hypot
 from guide_sim.perception.bodies import PosedArm, PosedBodies
 from guide_sim.scene import Scene
 from guide_sim.sim import names
+from guide_sim.sim.arm_motion import ArmMotion
 from guide_sim.sim.base_guard import BaseGuard
-from guide_sim.sim.beckon import BeckonWave, beckon_poses
 from guide_sim.sim.contacts import ContactCounter
-from guide_sim.sim.gestures import Gesture, GestureSolver
+from guide_sim.sim.gestures import GestureSolver
+from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.names import SIDES, Side
 from guide_sim.sim.params import (
     CONTROL_DT,
     DEFAULT_BASE,
-    DEFAULT_BECKON,
     DEFAULT_GESTURE,
     DEFAULT_PARAMS,
     DEFAULT_SEPARATION,
     DEFAULT_VISITOR_BODY,
     BaseParams,
-    BeckonParams,
     GestureParams,
     SeparationParams,
     VisitorBodyParams,
@@ -76,10 +75,8 @@ class MujocoPlant:
                  gesture: GestureParams = DEFAULT_GESTURE,
                  base: BaseParams = DEFAULT_BASE,
                  visitor_body: VisitorBodyParams = DEFAULT_VISITOR_BODY,
-                 beckon: BeckonParams = DEFAULT_BECKON,
                  separation: SeparationParams = DEFAULT_SEPARATION,
                  bystanders: int = 0) -> None:
-        self.beckon_params = beckon
         self.scene = scene = scene.with_hall(world.hall)
         self.model = build_model(scene, world, bystanders=bystanders)
         self.data = make_data(model := self.model)
@@ -146,10 +143,8 @@ class MujocoPlant:
         self._follower = PathFollower(self.base)
         self._arm_motion = {s: self.robot.arm_motion(self.data, s) for s in SIDES}
         self._head_motion = self.robot.head_motion(self.data)
-        self._pointing_arm: Side | None = None
-        self._pointing_target: np.ndarray | None = None
-        self._solution: Gesture | None = None
-        self._wave: BeckonWave | None = None
+        self._gesture: ArmMotion | None = None
+        self._gesture_side: Side | None = None
         self._heading: float | None = None
         self._look_at: np.ndarray | None = None
         self.tracker = VisitorTracker(self.visitor.position(self.data),
@@ -172,24 +167,21 @@ class MujocoPlant:
         return float(self.data.time)
 
     @property
-    def pointing_arm(self) -> Side | None:
-        """The arm executing the current gesture (None while the arms rest)."""
-        return self._pointing_arm
+    def gesturing_arm(self) -> Side | None:
+        """The arm executing the current motion (None while the arms rest)."""
+        return self._gesture_side
 
     @property
-    def beckoning_arm(self) -> Side | None:
-        """The arm waving the visitor over (None: no beckoning)."""
-        return None if self._wave is None else self._wave.side
+    def gesture_motion(self) -> ArmMotion | None:
+        """The motion the gesturing arm executes (None while the arms rest)."""
+        return self._gesture
 
-    @property
-    def pointing_target(self) -> np.ndarray | None:
-        """The world point [m] the pointing arm aims at (None while the arms rest)."""
-        return self._pointing_target
+    def arm_servo(self, side: Side) -> MinimumJerk:
+        """The minimum-jerk profile ``side``'s arm servos follow (guide_sim.sim.arm_motion.Arm)."""
+        return self._arm_motion[side]
 
-    @property
-    def pointing_solution(self) -> Gesture | None:
-        """The IK solution the pointing arm executes (None while the arms rest)."""
-        return self._solution
+    def arm_qpos_adr(self, side: Side) -> np.ndarray:
+        return self.robot.arm_qpos_adr(side)
 
     def arm_goal(self, side: Side) -> np.ndarray:
         """The joint targets (6,) [rad] the arm's motion is heading to."""
@@ -269,53 +261,24 @@ class MujocoPlant:
     def face(self, yaw: float | None) -> None:
         self._heading = yaw
 
-    def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """Solve the pointing IK now (for the base turned to ``base_yaw`` if given, where it
-        is heading), warm-started from the pose being executed when the same arm keeps
-        pointing; the other arm goes to rest."""
+    def gesture(self, side: Side, motion: ArmMotion, base_yaw: float | None = None) -> None:
+        """Start ``motion`` on ``side``'s arm from the configuration now (the base turned to
+        ``base_yaw`` if given, where it is heading); the motion the same arm executes is
+        handed to it, to continue or replace."""
         q = self.data.qpos.copy()
         if base_yaw is not None:
             q[self.robot.base_qpos_adr[2]] = base_yaw
-        t, p = self.sim_time, self.solver.params
-        motion = self._arm_motion[side]
-        if side == self._pointing_arm:
-            q[self.robot.arm_qpos_adr(side)] = motion.goal
-        g = self.solver.solve_pointing(q, target_xyz, side=side)
-        if side == self._pointing_arm:
-            motion.reaim(g.q_arm, t, p.reaim_speed)
-        else:
-            motion.move(g.q_arm, t, p.gesture_duration)
-        other: Side = "right" if side == "left" else "left"
-        self._to_rest(other)
-        self._wave = None
-        self._pointing_arm = side
-        self._pointing_target = np.asarray(target_xyz, float).copy()
-        self._solution = g
-
-    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """Raise ``side``'s arm towards ``toward_xyz`` [m] (the pointing IK, for the base
-        facing ``base_yaw``) and wave it towards the body (guide_sim.sim.beckon); an arm that
-        already waves keeps waving; the other arm goes to rest."""
-        if self._wave is not None and self._wave.side == side:
-            return
-        self.rest_arms()
-        q = self.data.qpos.copy()
-        if base_yaw is not None:
-            q[self.robot.base_qpos_adr[2]] = base_yaw
-        p = self.beckon_params
-        out, inward = beckon_poses(self.solver, q, side, toward_xyz, p)
-        self._arm_motion[side].move(out, self.sim_time, self.solver.params.gesture_duration)
-        self._wave = BeckonWave(side, out, inward, p.stroke_duration)
+        previous = self._gesture if side == self._gesture_side else None
+        self._gesture = motion.start(self, side, q, previous)
+        self._gesture_side = side
 
     def rest_arms(self) -> None:
-        self._pointing_arm = None
-        self._pointing_target = None
-        self._solution = None
-        self._wave = None
+        self._gesture = None
+        self._gesture_side = None
         for s in SIDES:
-            self._to_rest(s)
+            self.rest_arm(s)
 
-    def _to_rest(self, side: Side) -> None:
+    def rest_arm(self, side: Side) -> None:
         """Lower an arm to rest as a gesture of its own (nothing if it is on its way)."""
         self._arm_motion[side].move(self.solver.rest_pose(side), self.sim_time,
                                     self.solver.params.gesture_duration)
@@ -374,8 +337,8 @@ class MujocoPlant:
             self._yaw_goal = math.atan2(vy, vx)
         r.set_base_velocity(d, vx, vy, heading_rate(self.base, self._yaw_goal - yaw))
         self._aim_head()
-        if self._wave is not None:
-            self._wave.tick(float(d.time), self._arm_motion[self._wave.side])
+        if self._gesture is not None:
+            self._gesture.tick(self, self._gesture_side)
         self.visitor.set_velocity(d, *self.tracker.yielding_velocity_xy(
             float(d.time), hx, hy, wx_now, wy_now, rx, ry, self._yield_reach,
             self._visitor_lag, self.visitor_body.yield_braking), yaw=h_yaw)
@@ -403,7 +366,7 @@ class MujocoPlant:
         """Whether an arm gestures or is still on its way (then the monitor keeps people off
         its segments too)."""
         t = float(self.data.time)
-        return self._pointing_arm is not None or self._wave is not None or not all(
+        return self._gesture is not None or not all(
             motion.arrived(t) for motion in self._arm_motion.values())
 
     def _bystander_glide(self) -> np.ndarray | None:

@@ -1,8 +1,9 @@
 """What the closed loop drives: the Plant protocol and the base's path follower.
 
 A plant holds the robot and the visitor bodies. It offers actuator-level commands (drive along
-waypoints, face a heading, point an arm at a target, beckon, look at a point, walk the visitor to a
-target) and advances one control period. How a guiding behavior uses them is decided one
+waypoints, face a heading, move an arm (``gesture``: one verb for every arm motion,
+guide_sim.sim.arm_motion), look at a point, walk the visitor to a target) and advances one
+control period. How a guiding behavior uses them is decided one
 layer up, in guide_sim.trial.execution; the plants only execute.
 """
 
@@ -18,6 +19,7 @@ from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import BaseParams
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
+    from guide_sim.sim.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
 
 
@@ -46,24 +48,20 @@ class Plant(Protocol):
     def face(self, yaw: float | None) -> None:
         """Turn the base to ``yaw`` [rad]; None faces the direction of travel."""
 
-    def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """Solve and execute a pointing gesture of ``side``'s arm at ``target_xyz`` [m], for
-        the base facing ``base_yaw`` [rad] (default: as it stands now)."""
-
-    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """Raise ``side``'s arm towards ``toward_xyz`` [m] and wave it towards the body (the
-        beckoning gesture), for the base facing ``base_yaw`` [rad]; the other arm rests."""
+    def gesture(self, side: Side, motion: ArmMotion, base_yaw: float | None = None) -> None:
+        """Execute ``motion`` with ``side``'s arm, for the base facing ``base_yaw`` [rad]
+        (default: as it stands now); the motion decides what the other arm does."""
 
     @property
-    def beckoning_arm(self) -> Side | None:
-        """The arm waving the visitor over (None: no beckoning)."""
+    def gesturing_arm(self) -> Side | None:
+        """The arm executing a motion (None while the arms rest)."""
+
+    @property
+    def gesture_motion(self) -> ArmMotion | None:
+        """The motion the gesturing arm executes (None while the arms rest)."""
 
     def rest_arms(self) -> None:
         """Both arms to their rest pose."""
-
-    @property
-    def pointing_arm(self) -> Side | None:
-        """The arm executing a pointing gesture (None while the arms rest)."""
 
     def look_at(self, target_xyz: np.ndarray | None) -> None:
         """Turn the head to look at a point [m]; None looks straight ahead."""

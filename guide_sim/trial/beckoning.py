@@ -5,7 +5,7 @@ guide_sim.visitors.reactions).
 The executor (``drive-then-beckon``) drives to the step's spot as a pointing step does (no
 further than the behavior's speed allows in a decision period, at
 ``execution.gesture_drive_speed``), stops, turns to the visitor, waves it over with the arm on
-its side (guide_sim.sim.beckon: the pointing IK's raise towards the visitor, then strokes
+its side (guide_sim.sim.beckon.Beckon: the pointing IK's raise towards the visitor, then strokes
 towards the body), looks at it and calls "Please follow me to board C." (said once while the
 beckoning continues, by the loop's Speech). Where the arm lacks room (the behavior's
 clearance, checked as for pointing), where the visitor is within the arm's reach (that
@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from guide_sim.sim.arm_motion import executing
+from guide_sim.sim.beckon import Beckon
 from guide_sim.sim.plant import Plant, target_side
 from guide_sim.trial.execution import Execution, ExecutionContext
 from planner.guide import Command
@@ -59,12 +61,14 @@ class BeckoningExecutor:
         plant.face(self._facing)
         self._near = cmd.behavior.clearance + ctx.layout.human_radius
         # The arm on the visitor's side of the base as it stands (before it turns).
-        side = target_side(pose, visitor, plant.beckoning_arm, p.side_hysteresis)
-        self._arm = (side, np.array([*visitor, ctx.beckon.aim_height]))
+        waving = plant.gesturing_arm if executing(plant, Beckon) is not None else None
+        side = target_side(pose, visitor, waving, p.side_hysteresis)
+        self._arm = (side, np.array([*visitor, ctx.config.beckon.aim_height]))
         self.waving = room and p.arm_gestures and not self._within_reach(spot, visitor) \
             and ctx.arm_clear_of_people(plant, *self._arm)
         if self.waving:
-            plant.beckon(*self._arm, base_yaw=self._facing)
+            side, toward = self._arm
+            plant.gesture(side, Beckon(toward, ctx.config.beckon), base_yaw=self._facing)
         else:
             plant.rest_arms()
         plant.look_at(np.array([*visitor, p.head_height]))

@@ -39,8 +39,10 @@ import numpy as np
 
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import Scene
-from guide_sim.sim.params import BeckonParams, SeparationParams
+from guide_sim.sim.arm_motion import executing
+from guide_sim.sim.params import SeparationParams
 from guide_sim.sim.plant import Plant, stop_point, target_side
+from guide_sim.sim.point_at import PointAt
 from guide_sim.sim.separation import arm_clear
 from guide_sim.trial.config import ExecutionParams, TrialConfig
 from planner.cost import GuidingMap
@@ -140,7 +142,7 @@ class ExecutionContext:
         self.scene = scene
         self.layout = scene.layout
         self.params: ExecutionParams = config.execution
-        self.beckon: BeckonParams = config.beckon
+        self.config = config
         self.separation: SeparationParams = config.separation
         self.arm_lead_time = config.gesture.gesture_duration + config.execution.control_dt
         """How long an arm takes to come down once it stops [s] (a person's approach over it
@@ -311,7 +313,7 @@ class DriveThenGestureExecutor:
         here = np.vstack([xy, ctx.stop_point(xy)])
         if not (ctx.arm_room.enough(here, self._clearance)
                 and ctx.arm_clear_of_people(plant, self._side(plant), self.gesture.target_xyz)):
-            if plant.pointing_arm is not None:
+            if executing(plant, PointAt) is not None:
                 plant.rest_arms()
             self._solved_at = None
             return
@@ -329,8 +331,9 @@ class DriveThenGestureExecutor:
         assert self.gesture is not None
         pose = plant.robot_pose()
         facing = pose[2] if self._facing is None else self._facing
+        pointing = plant.gesturing_arm if executing(plant, PointAt) is not None else None
         return target_side((pose[0], pose[1], facing), self.gesture.target_xyz[:2],
-                           plant.pointing_arm, self.context.params.side_hysteresis)
+                           pointing, self.context.params.side_hysteresis)
 
     def _aim_arm(self, plant: Plant) -> None:
         """Solve the gesture for the base as it stands (turned to its facing), with the arm on
@@ -338,6 +341,6 @@ class DriveThenGestureExecutor:
         assert self.gesture is not None
         pose = plant.robot_pose()
         facing = pose[2] if self._facing is None else self._facing
-        plant.point(self._side(plant), self.gesture.target_xyz, base_yaw=facing)
+        plant.gesture(self._side(plant), PointAt(self.gesture.target_xyz), base_yaw=facing)
         self._solved_at = pose
         self._solved_time = plant.sim_time

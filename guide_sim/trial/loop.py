@@ -121,8 +121,7 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
-                       visitor_body=config.visitor_body, beckon=config.beckon,
-                       separation=config.separation,
+                       visitor_body=config.visitor_body, separation=config.separation,
                        bystanders=effective_count(scene, config.bystanders))
 
 
