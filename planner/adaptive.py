@@ -47,7 +47,7 @@ class AdaptiveSearchModel(GuideSearchModel):
                        ) -> tuple[np.ndarray, np.ndarray]:
         """The spots of the planner's table (:func:`widened_spots`; the simulations read the
         same), usable if also in the visitor's sight (unless ``sight=False``)."""
-        p = self.p
+        p = self.planner
         rm = p.rollout_model
         pos, ok = rm.arc_xy[cells, actions], rm.arc_ok[cells, actions].copy()
         if sight:
@@ -64,7 +64,7 @@ class AdaptiveSearchModel(GuideSearchModel):
                  ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
         """GuideSearchModel.simulate with perception and the visitor's kind drawn per
         simulation (planner/adaptive_rollouts.py)."""
-        p: AdaptivePlanner = self.p  # type: ignore[assignment]
+        p: AdaptivePlanner = self.planner  # type: ignore[assignment]
         B = len(paths)
         behaviors, uniforms = self.draws(B, max_depth, rng)
         follower = self.kinds(B, rng)

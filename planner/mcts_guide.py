@@ -108,7 +108,8 @@ class GuideSearchModel:
 
     def __init__(self, planner: MCTSPlanner, cells: tuple[int, ...], robot_xy: np.ndarray,
                  target: TargetPath) -> None:
-        self.p = planner
+        self.planner = planner
+        """The planner whose decision this is (its layout, behaviors, fields and costs)."""
         self.cells = np.array(cells)
         self.robot_xy = np.asarray(robot_xy, float)
         self.target = target
@@ -125,7 +126,7 @@ class GuideSearchModel:
         ``sight=False`` skips the line-of-sight test (simulations: the root's actions were
         checked with it; deeper steps use free space only, which is cheaper by half).
         """
-        p = self.p
+        p = self.planner
         b, j = np.divmod(actions, self.n_offsets)
         v = p.centers[cells]
         toward = self._toward(cells)
@@ -144,28 +145,28 @@ class GuideSearchModel:
         if usable.size:
             return [int(a) for a in usable]
         # Nothing usable around the visitor: each behavior's first action, holding position.
-        return [int(b * self.n_offsets) for b in range(len(self.p.behaviors))]
+        return [int(b * self.n_offsets) for b in range(len(self.planner.behaviors))]
 
     def _toward(self, cells: np.ndarray) -> np.ndarray:
-        c = self.p.centers
-        v, t = c[cells], c[self.p.guiding.lookahead_cells[cells]]
+        c = self.planner.centers
+        v, t = c[cells], c[self.planner.guiding.lookahead_cells[cells]]
         same = np.linalg.norm(t - v, axis=-1) < 1e-6
-        t = np.where(same[..., None], self.p.layout.destination_xy, t)
+        t = np.where(same[..., None], self.planner.layout.destination_xy, t)
         same = np.linalg.norm(t - v, axis=-1) < 1e-6
         return np.where(same[..., None], v + [1.0, 0.0], t)
 
     def _terminal_time(self, cells: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """Time cost of the target-path steps still needed past ``depth``."""
-        steps = np.ceil(self.p.guiding.steps_to_go[cells] / self.p.spacing)
+        steps = np.ceil(self.planner.guiding.steps_to_go[cells] / self.planner.spacing)
         n_g = self.target.n_g
         extra = np.maximum(depth + steps - n_g, 0) - np.maximum(depth - n_g, 0)
-        return self.p.cost.w_t * self.p.t_step * extra
+        return self.planner.cost.w_t * self.planner.t_step * extra
 
     def draws(self, B: int, max_depth: int, rng: np.random.Generator
               ) -> tuple[np.ndarray, np.ndarray]:
         """The randomness of B simulations: rollout behaviors (B, max_depth) and one uniform per
         step for the visitor's draw (B, max_depth)."""
-        return (rng.integers(len(self.p.behaviors), size=(B, max_depth)),
+        return (rng.integers(len(self.planner.behaviors), size=(B, max_depth)),
                 rng.random((B, max_depth)))
 
     def simulate(self, paths: np.ndarray, lengths: np.ndarray, max_depth: int,
@@ -189,7 +190,7 @@ class GuideSearchModel:
             robot_tr = visitor_tr = _NO_TRACE
         rollouts.simulate(paths, np.asarray(lengths, np.int64), behaviors, uniforms,
                           self.cells, self.robot_xy, self.target.points,
-                          *self.p.rollout_model.arrays(), cost, trace, robot_tr, visitor_tr)
+                          *self.planner.rollout_model.arrays(), cost, trace, robot_tr, visitor_tr)
         if trace:
             return cost, robot_tr, visitor_tr
         return cost
@@ -198,7 +199,7 @@ class GuideSearchModel:
                            behaviors: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
         """The same simulations in plain numpy, from the same randomness: the reference the
         compiled kernel is tested against."""
-        p = self.p
+        p = self.planner
         B, max_depth = behaviors.shape
         centre = self.n_offsets // 2
         acts = behaviors * self.n_offsets + centre

@@ -117,8 +117,8 @@ class _Always:
 def _run(scene, config, guide, visitor="model", steps=3):
     loop = ClosedLoop(scene, 0, visitor=visitor, config=config, kinematic=True)
     cues: list[RobotCue] = []
-    decide = loop.person.decide
-    loop.person.decide = lambda xy, cue: (cues.append(cue), decide(xy, cue))[1]
+    decide = loop.visitor.decide
+    loop.visitor.decide = lambda xy, cue: (cues.append(cue), decide(xy, cue))[1]
     for _ in range(steps):
         loop.step(guide.command(loop.observe()))
     return loop, cues

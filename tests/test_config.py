@@ -63,10 +63,10 @@ from guide_sim.trial.config import PAIR_CHECKS  # noqa: E402
 
 @pytest.mark.hostile
 @pytest.mark.parametrize(("sets", "named"), [
-    (["visitor.personal_distance=2.5"], "visitor.follower.gap"),
-    (["visitor.personal_distance=3"], "visitor.follower.gap"),
-    (["visitor.follower.gap=1.1", "visitor.personal_distance=0.5"], "visitor.follower.gap"),
-    (["visitor.follower.gap=1.5", "visitor.personal_distance=0.9"], "visitor.follower.gap"),
+    (["visitor.intimate_distance=2.5"], "visitor.follower.gap"),
+    (["visitor.intimate_distance=3"], "visitor.follower.gap"),
+    (["visitor.follower.gap=1.1", "visitor.intimate_distance=0.5"], "visitor.follower.gap"),
+    (["visitor.follower.gap=1.5", "visitor.intimate_distance=0.9"], "visitor.follower.gap"),
     (["bystanders.update_period=1"], "bystanders.speed"),
     (["visitor.follower.influence_range=2"], "visitor.follower.gap"),
     (["visitor.follower.influence_range=1", "visitor.follower.gap=1.1"],
@@ -84,14 +84,21 @@ def test_keys_that_do_not_fit_together_are_refused_naming_both(sets, named):
 
 @pytest.mark.hostile
 def test_a_pair_checks_printed_bound_is_accepted_when_typed_back():
-    for bad, bound in (("visitor.personal_distance=2.5", "2.15"),
+    for bad, bound in (("visitor.intimate_distance=2.5", "2.15"),
                        ("bystanders.update_period=1", "0.38")):
         key = bad.partition("=")[0]
         with pytest.raises(GuideSimError, match=f"accepted: at most {bound} "):
             DEFAULT_CONFIG.with_overrides([bad])
         assert DEFAULT_CONFIG.with_overrides([f"{key}={bound}"])
-    assert [c.key for c in PAIR_CHECKS] == ["visitor.personal_distance",
+    assert [c.key for c in PAIR_CHECKS] == ["visitor.intimate_distance",
                                             "visitor.follower.gap", "bystanders.update_period"]
+
+
+def test_the_renamed_intimate_distance_key_is_still_accepted():
+    """``visitor.personal_distance`` (its name until it was named for Hall's intimate zone)
+    sets ``visitor.intimate_distance``, in --set texts and in mappings alike."""
+    for given in (["visitor.personal_distance=0.5"], {"visitor.personal_distance": 0.5}):
+        assert DEFAULT_CONFIG.with_overrides(given).visitor.intimate_distance == 0.5
 
 
 @pytest.mark.hostile

@@ -234,7 +234,7 @@ def test_the_calibration_reads_only_apf_physics_trials_of_the_independent_visito
 
 def test_the_config_records_the_population_not_an_individual():
     d = DEFAULT_CONFIG.to_dict()["visitor"]
-    assert set(d) == {"personal_distance", "mismatched_legibility_scale", "follower",
+    assert set(d) == {"intimate_distance", "mismatched_legibility_scale", "follower",
                       "exhibits"}
     assert dataclasses.asdict(FollowerParams()) == d["follower"]
 

@@ -37,7 +37,7 @@ SAYS = "This way please, around the marked area, to board C."
 
 def _walker(scene, seed=0, perception=EXACT, params=PARAMS, exhibits=INATTENTIVE):
     return IndependentPedestrian(scene, params, exhibits,
-                                 DEFAULT_CONFIG.visitor.personal_distance, 0.02, 1.0, seed,
+                                 DEFAULT_CONFIG.visitor.intimate_distance, 0.02, 1.0, seed,
                                  Perceiver(scene, perception, 1.6, seed))
 
 
@@ -196,7 +196,7 @@ def test_its_locomotion_keeps_its_personal_distance_from_a_standing_robot(scene1
         xy, _ = w.steer(k * 0.02, xy, robot)
         gaps.append(np.linalg.norm(xy - robot) - 0.35 - 0.25)
     assert xy[0] > robot[0] + 1.0, "it walked past the robot"
-    assert min(gaps) >= DEFAULT_CONFIG.visitor.personal_distance - 0.1, min(gaps)
+    assert min(gaps) >= DEFAULT_CONFIG.visitor.intimate_distance - 0.1, min(gaps)
 
 
 def test_same_seed_same_trial_and_the_independent_visitor_arrives(scene1):

@@ -171,12 +171,12 @@ def _at(config: Any, key: str) -> Any:
 
 PAIR_CHECKS: tuple[PairCheck, ...] = (
     PairCheck(
-        "visitor.personal_distance", "visitor.follower.gap",
+        "visitor.intimate_distance", "visitor.follower.gap",
         lambda d, gap: d + BODY_RADII + FOLLOWER_RAMP <= gap + 1e-9,
         lambda gap, _: (f"at most {gap - BODY_RADII - FOLLOWER_RAMP:.10g} m: the follower stops "
-                     f"at the personal distance plus both bodies' radii ({BODY_RADII:g} m), at "
+                     f"at the intimate distance plus both bodies' radii ({BODY_RADII:g} m), at "
                      f"least {FOLLOWER_RAMP:g} m short of its gap"),
-        f"`visitor.personal_distance` + {BODY_RADII:g} m (both bodies' radii) + "
+        f"`visitor.intimate_distance` + {BODY_RADII:g} m (both bodies' radii) + "
         f"{FOLLOWER_RAMP:g} m <= `visitor.follower.gap`: the follower stops short of the "
         "spacing at which it walks freely"),
     PairCheck(
@@ -294,6 +294,7 @@ class TrialConfig:
         values: dict[str, Any] = {}
         if isinstance(overrides, Mapping):
             for key, value in overrides.items():
+                key = keys.ALIASES.get(key, key) if isinstance(key, str) else key
                 if not isinstance(key, str) or key not in leaves:
                     raise keys.unknown_key(str(key), leaves, f"{flag} {key}")
                 values[key] = keys.python_value(leaves[key], value, flag)

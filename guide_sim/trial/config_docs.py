@@ -96,7 +96,7 @@ def configuration_markdown() -> str:
         *[f"- {c.rule}{';' if i < len(PAIR_CHECKS) - 1 else '.'}"
           for i, c in enumerate(PAIR_CHECKS)],
         "",
-        "A refusal names both keys (`--set visitor.personal_distance=2: accepted: at most",
+        "A refusal names both keys (`--set visitor.intimate_distance=2: accepted: at most",
         "2.15 m: ... (with visitor.follower.gap = 2.8)`). A sweep over a key that none of the",
         "study's guides and visitors reads is refused (`guide-sim experiment`), and `run`",
         "warns of such a key (guide_sim/trial/readers.py says which parts read which keys).",

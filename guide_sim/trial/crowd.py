@@ -31,7 +31,7 @@ def make_crowd(scene: Scene, config: TrialConfig, seed: int) -> Crowd | None:
     if check_bystanders(scene, config.bystanders) == 0:
         return None
     return Crowd(scene, config.bystanders, config.visitor.follower, config.visitor.exhibits,
-                 config.visitor.personal_distance, config.execution.control_dt, seed,
+                 config.visitor.intimate_distance, config.execution.control_dt, seed,
                  yield_braking=config.visitor_body.yield_braking,
                  yield_margin=config.visitor_body.yield_margin)
 
@@ -39,12 +39,12 @@ def make_crowd(scene: Scene, config: TrialConfig, seed: int) -> Crowd | None:
 class TrialCrowd:
     """A trial's crowd, its plant and its visitor, stepped by the closed loop."""
 
-    def __init__(self, crowd: Crowd, plant: Plant, person: Visitor) -> None:
+    def __init__(self, crowd: Crowd, plant: Plant, visitor: Visitor) -> None:
         held = getattr(plant, "n_bystanders", None)
         if held is not None and held != crowd.count:
             raise GuideSimError(f"plant: built for {held} bystanders, the trial has "
                                 f"{crowd.count} (make it with guide_sim.trial.loop.make_plant)")
-        self.crowd, self.plant, self.person = crowd, plant, person
+        self.crowd, self.plant, self.visitor = crowd, plant, visitor
         layout = crowd.scene.layout
         self._r_robot, self._r_human = layout.robot_radius, layout.human_radius
         self.start = crowd.xy.copy()
@@ -57,8 +57,8 @@ class TrialCrowd:
 
     def before_steer(self) -> None:
         """An independent visitor walks round the bystanders (its navground neighbours)."""
-        if hasattr(self.person, "others"):
-            self.person.others = self.crowd.neighbours()
+        if hasattr(self.visitor, "others"):
+            self.visitor.others = self.crowd.neighbours()
 
     def advance(self) -> None:
         """Walk the bystanders through the next control period (the robot and the visitor as

@@ -84,6 +84,9 @@ def config_leaves(config: Any, prefix: str = "") -> dict[str, Leaf]:
 RENAMED = {"gestures": "kind"}
 """Last parts of keys that were renamed: the old name suggests the new one."""
 
+ALIASES = {"visitor.personal_distance": "visitor.intimate_distance"}
+"""Keys renamed that are still accepted, under their new name (summaries record the new)."""
+
 
 def closest_keys(key: str, leaves: Mapping[str, Leaf], n: int = 3) -> list[str]:
     """The keys most like ``key`` (renamed keys, typos, and the same last part under another
@@ -241,7 +244,7 @@ def parse_assignment(text: str, leaves: Mapping[str, Leaf], flag: str = "--set"
     if not isinstance(text, str):
         raise GuideSimError(f"{flag}: expected KEY=VALUE text, got {type(text).__name__}")
     key, sep, value = text.partition("=")
-    key = key.strip()
+    key = ALIASES.get(key.strip(), key.strip())
     if not sep or not key:
         raise GuideSimError(f"{flag}: expected KEY=VALUE, got {text!r}")
     if key not in leaves:

@@ -142,12 +142,12 @@ class ClosedLoop:
                  scene_hash: str | None = None) -> None:
         scene = trial_scene(scene, config)
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
-        self.person = make_visitor(visitor, scene, config, seed)
+        self.visitor = make_visitor(visitor, scene, config, seed)
         crowd = make_crowd(scene, config, seed)
         self.plant = plant if plant is not None else make_plant(scene, config,
                                                                 kinematic=kinematic)
         self.crowd: TrialCrowd | None = None if crowd is None else TrialCrowd(
-            crowd, self.plant, self.person)
+            crowd, self.plant, self.visitor)
         """The bystanders and what they do in the hall (None: the hall holds none)."""
         self.hooks = hooks or TrialHooks()
         self.executor = BehaviorExecutor(scene, config)
@@ -219,11 +219,11 @@ class ClosedLoop:
             hooks.on_decision(plant, cmd, np.array(self.history), latency_ms)
         seen = perceived_robot_position(plant.robot_xy(), cmd.target_xy, perceived,
                                         self.period)
-        target = self.person.decide(plant.visitor_xy(), RobotCue(
+        target = self.visitor.decide(plant.visitor_xy(), RobotCue(
             seen, perceived, plant.posed_bodies(), execution.utterance, execution.aim_xyz))
         plant.command_visitor(target, self.period)
         self._watch = (seen, perceived, plant.sim_time + self.period) if execution.arm and \
-            hasattr(self.person, "reconsider") else None
+            hasattr(self.visitor, "reconsider") else None
         self.decisions += 1
         for _ in range(self.ticks_per_decision):
             if self.done:
@@ -245,7 +245,7 @@ class ClosedLoop:
         crowd = self.crowd
         if crowd is not None:
             crowd.before_steer()
-        steer = self.person.steer(plant.sim_time, plant.visitor_xy(), plant.robot_xy())
+        steer = self.visitor.steer(plant.sim_time, plant.visitor_xy(), plant.robot_xy())
         if steer is not None:
             plant.command_visitor(*steer)
         if crowd is not None:
@@ -275,7 +275,7 @@ class ClosedLoop:
         remaining = end - plant.sim_time
         cue = RobotCue(seen, behavior, plant.posed_bodies(), execution.utterance,
                        execution.aim_xyz)
-        target = self.person.reconsider(plant.visitor_xy(), cue, remaining)
+        target = self.visitor.reconsider(plant.visitor_xy(), cue, remaining)
         if target is not None:
             plant.command_visitor(target, remaining)
 
@@ -285,7 +285,7 @@ class ClosedLoop:
         sample = self.pointing.tick(self.plant.posed_bodies())
         if sample is None or self.hooks.on_pointing is None:
             return
-        self.hooks.on_pointing(sample.time, sample, getattr(self.person, "perceiver", None))
+        self.hooks.on_pointing(sample.time, sample, getattr(self.visitor, "perceiver", None))
         self._pointing_shown = True
 
     def _note_contacts(self) -> None:
@@ -334,7 +334,7 @@ class ClosedLoop:
             config=self.config.to_dict(),
             time_capped_decisions=self.capped, utterances=len(self.speech.said),
             visitor_tracking_m=tracking, **self.pointing.summary(),
-            visitor_sample=self.person.sampled,
+            visitor_sample=self.visitor.sampled,
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
             visitor_type_belief=None if not self.beliefs else {
                 "final": self.beliefs[-1], "mean": float(np.mean(self.beliefs))},

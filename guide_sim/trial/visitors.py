@@ -23,8 +23,9 @@ VisitorFactory = Callable[[Scene, TrialConfig, int], Visitor]
 
 
 def _visitor_model(config: TrialConfig):
-    """The planner's prediction model with the visitor's own personal distance."""
-    return replace(config.prediction, personal_distance=config.visitor.personal_distance)
+    """The planner's prediction model with the visitor's own intimate distance (the model's
+    ``personal_distance``)."""
+    return replace(config.prediction, personal_distance=config.visitor.intimate_distance)
 
 
 def perceiver(scene: Scene, config: TrialConfig, seed: int) -> Perceiver:
@@ -50,7 +51,7 @@ def _sfm(scene: Scene, config: TrialConfig, seed: int) -> Visitor:
     """A follower the planner did not model (guide_sim.visitors.pedestrian), sampled from
     its population with the trial's seed, walking with navground's HL."""
     return IndependentPedestrian(scene, config.visitor.follower, config.visitor.exhibits,
-                                 config.visitor.personal_distance,
+                                 config.visitor.intimate_distance,
                                  config.execution.control_dt, config.decision_period, seed,
                                  perceiver(scene, config, seed))
 

@@ -98,7 +98,8 @@ class Crowd:
         params: ``bystanders.*`` (their count as :func:`effective_count` says).
         follower: ``visitor.follower.*``: HL's parameters and the walk's top speed.
         exhibits: ``visitor.exhibits.*``: their dwell times.
-        personal_distance: The gap [m] they keep from the other bodies.
+        intimate_distance: The gap [m] they keep from the other bodies (Hall's intimate
+            distance, ``visitor.intimate_distance``).
         control_dt: The control period [s].
         seed: The trial seed.
 
@@ -111,7 +112,7 @@ class Crowd:
     """
 
     def __init__(self, scene: Scene, params: BystanderParams, follower: FollowerParams,
-                 exhibits: ExhibitParams, personal_distance: float, control_dt: float,
+                 exhibits: ExhibitParams, intimate_distance: float, control_dt: float,
                  seed: int, *, yield_braking: float | None = None,
                  yield_margin: float = 0.0) -> None:
         n = check_bystanders(scene, params)
@@ -150,7 +151,7 @@ class Crowd:
         self._tick = 0
         self._walkers = [HLWalker(scene, HLSettings(
             follower.max_speed, follower.horizon, follower.eta, follower.tau,
-            follower.safety_margin, personal_distance - follower.safety_margin),
+            follower.safety_margin, intimate_distance - follower.safety_margin),
             self.radius, self.xy[i], 0.0) for i in range(n)]
         for i in range(n):
             self._next_board(i)

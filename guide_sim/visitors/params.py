@@ -18,7 +18,7 @@ from planner.params import Checked, param, require
 FOLLOWER_RAMP = 0.05
 """The narrowest spacing [m] between a follower's stop distance and its gap: what the default
 population allows its closest follower (a 1.1 m gap, the range's low end, against the 1.05 m
-stop distance of visitor.personal_distance = 0.45 m plus both bodies' radii)."""
+stop distance of visitor.intimate_distance = 0.45 m plus both bodies' radii)."""
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ class FollowerParams(Checked):
         free_speed_sd: Spread [m/s] of the free speed between visitors (Weidmann 1993).
         gap: Mean spacing [m], centre to centre, at which a follower walks at its free speed behind
             a leader (sampled per visitor; calibrated, docs/visitors.md); closer it walks slower,
-            linearly down to a stop at its personal distance (``visitor.personal_distance`` plus
+            linearly down to a stop at its intimate distance (``visitor.intimate_distance`` plus
             both body radii). The range is the weakly constrained regime of Jelic et al. 2012
             ("Properties of pedestrians walking in line: fundamental diagrams", Phys. Rev. E
             85:036111), 1.1-3 m, in which walkers adapt their speed to the spacing; beyond 3 m they
@@ -163,7 +163,7 @@ class BystanderParams(Checked):
     guide_sim.visitors.bystanders): each walks from board to board on its own plan, dwells at
     each board (the dwell time of ``visitor.exhibits.*``), and walks with navground's HL like
     the independent visitor (``visitor.follower.*``: horizon, eta, tau, safety margin, top
-    speed; ``visitor.personal_distance`` from everyone else), avoiding the robot, the guided
+    speed; ``visitor.intimate_distance`` from everyone else), avoiding the robot, the guided
     visitor and each other.
 
     Attributes:
@@ -206,12 +206,14 @@ class VisitorParams(Checked):
     """Parameters of the simulated visitors (configuration keys ``visitor.*``).
 
     Attributes:
-        personal_distance: The gap [m] the visitor keeps between its body and the robot's
-            while walking: 0.45 m, the inner limit of Hall's personal zone (Hall 1966;
+        intimate_distance: The gap [m] the visitor keeps between its body and the robot's
+            while walking: 0.45 m, Hall's intimate distance (the intimate zone's outer limit,
+            the personal zone's inner one; Hall 1966;
             Walters et al. 2005 and Rossi et al. 2020 found people keep it from robots too, see
             planner.prediction.PredictionParams, the planner's own belief of it). A gap
             between the bodies' surfaces, not the personal distance d_p = 1.2 m of the
-            metrics (``metrics.d_personal``, the zone's outer limit, between centres).
+            metrics (``metrics.d_personal``, the zone's outer limit, between centres). The
+            key ``visitor.personal_distance`` it had is still accepted.
         mismatched_legibility_scale: A ``mismatched`` visitor perceives each behavior's
             legibility gain xi scaled by this.
         follower: The independent visitor (``--visitor sfm``).
@@ -219,7 +221,7 @@ class VisitorParams(Checked):
             of the hall with a plan of its own can share it).
     """
 
-    personal_distance: float = param(0.45, 0.0, 3.0, unit="m")
+    intimate_distance: float = param(0.45, 0.0, 3.0, unit="m")
     mismatched_legibility_scale: float = param(0.75, 0.0, 10.0, low_open=True)
     follower: FollowerParams = field(default_factory=FollowerParams)
     exhibits: ExhibitParams = field(default_factory=ExhibitParams)

@@ -67,7 +67,7 @@ class IndependentPedestrian:
         scene: The hall (it knows its walls, obstacles and boards, not the avoid areas).
         params: ``visitor.follower.*``.
         exhibits: ``visitor.exhibits.*``.
-        body_gap: Gap [m] it keeps between its body and the robot's (its personal distance).
+        body_gap: Gap [m] it keeps between its body and the robot's (its intimate distance).
         control_dt: The control period [s] at which it is steered.
         decision_period: The period [s] at which it updates its intention.
         seed: The trial seed (the person sampled, its intended board, its exhibit draws).
