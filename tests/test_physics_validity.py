@@ -15,10 +15,10 @@ import math
 import numpy as np
 import pytest
 
+from guide_sim.scene.room import Room
 from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.mujoco_plant import MujocoPlant
 from guide_sim.sim.stability import PhysicsDivergedError, StabilityMonitor
-from guide_sim.trial.execution import ArmRoom
 from guide_sim.trial.loop import TrialHooks, run_trial
 from tests.conftest import SCENE_NAMES
 
@@ -89,7 +89,7 @@ def test_arm_room_counts_the_board_panels(scenes):
     """Board C's panel stands 0.17 m out of the east wall at arm height: 1.05 m from the wall
     is room on the grid but not for a pointing arm (1 m) in front of the panel."""
     scene = scenes["scene1"]
-    room = ArmRoom(scene)
+    room = Room(scene)
     c = scene.board("C")
     in_front = np.array([scene.hall_size[0] - 1.05, c.position[1]])
     assert scene.layout.lookup(scene.layout.clearance, in_front) > 1.0

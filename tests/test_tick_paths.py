@@ -78,7 +78,7 @@ def test_path_follower_is_its_numpy_reference():
             else robot
         f.set(waypoints, speed)
         ref, left = _follower_reference(DEFAULT_BASE, waypoints, speed, robot, 0.02)
-        v = f.velocity(robot, 0.02)
+        v = np.array(f.velocity_xy(float(robot[0]), float(robot[1]), 0.02))
         assert v.tobytes() == ref.tobytes()
         assert f.waypoints.tobytes() == left.tobytes()
 
@@ -138,12 +138,12 @@ def test_servo_profiles_are_their_numpy_reference():
 
 
 def test_arm_room_on_floats_is_its_array_path(scenes):
-    """ArmRoom.enough answers a few points on floats, more with arrays: the same answers
+    """Room.enough answers a few points on floats, more with arrays: the same answers
     (the same points repeated go the array way)."""
-    from guide_sim.trial.execution import FEW_POINTS, ArmRoom
+    from guide_sim.scene.room import FEW_POINTS, Room
 
     for scene in scenes.values():
-        room = ArmRoom(scene)
+        room = Room(scene)
         rng = np.random.default_rng(2)
         w, h = scene.hall_size
         for _ in range(2000):

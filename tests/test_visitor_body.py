@@ -22,7 +22,7 @@ def test_reference_walks_each_segment_from_the_body_in_its_duration():
     assert tr.errors == [pytest.approx(0.1)]
     assert tr.reference(1.5)[0] == pytest.approx([1.1, 0.3])
     # Feed-forward plus feedback: on the reference, the command is the segment's velocity.
-    assert tr.velocity(1.0 - tr.lookahead, np.array([1.1, 0.0])) == pytest.approx([0, 0.6])
+    assert tr.velocity_xy(1.0 - tr.lookahead, 1.1, 0.0) == pytest.approx((0, 0.6))
 
 
 @pytest.fixture(scope="module")

@@ -218,7 +218,7 @@ def test_visitor_reaches_commanded_position(models) -> None:
         v = err / dist * speed if dist > 1e-9 else np.zeros(2)
         visitor.set_velocity(d, float(v[0]), float(v[1]))
         mujoco.mj_step(m, d)
-        peak = max(peak, float(np.linalg.norm(visitor.velocity(d))))
+        peak = max(peak, math.hypot(*visitor.velocity_xy(d)))
     assert np.linalg.norm(visitor.position(d) - target) < 0.05
     assert peak >= 1.3
     assert visitor.max_speed >= 1.3

@@ -180,16 +180,10 @@ class Scene:
             d = min(x, y, w - x, h - y)
             for cx, cy, bound, box in exact:
                 dx, dy = x - cx, y - cy
-                if math.sqrt(dx * dx + dy * dy) - bound > d + 1e-6:
+                r = math.sqrt(dx * dx + dy * dy)
+                if r - bound > d + 1e-6:
                     continue  # its bounding disc is farther than what is nearest already
-                if box is None:  # a disc: Circle.signed_distance
-                    d = min(d, math.sqrt(dx * dx + dy * dy) - bound)
-                    continue
-                c, s, hx, hy = box  # Box.signed_distance, term by term
-                qx = abs(c * dx + s * dy) - hx
-                qy = abs(-s * dx + c * dy) - hy
-                ox, oy = max(qx, 0.0), max(qy, 0.0)
-                d = min(d, math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0))
+                d = min(d, r - bound if box is None else box_distance_xy(dx, dy, box)[0])
             out.append(d)
         return out
 
@@ -211,18 +205,14 @@ class Scene:
             r = math.sqrt(dx * dx + dy * dy)
             if r - bound >= reach:
                 continue
-            if box is None:
+            if box is None:  # a disc: its distance is r - bound, its gradient radial
                 if r > 0.0:
                     out.append((r - bound, dx / r, dy / r))
                 continue
-            c, s, hx, hy = box
-            lx, ly = c * dx + s * dy, -s * dx + c * dy  # in the box's frame
-            qx, qy = abs(lx) - hx, abs(ly) - hy
-            ox, oy = max(qx, 0.0), max(qy, 0.0)
-            outside = math.sqrt(ox * ox + oy * oy)
-            d = outside + min(max(qx, qy), 0.0)
+            d, lx, ly, qx, qy, ox, oy, outside = box_distance_xy(dx, dy, box)
             if d >= reach:
                 continue
+            c, s = box[0], box[1]
             if outside > 0.0:
                 gx, gy = math.copysign(ox, lx) / outside, math.copysign(oy, ly) / outside
             elif qx >= qy:
@@ -273,6 +263,22 @@ class Scene:
     def layout(self) -> Layout:
         """The planner's view of this scene at the default grid cell."""
         return make_layout(self)
+
+
+def box_distance_xy(dx: float, dy: float, box: tuple[float, ...]
+                    ) -> tuple[float, float, float, float, float, float, float, float]:
+    """planner.geometry.Box.signed_distance of the point (dx, dy) [m] from the box's centre,
+    term by term on floats (the same values bit for bit), for the box ``(cos yaw, sin yaw,
+    half size x, half size y)``; with the terms its gradient needs: (distance, the point in
+    the box's frame lx, ly, its excess over the half sizes qx, qy, their positive parts ox,
+    oy, the distance outside). The one float form of the box distance (Scene.clearance_xy and
+    Scene.surroundings_xy)."""
+    c, s, hx, hy = box
+    lx, ly = c * dx + s * dy, -s * dx + c * dy  # in the box's frame
+    qx, qy = abs(lx) - hx, abs(ly) - hy
+    ox, oy = max(qx, 0.0), max(qy, 0.0)
+    outside = math.sqrt(ox * ox + oy * oy)
+    return outside + min(max(qx, qy), 0.0), lx, ly, qx, qy, ox, oy, outside
 
 
 def make_layout(scene: Scene, cell: float = GRID_CELL) -> Layout:

@@ -66,3 +66,21 @@ def executing(plant: object, kind: type[M]) -> M | None:
     gesture), else None."""
     motion = getattr(plant, "gesture_motion", None)
     return motion if isinstance(motion, kind) else None
+
+
+class GesturingArm:
+    """A plant's record of its one arm motion (both plants): ``gesturing_arm`` and
+    ``gesture_motion`` of the Plant protocol."""
+
+    _gesture: ArmMotion | None = None
+    _gesture_side: Side | None = None
+
+    @property
+    def gesturing_arm(self) -> Side | None:
+        """The arm executing a motion (None while the arms rest)."""
+        return self._gesture_side
+
+    @property
+    def gesture_motion(self) -> ArmMotion | None:
+        """The motion the gesturing arm executes (None while the arms rest)."""
+        return self._gesture

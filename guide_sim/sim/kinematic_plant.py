@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from guide_sim.perception.bodies import PosedBodies, ideal_bodies
+from guide_sim.sim.arm_motion import GesturingArm
 from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.base_limits import BaseLimits, base_limits
 from guide_sim.sim.params import (
@@ -39,7 +40,7 @@ if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
     from guide_sim.sim.names import Side
 
 
-class KinematicPlant:
+class KinematicPlant(GesturingArm):
     """The robot as a point with the base's servo limits, the visitor as a point moving at
     its commanded velocity; no arms, no head; bystanders where they are placed
     (:meth:`place_bystanders`).
@@ -104,14 +105,6 @@ class KinematicPlant:
         """The ideal robot's arm on the motion's aim at once (whatever the motion)."""
         self._gesture, self._gesture_side = motion, side
         self._aim = np.asarray(motion.aim_xyz, float).copy()
-
-    @property
-    def gesturing_arm(self) -> Side | None:
-        return self._gesture_side
-
-    @property
-    def gesture_motion(self) -> ArmMotion | None:
-        return self._gesture
 
     def rest_arms(self) -> None:
         self._gesture = None

@@ -27,7 +27,7 @@ from guide_sim.common.planar import hypot
 from guide_sim.perception.bodies import PosedArm, PosedBodies
 from guide_sim.scene import Scene
 from guide_sim.sim import names
-from guide_sim.sim.arm_motion import ArmMotion
+from guide_sim.sim.arm_motion import ArmMotion, GesturingArm
 from guide_sim.sim.base_guard import BaseGuard
 from guide_sim.sim.contacts import ContactCounter
 from guide_sim.sim.gestures import GestureSolver
@@ -65,7 +65,7 @@ StepHook = Callable[[], bool]
 """Called after a physics step of :meth:`MujocoPlant.advance`; True ends the period there."""
 
 
-class MujocoPlant:
+class MujocoPlant(GesturingArm):
     """Robot and visitor bodies in a MuJoCo model of the scene (built with ``world.hall``: a
     trial passes its scene with that geometry applied, ``Scene.with_hall``), and
     ``bystanders`` mocap bodies placed every control period (:meth:`place_bystanders`)."""
@@ -165,16 +165,6 @@ class MujocoPlant:
     @property
     def sim_time(self) -> float:
         return float(self.data.time)
-
-    @property
-    def gesturing_arm(self) -> Side | None:
-        """The arm executing the current motion (None while the arms rest)."""
-        return self._gesture_side
-
-    @property
-    def gesture_motion(self) -> ArmMotion | None:
-        """The motion the gesturing arm executes (None while the arms rest)."""
-        return self._gesture
 
     def arm_servo(self, side: Side) -> MinimumJerk:
         """The minimum-jerk profile ``side``'s arm servos follow (guide_sim.sim.arm_motion.Arm)."""

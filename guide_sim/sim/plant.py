@@ -101,12 +101,9 @@ class PathFollower:
         self._next = 0
         self.speed = float(speed)
 
-    def velocity(self, robot_xy: np.ndarray, dt: float) -> np.ndarray:
-        """Velocity (2,) [m/s] for the next ``dt``; zero at the end."""
-        return np.array(self.velocity_xy(float(robot_xy[0]), float(robot_xy[1]), dt))
-
     def velocity_xy(self, rx: float, ry: float, dt: float) -> tuple[float, float]:
-        """:meth:`velocity` of the robot at (rx, ry) [m]."""
+        """Velocity (vx, vy) [m/s] of the robot at (rx, ry) [m] for the next ``dt``; zero at
+        the end (its numpy reference: tests/test_tick_paths.py)."""
         p = self.params
         wps, i = self._waypoints, self._next
         while i < len(wps) and norm(wps[i][0] - rx, wps[i][1] - ry) < p.waypoint_tolerance:

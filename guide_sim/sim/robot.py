@@ -277,10 +277,6 @@ class VisitorHandle:
     def heading(self, data: mujoco.MjData) -> float:
         return wrap_angle(float(data.qpos[self._yaw_adr]))
 
-    def velocity(self, data: mujoco.MjData) -> np.ndarray:
-        """World (vx, vy) [m/s]."""
-        return data.qvel[self._v[:2]].copy()
-
     def velocity_xy(self, data: mujoco.MjData) -> tuple[float, float]:
         """World (vx, vy) [m/s] as floats."""
         vx, vy = data.qvel[self._v[:2]].tolist()

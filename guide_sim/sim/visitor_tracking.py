@@ -76,13 +76,10 @@ class VisitorTracker:
         return (self._sx + s * dx, self._sy + s * dy,
                 dx / self._duration, dy / self._duration)
 
-    def velocity(self, now: float, body_xy: np.ndarray) -> np.ndarray:
-        """The servo command (2,) [m/s]: the segment's velocity while it lasts, plus feedback
-        on the error to the reference looked ahead (no further than the segment's end)."""
-        return np.array(self.velocity_xy(now, float(body_xy[0]), float(body_xy[1])))
-
     def velocity_xy(self, now: float, bx: float, by: float) -> tuple[float, float]:
-        """:meth:`velocity` of the body at (bx, by) [m]."""
+        """The servo command (vx, vy) [m/s] of the body at (bx, by) [m]: the segment's
+        velocity while it lasts, plus feedback on the error to the reference looked ahead (no
+        further than the segment's end)."""
         self._finish(now, bx, by)
         rx, ry, _, _ = self._reference(min(now + self.lookahead, self._t0 + self._duration))
         _, _, vx, vy = self._reference(now)

@@ -39,6 +39,7 @@ import numpy as np
 
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import Scene
+from guide_sim.scene.room import Room
 from guide_sim.sim.arm_motion import executing
 from guide_sim.sim.params import SeparationParams
 from guide_sim.sim.plant import Plant, stop_point, target_side
@@ -54,47 +55,6 @@ if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
 
 ROOM_SPACING = 0.1
 """The arm's room is checked every this many metres along a step's drive [m]."""
-FEW_POINTS = 4
-"""ArmRoom.enough checks this many points or fewer on floats, more with arrays."""
-
-
-class ArmRoom:
-    """Where an arm swung out from the base touches nothing: the exact distance from the base
-    centre to walls, obstacles and board panels is at least the behavior's clearance.
-
-    A grid (the layout's clearance, and the panels', at cell centres) decides wherever it is
-    clear either way by more than half a cell diagonal (the distance is 1-Lipschitz); the
-    exact distance (Scene.clearance) decides the rest.
-    """
-
-    def __init__(self, scene: Scene) -> None:
-        self.scene = scene
-        self.layout = layout = scene.layout
-        panels = [b.panel_footprint(scene.hall).signed_distance(layout.flat_centers())
-                  for b in scene.boards]
-        self._grid = np.minimum.reduce([layout.clearance.reshape(-1), *panels])
-        self._grid_values = self._grid.tolist()
-        self._slack = layout.cell * math.sqrt(0.5)
-
-    def enough(self, points_xy: np.ndarray, need: float) -> bool:
-        """Whether every point (n, 2) [m] has at least ``need`` [m] of room."""
-        pts = np.asarray(points_xy, float).reshape(-1, 2)
-        if len(pts) <= FEW_POINTS:  # every control period while pointing: no arrays
-            cell, grid, xy = self.layout.cell_index, self._grid_values, pts.tolist()
-            g = [grid[cell(x, y)] for x, y in xy]
-            if any(v + self._slack < need for v in g):
-                return False
-            unsure = [(x, y) for (x, y), v in zip(xy, g, strict=True) if v - self._slack < need]
-            return all(d >= need for d in self.scene.clearance_xy(unsure, boards=True))
-        g = self._grid[self.layout.to_cell(pts)]
-        if bool((g + self._slack < need).any()):
-            return False
-        unsure = g - self._slack < need
-        if not unsure.any():
-            return True
-        return bool((self.scene.clearance(pts[unsure], boards=True) >= need).all())
-
-
 @dataclass(frozen=True)
 class Gesture:
     """Point at ``target_xyz`` and look at ``look_at_xyz`` [m] (world)."""
@@ -158,8 +118,11 @@ class ExecutionContext:
         self._dt = 0.0
 
     @cached_property
-    def arm_room(self) -> ArmRoom:
-        return ArmRoom(self.scene)
+    def arm_room(self) -> Room:
+        """Where an arm swung out from the base touches nothing: the exact distance from the
+        base centre to walls, obstacles and board panels is at least the behavior's
+        clearance."""
+        return Room(self.scene)
 
     def track(self, plant: Plant) -> None:
         """Note the base's position (before every control period): :attr:`velocity` is
