@@ -20,7 +20,7 @@ import pytest
 
 from guide_sim.cli.inputs import command_inputs
 from guide_sim.sim.model_files import model_files
-from guide_sim.sim.world import HUMAN_XML, ROBOT_XML
+from guide_sim.sim.robot_file import HUMAN_XML, ROBOT_XML
 from tests.hostile import (
     GOOD,
     REPO,
@@ -458,7 +458,7 @@ def test_the_shipped_models_are_inputs_of_every_physics_command(short_scene_dir)
 def test_a_valid_command_crosses_the_boundary_unchanged(scene1):
     """The MCTS guide's own Commands (plan included) survive plain_command -> checked_command
     field for field: the checks refuse nothing a built-in guide returns."""
-    from guide_sim.sim.world import base_speed_limit
+    from guide_sim.sim.robot_file import base_speed_limit
     from guide_sim.trial.commands import checked_command, plain_command
     from guide_sim.trial.config import DEFAULT_CONFIG
     from guide_sim.trial.guides import make_guide

@@ -36,7 +36,7 @@ from guide_sim.gesture_bench.sweep import (
 )
 from guide_sim.recording.reader import read_recording
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim import names, world
+from guide_sim.sim import names, robot_file, world
 from guide_sim.sim.gesture_trial import MAX_LIMIT_VIOLATION, GestureRunner
 from guide_sim.sim.gestures import GestureSolver
 from guide_sim.sim.mujoco_plant import MujocoPlant
@@ -48,7 +48,7 @@ from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
 DATA = Path(__file__).parent / "data"
 LONG_ARMS = DATA / "robot_long_arms.xml"
-ROBOT_XML = Path(world.ROBOT_XML)
+ROBOT_XML = Path(robot_file.ROBOT_XML)
 
 FRONT = SweepSpec(azimuth=AngleRange(-75.0, 75.0, 30.0), elevation=AngleRange(-10.0, 30.0, 20.0),
                   distances=(2.0, 7.0, 15.0), boards=True)
@@ -377,7 +377,7 @@ def test_the_documented_reference_sweep_is_the_code_s(scene):
 
 # --- hostile: diverged physics, unstable servos, giant arms, NaN sites, bad robots ------------
 
-SHIPPED = Path(world.ROBOT_XML).read_text()
+SHIPPED = Path(robot_file.ROBOT_XML).read_text()
 
 
 KP = r'(<position [^>]*?)kp="[^"]*"'
@@ -702,9 +702,9 @@ def test_ik_without_room_is_a_clear_error_not_no_solution_found(scene, robots):
     """R19 through the Python API: an elbow range of 0.9 rad passes the door with the default
     4-degree margin, not with a 0.5-rad one (the shipped robot passes both)."""
     wide = GestureParams(limit_margin=0.5)
-    assert world.check_robot_file(robots["short_elbow"]) == robots["short_elbow"]
+    assert robot_file.check_robot_file(robots["short_elbow"]) == robots["short_elbow"]
     with pytest.raises(GuideSimError, match=r"joint left_elbow: range \[0, 0\.9\] is not wider"):
-        world.check_robot_file(robots["short_elbow"], gesture=wide)
+        robot_file.check_robot_file(robots["short_elbow"], gesture=wide)
     with pytest.raises(GuideSimError, match=r"left_elbow.*gesture\.limit_margin = 0\.5 rad"):
         GestureRunner(scene, wide, world=world.WorldParams(robot_xml=str(robots["short_elbow"])))
     assert GestureRunner(scene, wide).run(scene.panel_center("C"))["valid"]
@@ -738,7 +738,7 @@ def test_a_qp_without_solution_keeps_the_best_iterate(scene, monkeypatch):
 def test_robot_with_include_measures_as_the_shipped_one(capsys, robots):
     """The with_include fixture of the QA round is a usable robot: same numbers."""
     rec, _ = _gesture_json(capsys, robots["with_include"])
-    ref, _ = _gesture_json(capsys, Path(world.ROBOT_XML))
+    ref, _ = _gesture_json(capsys, Path(robot_file.ROBOT_XML))
     for r in (rec, ref):
         del r["ik_solve_ms"]
     assert rec == ref and rec["valid"]

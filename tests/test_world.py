@@ -12,7 +12,7 @@ import pytest
 
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import HUMAN_RADIUS, ROBOT_RADIUS, SCENES_DIR, AvoidArea, load_scene
-from guide_sim.sim import names, world
+from guide_sim.sim import names, robot_file, world
 from guide_sim.sim.robot import RobotHandle, VisitorHandle
 
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
@@ -82,8 +82,8 @@ def test_every_scene_compiles_with_all_names(path: Path, models) -> None:
 
 
 def test_models_compile_alone_with_home_keyframe() -> None:
-    robot = mujoco.MjModel.from_xml_path(str(world.ROBOT_XML))
-    human = mujoco.MjModel.from_xml_path(str(world.HUMAN_XML))
+    robot = mujoco.MjModel.from_xml_path(str(robot_file.ROBOT_XML))
+    human = mujoco.MjModel.from_xml_path(str(robot_file.HUMAN_XML))
     assert robot.nu == 17 and human.nu == 3
     d = mujoco.MjData(robot)
     mujoco.mj_resetDataKeyframe(robot, d, robot.key("home").id)
@@ -303,7 +303,7 @@ def test_build_model_hands_out_independent_copies_of_one_compile(tmp_path) -> No
     assert b.geom_rgba[0, 3] == fresh.geom_rgba[0, 3] and b.opt.timestep == fresh.opt.timestep
     assert world.build_model(scene).opt.timestep == fresh.opt.timestep
     robot = tmp_path / "robot.xml"
-    text = Path(world.ROBOT_XML).read_text()
+    text = Path(robot_file.ROBOT_XML).read_text()
     robot.write_text(text)
     params = world.WorldParams(robot_xml=str(robot))
     base = mujoco.mj_name2id(fresh, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)

@@ -23,7 +23,8 @@ from guide_sim.gesture_bench.sweep import (
     run_sweep,
 )
 from guide_sim.scene import load_scene
-from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams, check_robot_file, robot_path
+from guide_sim.sim.robot_file import check_robot_file, robot_path
+from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams
 
 DEFAULT = SweepSpec()
 

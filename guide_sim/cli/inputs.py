@@ -11,7 +11,7 @@ from pathlib import Path
 
 from guide_sim.scene import resolve_scene_path
 from guide_sim.sim.model_files import model_files
-from guide_sim.sim.world import HUMAN_XML, ROBOT_XML
+from guide_sim.sim.robot_file import HUMAN_XML, ROBOT_XML
 from guide_sim.trial.guides import plugin_sources
 
 

@@ -11,7 +11,7 @@ from guide_sim.cli.inputs import command_inputs
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_text, check_outputs
 from guide_sim.scene import load_scene
-from guide_sim.sim.world import check_robot_file
+from guide_sim.sim.robot_file import check_robot_file
 from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.guides import GUIDES, PLUGIN_FORM, check_guide
 from guide_sim.trial.loop import run_trial

@@ -13,7 +13,8 @@ from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import check_outputs
 from guide_sim.scene import load_scene
 from guide_sim.sim.gesture_trial import GestureRunner, resolve_target
-from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams, check_robot_file
+from guide_sim.sim.robot_file import check_robot_file
+from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams
 
 GESTURE_HOLD = 1.0
 """A gesture video ends with its last frame held this long [s]: the settled pose to look at."""

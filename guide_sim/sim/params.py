@@ -35,7 +35,7 @@ class WorldParams(Checked):
     robot_xml: str | None = None
     """The robot's MJCF file; None: the shipped guide_sim/data/models/robot.xml. Another file
     must carry the names of docs/robot-model.md (checked:
-    :func:`guide_sim.sim.world.check_robot_file`)."""
+    :func:`guide_sim.sim.robot_file.check_robot_file`)."""
 
 
 DEFAULT_PARAMS = WorldParams()

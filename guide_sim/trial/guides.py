@@ -118,7 +118,7 @@ def check_guide(name: str, flag: str = "--planner") -> str:
 def _plugin_guide(name: str, scene: Scene, config: TrialConfig) -> Guide:
     # Imported here: reading the robot's speed limit compiles its MJCF, and a kinematic
     # trial with a built-in guide must not load MuJoCo at all.
-    from guide_sim.sim.world import base_speed_limit
+    from guide_sim.sim.robot_file import base_speed_limit
 
     return PluginGuide(name, scene, config, config.behaviors.all(),
                        base_speed_limit(config.world.robot_xml))
