@@ -34,9 +34,9 @@ from mink.solve_ik import _compute_qp_inequalities, _compute_qp_objective
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import clip
 from guide_sim.sim import names
+from guide_sim.sim.arm_motion import lateral_offset, target_side
 from guide_sim.sim.names import Side
 from guide_sim.sim.params import DEFAULT_GESTURE, GestureParams
-from guide_sim.sim.plant import lateral_offset, target_side
 from guide_sim.sim.robot import RobotHandle
 from guide_sim.sim.robot_checks import ik_room_problems, listed
 

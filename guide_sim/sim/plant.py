@@ -9,7 +9,6 @@ layer up, in guide_sim.trial.execution; the plants only execute.
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -126,19 +125,3 @@ def stop_point(robot_xy: np.ndarray, velocity: np.ndarray, braking: float) -> np
     (vx, vy), (x, y) = np.asarray(velocity, float).tolist(), np.asarray(robot_xy, float).tolist()
     speed, b2 = norm(vx, vy), 2.0 * braking
     return np.array([x + vx * speed / b2, y + vy * speed / b2])
-
-
-def lateral_offset(pose: tuple[float, float, float], target_xy: np.ndarray) -> float:
-    """Signed distance [m] of a target to the left of the base (+y of its frame)."""
-    x, y, yaw = pose
-    return -math.sin(yaw) * (target_xy[0] - x) + math.cos(yaw) * (target_xy[1] - y)
-
-
-def target_side(pose: tuple[float, float, float], target_xy: np.ndarray,
-                current: Side | None = None, hysteresis: float = 0.0) -> Side:
-    """The arm on the target's side of the base; ``current`` keeps pointing while the target
-    is within ``hysteresis`` [m] of the midline (no flapping between arms)."""
-    lateral = lateral_offset(pose, target_xy)
-    if current is not None and abs(lateral) < hysteresis:
-        return current
-    return "left" if lateral >= 0.0 else "right"

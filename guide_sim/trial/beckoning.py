@@ -21,9 +21,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.sim.arm_motion import executing
+from guide_sim.sim.arm_motion import executing, target_side
 from guide_sim.sim.beckon import Beckon
-from guide_sim.sim.plant import Plant, target_side
+from guide_sim.sim.plant import Plant
 from guide_sim.trial.execution import Execution, ExecutionContext
 from planner.guide import Command
 

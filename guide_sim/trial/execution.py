@@ -40,9 +40,9 @@ import numpy as np
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import Scene
 from guide_sim.scene.room import Room
-from guide_sim.sim.arm_motion import executing
+from guide_sim.sim.arm_motion import executing, target_side
 from guide_sim.sim.params import SeparationParams
-from guide_sim.sim.plant import Plant, stop_point, target_side
+from guide_sim.sim.plant import Plant, stop_point
 from guide_sim.sim.point_at import PointAt
 from guide_sim.sim.separation import arm_clear
 from guide_sim.trial.config import ExecutionParams, TrialConfig
