@@ -37,8 +37,13 @@ from guide_sim.trial.guide_cost import GuideCost
 from guide_sim.trial.loop import ClosedLoop
 from guide_sim.trial.results import TrialResult
 from guide_sim.trial.visitors import check_visitor
+from planner.registry import Registry
 
-PLANTS = ("physics", "kinematic")
+PLANTS: Registry[bool] = Registry("plant", {
+    "physics": False,
+    "kinematic": True,
+}, error=GuideSimError)
+"""The plants an environment steps (each: whether it is kinematic)."""
 """``plant``: the MuJoCo plant (as ``guide-sim run``) or the kinematic one (``--kinematic``)."""
 MAX_SEED = 2**63 - 1
 """Trial seeds are integers in [0, 2^63 - 1], as ``guide-sim run --seed``."""
@@ -90,8 +95,7 @@ class GuideEnv(gymnasium.Env):
                  overrides: Iterable[str] | Mapping[str, Any] = (),
                  time_limit: float | None = None, planner: str = "env",
                  params: EnvParams = DEFAULT_ENV_PARAMS, render_mode: str | None = None) -> None:
-        if plant not in PLANTS:
-            raise GuideSimError(f"plant: unknown {plant!r} (choose {', '.join(PLANTS)})")
+        PLANTS.check(plant, "plant")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise GuideSimError(f"render_mode: unknown {render_mode!r} (choose None or "
                                 f"{', '.join(self.metadata['render_modes'])})")
