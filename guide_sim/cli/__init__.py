@@ -30,6 +30,7 @@ COMMANDS: Registry[str] = Registry("command", {
     "run": "run",
     "experiment": "experiment",
     "report": "report",
+    "compare": "compare",
     "calibrate": "calibrate",
     "predict": "predict",
     "gesture": "single_gesture",

@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.scene import Scene
+from guide_sim.sim.base_limits import base_limits
 from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.plugins import PLUGIN_FORM, PluginGuide, load_plugin
 from planner.adaptive import AdaptivePlanner
@@ -116,12 +117,8 @@ def check_guide(name: str, flag: str = "--planner") -> str:
 
 
 def _plugin_guide(name: str, scene: Scene, config: TrialConfig) -> Guide:
-    # Imported here: reading the robot's speed limit compiles its MJCF, and a kinematic
-    # trial with a built-in guide must not load MuJoCo at all.
-    from guide_sim.sim.robot_file import base_speed_limit
-
     return PluginGuide(name, scene, config, config.behaviors.all(),
-                       base_speed_limit(config.world.robot_xml))
+                       base_limits(config.world.robot_xml).max_speed)
 
 
 def make_guide(name: str, scene: Scene, config: TrialConfig) -> Guide:
