@@ -19,7 +19,7 @@ from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
 from planner.behaviors import LEADING, POINTING
 from planner.guide import Observation
 from planner.layout import _SEGMENT_T
-from planner.mcts_guide import MCTSParams
+from planner.mcts_guide import MCTSParams, MCTSPlanner
 from planner.visitor_model import BeliefParams, update_belief
 
 
@@ -69,6 +69,16 @@ def test_root_sampling_draws_the_kinds_at_the_belief(planner, scene1):
         model = AdaptiveSearchModel(planner, cells, start + [1.0, 0.0], target, p_follower=p)
         freq = model.kinds(200_000, np.random.default_rng(1)).mean()
         assert freq == pytest.approx(p, abs=0.005)
+    weights = np.arange(1.0, len(planner.pairs) + 1.0)
+    weights /= weights.sum()
+    model = AdaptiveSearchModel(planner, cells, start + [1.0, 0.0], target, p_follower=0.5,
+                                weights=weights)
+    drawn = model.follower_pairs(200_000, np.random.default_rng(2))
+    gaps = planner.pairs[:, 0]
+    for g in np.unique(gaps):
+        share = weights[gaps == g].sum()
+        assert (drawn[:, 0] == g).mean() == pytest.approx(share, abs=0.005)
+    assert ((drawn[:, 1] >= 0.0) & (drawn[:, 1] <= 1.0)).all()
 
 
 def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
@@ -98,12 +108,15 @@ def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
     rollouts.simulate(paths, lengths, behaviors, uniforms, model.cells, model.robot_xy,
                       model.target.points, *planner.rollout_model.arrays(), base, False, dummy,
                       dummy)
+    pairs = model.follower_pairs(B, np.random.default_rng(5))
     for name, follower in (("walker", np.zeros(B, bool)), ("follower", np.ones(B, bool))):
         costs[name] = np.zeros(B)
         adaptive_rollouts.simulate(
-            paths, lengths, behaviors, uniforms, follower, model.cells, model.robot_xy,
-            model.target.points, *planner.rollout_model.arrays(), planner.gestures,
-            planner.sense, planner.sight_free, _SEGMENT_T, costs[name], False, dummy, dummy)
+            paths, lengths, behaviors, uniforms, follower, pairs, model.lead_xy, False,
+            model.cells,
+            model.robot_xy, model.target.points, *planner.rollout_model.arrays(),
+            planner.gestures, planner.shows, planner.sense, planner.sight_free, _SEGMENT_T,
+            costs[name], False, dummy, dummy)
     np.testing.assert_array_equal(costs["walker"], base)
     assert not np.allclose(costs["follower"], base)
 
@@ -147,10 +160,37 @@ def _pursuit_track(layout, n=14, gap=1.5, speed=0.9):
     return np.array(visitor), robot
 
 
-def test_belief_goes_to_follower_on_a_pursuit_track(planner):
-    visitor, robot = _pursuit_track(planner.layout)
+@pytest.mark.parametrize("gap", [1.5, 2.8])
+def test_belief_goes_to_follower_on_a_pursuit_track(planner, gap):
+    """Whatever the person's gap in the literature's range, the belief finds the follower,
+    and the weights of its (gap, delay) pairs lean to the gaps nearest the person's."""
+    visitor, robot = _pursuit_track(planner.layout, gap=gap)
     beliefs = _feed(planner, visitor, robot)
     assert beliefs[-1] >= 0.8, beliefs
+    gaps = planner.pairs[:, 0]
+    mean_gap = float(planner.weights @ gaps)
+    assert abs(mean_gap - gap) < abs(gaps.mean() - gap) or abs(mean_gap - gap) < 0.3, \
+        (mean_gap, planner.weights)
+
+
+def test_the_follower_matches_the_robots_step_and_never_walks_away(planner):
+    """Velocity matching: at its gap behind a robot stepping (0.8, 0) it steps (0.8, 0) on
+    average; with the robot standing within its gap it stands rather than back off."""
+    from planner.visitor_model import follower_step_probabilities
+
+    L, pr = planner.layout, planner.predictor
+    free = np.flatnonzero(L.free_human.reshape(-1) & (L.clearance.reshape(-1) > 2.5))
+    cur = int(free[len(free) // 2])
+    c = planner.centers
+    off = pr.kernel.offsets
+    robot = c[cur] + [1.5, 0.0]
+    moving = follower_step_probabilities(cur, c, off, pr.transitions.blocked, robot,
+                                         np.array([0.8, 0.0]), 1.5, 0.5, 1.4, 0.3)
+    np.testing.assert_allclose(moving @ off, [0.8, 0.0], atol=0.1)
+    still = follower_step_probabilities(cur, c, off, pr.transitions.blocked, robot,
+                                        np.zeros(2), 2.5, 0.5, 1.4, 0.3)
+    assert off[np.argmax(still)] @ [1.0, 0.0] >= 0.0
+    assert np.linalg.norm(still @ off) < 0.2
 
 
 def test_belief_goes_to_walker_on_a_goal_walkers_track(planner, scene1):
@@ -192,7 +232,10 @@ def test_the_floor_keeps_the_belief_able_to_change_its_mind():
 @pytest.mark.parametrize("setting, message", [
     ("planner.belief.visitor_type=robot", "one of follower, infer, walker"),
     ("planner.belief.floor=0.6", "a number in [0, 0.5]"),
-    ("planner.belief.floor=-0.1", "a number in [0, 0.5]")])
+    ("planner.belief.floor=-0.1", "a number in [0, 0.5]"),
+    ("planner.belief.step_noise=0", "a number in [0.01, 10] m"),
+    ("planner.follower.gap_max=1.0", "at least gap (1.2 m)"),
+    ("planner.follower.delay_max=0.2", "at least delay (0.5 s)")])
 def test_bad_belief_settings_are_one_line_and_exit_2(tmp_path, capsys, setting, message):
     out = tmp_path / "s.json"
     rc = cli.main(["run", "scene1", "--planner", "mcts-adaptive", "--kinematic", "--set",
@@ -226,16 +269,23 @@ def test_longest_run_counts_the_longest_stretch():
 @pytest.mark.parametrize("scene_name", ["scene1", "scene2", "scene3"])
 def test_every_visitor_cell_has_a_usable_spot_after_widening(scenes, scene_name):
     """mcts holds its position where no spot about the visitor's way ahead is usable (about
-    13 % of the free cells of each shipped hall); the adaptive planner turns the arc there,
+    13 % of the free cells of each shipped hall); the adaptive planner (and mcts-beckoning and
+    mcts-leading, planner/spots.py) turns the arc there,
     and every spot it offers is usable by the same rules (inside, clear, off the view point)."""
     scene = scenes[scene_name]
     L = scene.layout
     free = np.flatnonzero(L.free_human.reshape(-1))
-    paper = make_guide("mcts-beckoning", scene, DEFAULT_CONFIG).rollout_model
     adaptive = make_guide("mcts-adaptive", scene, DEFAULT_CONFIG)
+    paper = MCTSPlanner(L, behaviors=adaptive.behaviors,
+                        arrival_radius=scene.task.arrival_radius).rollout_model
     rm = adaptive.rollout_model
     assert (~paper.arc_ok[free].any(axis=1)).mean() > 0.05
     assert rm.arc_ok[free].any(axis=1).all()
+    for name in ("mcts-beckoning", "mcts-leading"):  # the same rule
+        other = make_guide(name, scene, DEFAULT_CONFIG)
+        assert other.rollout_model.arc_ok[free].any(axis=1).all(), name
+    assert not make_guide("mcts", scene, DEFAULT_CONFIG).rollout_model.arc_ok[free].any(
+        axis=1).all(), "mcts keeps the paper's rule"
     pos = rm.arc_xy[rm.arc_ok]
     beh = np.nonzero(rm.arc_ok)[1] // adaptive.offsets.size
     assert L.inside_hall(pos).all()
@@ -265,3 +315,46 @@ def test_the_recording_plots_the_belief_the_summary_reports(tmp_path):
     assert values[-1] == pytest.approx(summary["visitor_type_belief"]["final"])
     assert np.mean(values) == pytest.approx(summary["visitor_type_belief"]["mean"])
     assert all(0.0 <= v <= 1.0 for v in values) and len(set(values)) > 1
+
+
+def test_kind_information_is_the_mutual_information_of_kind_and_move():
+    """Zero when the belief is certain or the kinds predict alike; log 2 when they predict
+    disjoint moves at p = 0.5 (one step then names the kind)."""
+    from planner.visitor_model import kind_information
+
+    w = np.array([0.7, 0.3, 0.0, 0.0])
+    f = np.array([0.0, 0.0, 0.5, 0.5])
+    assert kind_information(0.5, w, f) == pytest.approx(np.log(2.0))
+    assert kind_information(0.0, w, f) == pytest.approx(0.0)
+    assert kind_information(1.0, w, f) == pytest.approx(0.0)
+    assert kind_information(0.3, w, w) == pytest.approx(0.0, abs=1e-12)
+    mid = kind_information(0.5, w, np.array([0.4, 0.4, 0.1, 0.1]))
+    assert 0.0 < mid < np.log(2.0)
+
+
+def test_the_probe_rewards_root_actions_by_what_they_tell(planner, scene1):
+    """With information_value > 0 each simulation's cost falls by the value times its root
+    action's information; with 0 the costs are the plain ones."""
+    start = np.asarray(scene1.task.human_start, float)
+    h = np.array([start - [0.6, 0.0], start - [0.3, 0.0], start])
+    cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(h)))
+    target = planner.guiding.target_path(start, planner.spacing)
+    model = AdaptiveSearchModel(planner, cells, start + [1.5, 0.0], target, p_follower=0.5,
+                                lead_xy=np.array([0.8, 0.0]))
+    info = model.information()
+    assert info.shape == (model.n_actions,) and (info >= -1e-12).all() and info.max() > 0.0
+    assert (info <= np.log(2.0) + 1e-9).all()
+    B, D = 32, planner.params.max_depth
+    paths = np.zeros((B, D), np.int64)
+    paths[:, 0] = np.arange(B) % model.n_actions
+    lengths = np.ones(B, np.int64)
+    plain = model.simulate(paths, lengths, D, np.random.default_rng(0))
+    valued = replace(planner.params, belief=replace(planner.params.belief,
+                                                    information_value=2.0))
+    old = planner.params
+    try:
+        planner.params = valued
+        probed = model.simulate(paths, lengths, D, np.random.default_rng(0))
+    finally:
+        planner.params = old
+    np.testing.assert_allclose(plain - probed, 2.0 * info[paths[:, 0]])

@@ -25,6 +25,7 @@ from planner.cost import GuidingMap
 from planner.guide import Guide
 from planner.mcts_guide import MCTSPlanner, destination_keep_free
 from planner.registry import Registry, is_entry_point
+from planner.spots import WidenedMCTSPlanner
 
 GuideFactory = Callable[[Scene, TrialConfig], Guide]
 
@@ -38,17 +39,19 @@ def _mcts(scene: Scene, config: TrialConfig) -> Guide:
 
 
 def _mcts_beckoning(scene: Scene, config: TrialConfig) -> Guide:
-    """MCTS over leading, pointing and beckoning (planner.behaviors.BECKONING)."""
+    """MCTS over leading, pointing and beckoning (planner.behaviors.BECKONING), with the arc turned
+    about the visitor where it has no usable spot (planner/spots.py)."""
     behaviors = config.behaviors
-    return MCTSPlanner(scene.layout, config.planner, config.prediction,
+    return WidenedMCTSPlanner(scene.layout, config.planner, config.prediction,
                        behaviors=(behaviors.leading, behaviors.pointing, behaviors.beckoning),
                        cost=config.cost, arrival_radius=scene.task.arrival_radius,
                        name="mcts-beckoning")
 
 
 def _mcts_leading(scene: Scene, config: TrialConfig) -> Guide:
-    """The ablation: the same search restricted to leading (what pointing adds)."""
-    return MCTSPlanner(scene.layout, config.planner, config.prediction,
+    """The ablation: the same search restricted to leading (what pointing adds), with the arc
+    turned about the visitor where it has no usable spot (planner/spots.py)."""
+    return WidenedMCTSPlanner(scene.layout, config.planner, config.prediction,
                        behaviors=(config.behaviors.leading,), cost=config.cost,
                        arrival_radius=scene.task.arrival_radius, name="mcts-leading")
 
