@@ -32,7 +32,7 @@ lint: $(STAMP)
 
 # The generated pages of docs/, rewritten from the code (a test fails while either is stale).
 docs: $(STAMP)
-	$(BIN)/python -m guide_sim.trial.summary_text > docs/summary.md.new
+	$(BIN)/python -m guide_sim.summary.text > docs/summary.md.new
 	mv docs/summary.md.new docs/summary.md
 	$(BIN)/python -m guide_sim experiment --list-keys --markdown > docs/configuration.md.new
 	mv docs/configuration.md.new docs/configuration.md

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from guide_sim import cli
-from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.config.trial_config import DEFAULT_CONFIG
+from guide_sim.summary.metrics import longest_run
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.metrics import longest_run
 from planner import adaptive_rollouts, rollouts
 from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
 from planner.behaviors import LEADING, POINTING

@@ -12,18 +12,18 @@ import pytest
 
 from guide_sim import cli
 from guide_sim.common import palette
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.perception.percept import Percept
 from guide_sim.perception.pointing import pointing_arm
 from guide_sim.recording.planner_drawing import plan_colors
-from guide_sim.sim.kinematic_plant import KinematicPlant
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.summary.metrics import compute_metrics, visitor_lost
+from guide_sim.summary.results import Trajectory
 from guide_sim.trial.beckoning import call_sentence
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.loop import ClosedLoop, make_plant, run_trial, trial_scene
-from guide_sim.trial.metrics import compute_metrics, visitor_lost
-from guide_sim.trial.results import Trajectory
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.pedestrian import FOLLOWING

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.trial import execution
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.kinds import EXECUTORS
 from guide_sim.trial.loop import ClosedLoop, run_trial
 from guide_sim.trial.visitors import VISITORS

@@ -39,7 +39,7 @@ def test_the_physics_timer_sees_every_step_and_puts_mj_step_back():
     import mujoco
 
     from guide_sim.bench.timing import physics_timer
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(load_scene("scene1"))
     step = mujoco.mj_step

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.crowd_metrics import crowd_metrics
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.summary.crowd_metrics import crowd_metrics
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from guide_sim.visitors.bystanders import effective_count, start_slots
 from tests.hostile import assert_refused, run_cli
 
@@ -159,7 +159,7 @@ def test_robot_goes_round_a_standing_bystander_kinematic() -> None:
 
 @pytest.mark.physics
 def test_robot_does_not_drive_into_a_standing_bystander_physics(scene1) -> None:
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1, bystanders=1)
     start = plant.robot_xy()

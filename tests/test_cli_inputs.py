@@ -458,9 +458,9 @@ def test_the_shipped_models_are_inputs_of_every_physics_command(short_scene_dir)
 def test_a_valid_command_crosses_the_boundary_unchanged(scene1):
     """The MCTS guide's own Commands (plan included) survive plain_command -> checked_command
     field for field: the checks refuse nothing a built-in guide returns."""
+    from guide_sim.config.trial_config import DEFAULT_CONFIG
+    from guide_sim.plugins.commands import checked_command, plain_command
     from guide_sim.sim.robot_file import base_speed_limit
-    from guide_sim.trial.commands import checked_command, plain_command
-    from guide_sim.trial.config import DEFAULT_CONFIG
     from guide_sim.trial.guides import make_guide
     from planner.guide import Observation
 

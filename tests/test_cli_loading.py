@@ -219,8 +219,8 @@ def test_every_command_whose_stdout_fails_says_so_in_one_line(argv, monkeypatch,
 
 @pytest.mark.hostile
 @pytest.mark.parametrize(("module", "argv"), [
-    ("guide_sim.trial.summary_text", ["--help"]),
-    ("guide_sim.trial.summary_text", ["out.md"]),
+    ("guide_sim.summary.text", ["--help"]),
+    ("guide_sim.summary.text", ["out.md"]),
     ("guide_sim.bench.world", ["--help"]),
     ("guide_sim.study.worker", []),
     ("guide_sim.study.worker", ["--help"]),
@@ -239,7 +239,7 @@ def test_a_module_that_looks_like_a_command_line_refuses_arguments(module, argv,
 @pytest.mark.processes
 def test_a_module_printing_docs_fails_in_one_line_on_a_full_device():
     with open("/dev/full", "w") as full:
-        res = subprocess.run([sys.executable, "-m", "guide_sim.trial.summary_text"],
+        res = subprocess.run([sys.executable, "-m", "guide_sim.summary.text"],
                              stdout=full, stderr=subprocess.PIPE, text=True, check=False)
     assert res.returncode == 2 and "cannot write to stdout" in res.stderr
 

@@ -12,10 +12,10 @@ import pytest
 
 from guide_sim.recording.reader import read_recording
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim.gestures import pointing_error_deg
-from guide_sim.sim.mujoco_plant import MujocoPlant
+from guide_sim.sim.arm.gestures import pointing_error_deg
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from guide_sim.trial.loop import Speech, TrialHooks, run_trial
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
 
 SHORT = 12.0  # s of simulated time per test trial
 
@@ -230,7 +230,7 @@ def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
     paired trials of scene2 (seeds 1-6; with the gestures on none enters the cordoned zone,
     off four of them do, 0.1-0.35 of the time; since the visitor's body yields to the robot
     instead of shoving it, seeds 1 and 3 keep out of it either way)."""
-    from guide_sim.trial.config import TrialConfig
+    from guide_sim.config.trial_config import TrialConfig
 
     off = TrialConfig().with_overrides(["execution.arm_gestures=false"])
     raised = []

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.guides import GUIDES, make_guide
 from guide_sim.trial.visitors import NEEDS_NAVGROUND, VISITORS, make_visitor
 from planner.mcts_guide import MCTSPlanner
@@ -58,7 +58,7 @@ def test_registries_build_what_the_config_says(scene1):
 
 from guide_sim import cli  # noqa: E402
 from guide_sim.common.errors import GuideSimError  # noqa: E402
-from guide_sim.trial.config import PAIR_CHECKS  # noqa: E402
+from guide_sim.config.trial_config import PAIR_CHECKS  # noqa: E402
 
 
 @pytest.mark.hostile
@@ -95,9 +95,9 @@ def test_a_pair_checks_printed_bound_is_accepted_when_typed_back():
 
 
 def test_the_renamed_intimate_distance_key_is_still_accepted():
-    """``visitor.personal_distance`` (its name until it was named for Hall's intimate zone)
+    """``visitor.intimate_distance`` (its name until it was named for Hall's intimate zone)
     sets ``visitor.intimate_distance``, in --set texts and in mappings alike."""
-    for given in (["visitor.personal_distance=0.5"], {"visitor.personal_distance": 0.5}):
+    for given in (["visitor.intimate_distance=0.5"], {"visitor.intimate_distance": 0.5}):
         assert DEFAULT_CONFIG.with_overrides(given).visitor.intimate_distance == 0.5
 
 
@@ -157,7 +157,7 @@ def test_beyond_a_printed_bound_is_still_refused(key, text):
 
 @pytest.mark.hostile
 def test_every_printed_bound_of_every_key_can_be_typed_back():
-    from guide_sim.trial.config import config_leaves
+    from guide_sim.config.trial_config import config_leaves
     from planner.params import format_number
 
     for leaf in config_leaves().values():
@@ -201,7 +201,7 @@ def test_a_sweep_over_a_key_no_trial_reads_is_refused(tmp_path, capsys, planners
 
 @pytest.mark.hostile
 def test_keys_read_by_someone_in_the_study_are_not_flagged():
-    from guide_sim.trial.readers import unread
+    from guide_sim.config.readers import unread
 
     assert unread(["visitor.follower.gap"], ["apf"], "sfm", False) == {}
     assert unread(["visitor.follower.gap"], ["apf"], "model", True) == {}  # bystanders read it

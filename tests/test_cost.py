@@ -81,8 +81,8 @@ def test_target_path_avoids_areas_and_obstacles_at_walking_pace(scenes, name):
 def test_guide_cost_of_a_walk_is_the_sum_of_its_steps(scene1):
     """The trial's realised cost (eq. 1-10 on the real walk) equals the sum of per-step
     rewards the environment hands out, and a walk through the wet floor pays C_0 per step."""
-    from guide_sim.trial.config import DEFAULT_CONFIG
-    from guide_sim.trial.guide_cost import GuideCost
+    from guide_sim.config.trial_config import DEFAULT_CONFIG
+    from guide_sim.summary.guide_cost import GuideCost
 
     gc = GuideCost(scene1, DEFAULT_CONFIG)
     straight = np.linspace(scene1.task.human_start, scene1.destination.view_point, 12)[1:]

@@ -188,7 +188,7 @@ def test_architecture_names_every_module_and_no_other():
     real = set(_real_modules())
     rows = [m for m, _, _ in _module_rows()]
     listed = set(rows)
-    assert len(real) > 90 and "guide_sim.sim.mujoco_plant" in real
+    assert len(real) > 90 and "guide_sim.sim.plants.mujoco_plant" in real
     twice = sorted({m for m in rows if rows.count(m) > 1})
     missing, gone = sorted(real - listed), sorted(listed - real)
     assert not missing, f"modules without a row in docs/architecture.md's Modules: {missing}"

@@ -18,12 +18,12 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.env import ENV_ID, EnvParams, GuideEnv, GuidePolicy
 from guide_sim.env.spaces import LocalGrid
-from guide_sim.trial.config import TrialConfig
-from guide_sim.trial.guide_cost import GuideCost
+from guide_sim.summary.guide_cost import GuideCost
+from guide_sim.summary.results import WALL_CLOCK_FIELDS, TrialResult
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.results import WALL_CLOCK_FIELDS, TrialResult
 from planner.mcts_guide import MCTSParams
 
 CONFIG = TrialConfig(planner=MCTSParams(iterations=100, time_budget=30.0))

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from guide_sim import cli
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.study.calibration import TOLERANCE, calibrate, score_rows
 from guide_sim.study.paper_results import PAPER_REAL_WORLD
 from guide_sim.study.records import TrialRecord, read_study
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.loop import run_trial
 from guide_sim.visitors.exhibits import ExhibitAttraction
 from guide_sim.visitors.following import Pursuit

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from guide_sim.scene.generator import generate_hall, generated_scene
-from guide_sim.sim.base_guard import BaseGuard, _project
-from guide_sim.sim.base_limits import base_limits
-from guide_sim.sim.visitor_tracking import yield_to
+from guide_sim.sim.plants.base_guard import BaseGuard, _project
+from guide_sim.sim.plants.base_limits import base_limits
+from guide_sim.sim.plants.visitor_tracking import yield_to
 from guide_sim.trial.loop import run_trial
 
 SEEDS = range(20)

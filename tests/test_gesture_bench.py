@@ -21,6 +21,7 @@ import pytest
 
 from guide_sim.cli import main as cli_main
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.gesture_bench import sweep as sweep_mod
 from guide_sim.gesture_bench.report import ERROR_MAP, REPORT_FILE, SETTLE_MAP, write_report
 from guide_sim.gesture_bench.sweep import (
@@ -37,13 +38,12 @@ from guide_sim.gesture_bench.sweep import (
 from guide_sim.recording.reader import read_recording
 from guide_sim.scene import SCENES_DIR, load_scene
 from guide_sim.sim import names, robot_file, world
+from guide_sim.sim.arm.gestures import GestureSolver
 from guide_sim.sim.gesture_trial import MAX_LIMIT_VIOLATION, GestureRunner
-from guide_sim.sim.gestures import GestureSolver
-from guide_sim.sim.mujoco_plant import MujocoPlant
 from guide_sim.sim.params import GestureParams
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 from guide_sim.sim.robot_checks import servo_stability_ratio, unstable_servos
 from guide_sim.sim.world import WorldParams
-from guide_sim.trial.config import TrialConfig
 from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
 DATA = Path(__file__).parent / "data"
@@ -568,8 +568,8 @@ def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
 
 @pytest.mark.hostile
 def test_a_robot_with_stable_servos_is_usable(scene, robots):
-    from guide_sim.sim.mujoco_plant import MujocoPlant
     from guide_sim.sim.params import WorldParams
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     assert MujocoPlant(scene).unusable is None
     stable = WorldParams(robot_xml=str(robots["wrist_1e4"]))
@@ -714,7 +714,7 @@ def test_ik_without_room_is_a_clear_error_not_no_solution_found(scene, robots):
 def test_a_qp_without_solution_keeps_the_best_iterate(scene, monkeypatch):
     """A QP without solution (DAQP's exit flag; mink's NoSolutionFound) in a later iteration
     ends the iterations; the solve returns."""
-    from guide_sim.sim import gestures
+    from guide_sim.sim.arm import gestures
 
     solver = GestureSolver(world.build_model(scene))
     q = world.make_data(solver.model).qpos.copy()

@@ -10,17 +10,17 @@ import pytest
 
 from guide_sim.scene import load_scene
 from guide_sim.sim import names, world
-from guide_sim.sim.gesture_trial import GestureRunner, run_gesture
-from guide_sim.sim.gestures import (
+from guide_sim.sim.arm.gestures import (
     GestureSolver,
     gaze_error_deg,
     joint_limit_margin_deg,
     pointing_error_deg,
     robot_self_contacts,
 )
+from guide_sim.sim.arm.point_at import PointAt
+from guide_sim.sim.gesture_trial import GestureRunner, run_gesture
 from guide_sim.sim.motion import MinimumJerk
-from guide_sim.sim.mujoco_plant import MujocoPlant
-from guide_sim.sim.point_at import PointAt
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 from guide_sim.sim.robot import RobotHandle
 
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from guide_sim.common.errors import GuideSimError, SceneError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import load_scene
-from guide_sim.trial.config import TrialConfig
+from guide_sim.summary.group_metrics import left_behind, spread
 from guide_sim.trial.group import group_starts
-from guide_sim.trial.group_metrics import left_behind, spread
 from guide_sim.trial.loop import run_trial
 from guide_sim.visitors.group import group_forces
 from guide_sim.visitors.group_params import GroupParams, speed_factor

@@ -74,7 +74,7 @@ def test_mcts_beats_leading_only_and_apf_in_kinematic_trials(kinematic_study, sc
 
 def test_guides_leave_the_destination_free_for_the_visitor(scene1):
     """Neither guide stands where a visitor keeping its personal distance could not arrive."""
-    from guide_sim.trial.config import DEFAULT_CONFIG
+    from guide_sim.config.trial_config import DEFAULT_CONFIG
     from guide_sim.trial.guides import make_guide
     from planner.mcts_guide import GuideSearchModel
 

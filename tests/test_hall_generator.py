@@ -11,6 +11,7 @@ import pytest
 
 from guide_sim import cli
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import load_scene, scene_from_bytes, scene_sources
 from guide_sim.scene.hall_checks import (
     ROUTE_INSIDE_MIN,
@@ -21,7 +22,6 @@ from guide_sim.scene.hall_checks import (
 from guide_sim.scene.hall_params import HallParams
 from guide_sim.scene.halls import DRAWS, generate, hall_name
 from guide_sim.scene.names import MAX_HALLS, generated_seeds
-from guide_sim.trial.config import DEFAULT_CONFIG
 from planner.params import ParameterError
 
 SEEDS = range(30)

@@ -11,12 +11,11 @@ import numpy as np
 import pytest
 
 from guide_sim.common.provenance import bytes_sha256, file_sha256, source_files, source_hash
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import Scene, load_scene
-from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.guide_cost import GuideCost
-from guide_sim.trial.loop import run_trial
-from guide_sim.trial.metrics import (
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.summary.guide_cost import GuideCost
+from guide_sim.summary.metrics import (
     compute_metrics,
     jerk_magnitudes,
     onsets,
@@ -28,7 +27,8 @@ from guide_sim.trial.metrics import (
     walk_cost,
     who_moved,
 )
-from guide_sim.trial.results import Trajectory
+from guide_sim.summary.results import Trajectory
+from guide_sim.trial.loop import run_trial
 
 DT = 0.02
 EMPTY_HALL = """
@@ -190,9 +190,9 @@ def test_kinematic_contacts_are_body_overlap_onsets(tmp_path: Path) -> None:
 def test_physics_contact_onsets_are_classified(scene1: Scene, monkeypatch) -> None:
     """A visitor's body walked into the standing robot in MuJoCo: the plant counts one onset
     and the velocities there say the visitor moved. The body yields to the robot
-    (guide_sim.sim.visitor_tracking.yield_to): one that does not is made here, and the
+    (guide_sim.sim.plants.visitor_tracking.yield_to): one that does not is made here, and the
     yielding one touches nothing."""
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     def walk_at_it(plant: MujocoPlant) -> int:
         robot = plant.robot_xy()

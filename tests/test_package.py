@@ -27,9 +27,9 @@ from guide_sim import cli
 from guide_sim.common.provenance import package_version, source_hash
 from guide_sim.scene import BUILTIN_SCENES, load_scene
 from guide_sim.sim import names
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from guide_sim.trial.guides import load_plugin
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = "guide_sim.examples.next_turn:NextTurnGuide"

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from guide_sim.common.errors import GuideSimError
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig, config_leaves
-from guide_sim.trial.keys import PRINTED_DIGITS, Leaf
+from guide_sim.config.keys import PRINTED_DIGITS, Leaf
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig, config_leaves
 from planner.behaviors import POINTING, Behavior
 from planner.mcts_guide import MCTSParams
 from planner.params import ParameterError
@@ -27,7 +27,7 @@ NUMERIC = [leaf for leaf in LEAVES.values() if leaf.kind in ("float", "int", "tu
 
 def _beyond(bound: float, direction: float) -> float:
     """The nearest number past a closed bound that is not the bound typed back: two units in
-    its last printed digit (guide_sim.trial.keys.typed_back takes one unit as the bound)."""
+    its last printed digit (guide_sim.config.keys.typed_back takes one unit as the bound)."""
     if bound == 0:
         return math.nextafter(bound, direction * math.inf)
     unit = 10.0 ** (math.floor(math.log10(abs(bound))) - (PRINTED_DIGITS - 1))
@@ -188,7 +188,7 @@ def test_records_refuse_bad_values_when_built_directly():
 
 @pytest.mark.processes
 def test_importing_the_configuration_loads_neither_mujoco_nor_mink():
-    code = ("import sys; import guide_sim.trial.config, guide_sim.trial.loop, "
+    code = ("import sys; import guide_sim.config.trial_config, guide_sim.trial.loop, "
             "guide_sim.study.report, guide_sim.env; "
             "from guide_sim.trial.loop import run_trial; from guide_sim.scene import load_scene; "
             "run_trial(load_scene('scene1'), 'apf', 0, kinematic=True); "

@@ -13,13 +13,13 @@ import pytest
 
 from guide_sim import cli
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.perception.params import PerceptionParams
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Obstacle
-from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
 from guide_sim.visitors.base import RobotCue
 from planner.behaviors import LEADING, POINTING
 

@@ -25,7 +25,7 @@ from guide_sim.perception.pointing import (
     ray_hit,
     turned,
 )
-from guide_sim.sim.point_at import PointAt
+from guide_sim.sim.arm.point_at import PointAt
 
 EXACT = PerceptionParams(observer_bias_sd=0.0, observer_noise_sd=0.0)
 """An observer who reads every ray exactly."""
@@ -127,9 +127,9 @@ def test_ray_hit_floor_board_and_wall(scene1):
 @pytest.mark.physics
 def test_the_mujoco_plant_poses_its_arms_as_the_gesture_bench_measures_them(scene1):
     """An independent reference: the ray of the posed arm has the pointing error that
-    guide_sim.sim.gestures measures on the simulated state, and resting arms are not raised."""
-    from guide_sim.sim.gestures import pointing_error_deg
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    guide_sim.sim.arm.gestures measures on the simulated state, and resting arms are not raised."""
+    from guide_sim.sim.arm.gestures import pointing_error_deg
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1)
     plant.advance()
@@ -149,7 +149,7 @@ def test_the_mujoco_plant_poses_its_arms_as_the_gesture_bench_measures_them(scen
 
 
 def _model_visitor(scene, seed=0):
-    from guide_sim.trial.config import TrialConfig
+    from guide_sim.config.trial_config import TrialConfig
     from guide_sim.trial.visitors import VISITORS
 
     return VISITORS["model"](scene, TrialConfig(), seed)

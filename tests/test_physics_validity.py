@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from guide_sim.scene.room import Room
-from guide_sim.sim.base_guard import BaseGuard
-from guide_sim.sim.mujoco_plant import MujocoPlant
-from guide_sim.sim.stability import PhysicsDivergedError, StabilityMonitor
+from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
+from guide_sim.sim.plants.stability import PhysicsDivergedError, StabilityMonitor
 from guide_sim.trial.loop import TrialHooks, run_trial
 from tests.conftest import SCENE_NAMES
 

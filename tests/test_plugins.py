@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from guide_sim import cli
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.study.runner import ExperimentConfig, run_experiment
 from guide_sim.study.store import TRIALS_FILE, read_trials, trajectory_name
-from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.summary.results import Trajectory
 from guide_sim.trial.guides import check_guide, file_safe, load_plugin, make_guide
 from guide_sim.trial.loop import TrialHooks, run_trial
-from guide_sim.trial.results import Trajectory
 from planner.cost import GuidingMap
 from planner.guide import Observation
 from planner.mcts_guide import pointing_cue
@@ -736,7 +736,7 @@ def test_a_plugin_that_signals_its_parent_is_reported_as_its_doing(in_plugin_dir
     """The parent a plug-in sees is its host's, never guide-sim: a signal sent there ends
     the trial with one line saying what the plug-in did (and guide-sim, this test's
     process, lives on)."""
-    from guide_sim.trial.plugins import PluginError
+    from guide_sim.plugins.plugin_guide import PluginError
 
     for cls, what in (("TermParent", "sent SIGTERM to its parent process: a plug-in must not "
                                      "signal other processes"),

@@ -1,5 +1,6 @@
-"""Speed and separation monitoring (guide_sim/sim/separation.py): the speed towards a person is
-what stops before S_p, inside S_p the robot only moves away, every limit holds together, the
+"""Speed and separation monitoring (guide_sim/sim/plants/separation.py): the speed towards a
+person is what stops before S_p, inside S_p the robot only moves away, every limit holds
+together, the
 base's braking measured in physics is within the monitor's model; people who come close (a
 visitor that walks straight at the robot, one that stops dead in its path, bystanders crossing
 in front, a 1.4 m corridor with bystanders) touch the robot only while it stands; the arm does
@@ -13,17 +14,17 @@ import math
 import numpy as np
 import pytest
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import load_scene
-from guide_sim.sim.base_limits import base_limits
-from guide_sim.sim.kinematic_plant import KinematicPlant
+from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.sim.params import DEFAULT_SEPARATION
-from guide_sim.sim.point_at import PointAt
-from guide_sim.sim.separation import SeparationMonitor, arm_clear, min_separation
+from guide_sim.sim.plants.base_limits import base_limits
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.sim.plants.separation import SeparationMonitor, arm_clear, min_separation
+from guide_sim.summary.metrics import overlap_collisions
 from guide_sim.trial import visitors as visitor_registry
-from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.metrics import overlap_collisions
 from tests.hostile import REPO, assert_refused, run_cli
 
 A, T_R, RADII = 1.0, 0.18, 0.6
@@ -93,7 +94,7 @@ def test_the_base_brakes_within_the_monitors_model(scene1) -> None:
     """Measured on the MJCF: the base at speed, commanded to stop, stops within
     v T_r + v^2 / (2 a), the monitor's S_r + S_s (T_r the control period and the servo lag, a
     at most the servos' force over the robot's mass)."""
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1)
     start = plant.robot_xy().copy()
@@ -302,7 +303,7 @@ def test_bystanders_crossing_in_front_kinematic(scene1) -> None:
         plant.advance()
         robot.append(plant.robot_xy())
         crowd.append(xy)
-    from guide_sim.trial.crowd_metrics import crowd_metrics
+    from guide_sim.summary.crowd_metrics import crowd_metrics
 
     m = crowd_metrics(scene1, np.array(robot), np.array(crowd), plant.control_dt,
                       DEFAULT_CONFIG.metrics, robot_start=np.array([2.0, 6.0]),

@@ -23,6 +23,7 @@ import pytest
 from guide_sim import cli
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.provenance import bytes_sha256
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import SCENES_DIR, Scene, load_scene
 from guide_sim.study.paper_results import PAPER_REAL_WORLD, PAPER_SIMULATION
 from guide_sim.study.report import write_report
@@ -36,9 +37,8 @@ from guide_sim.study.store import (
     trajectory_name,
 )
 from guide_sim.study.worker import TrialTask, run_task
-from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.summary.results import WALL_CLOCK_FIELDS, Trajectory
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.results import WALL_CLOCK_FIELDS, Trajectory
 from tests.hostile import (
     GOOD,
     STARTED,

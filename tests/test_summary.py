@@ -24,10 +24,7 @@ from guide_sim.study.records import CONTACT_METRICS, COST_METRICS, SOCIAL_METRIC
 from guide_sim.study.schema import OPTIONAL, REQUIRED, check_summary
 from guide_sim.study.store import TRIALS_FILE, read_trials
 from guide_sim.study.worker import run_task
-from guide_sim.trial import loop
-from guide_sim.trial.loop import run_trial
-from guide_sim.trial.results import SUMMARY_FIELDS, WALL_CLOCK_FIELDS, TrialMetrics, TrialSummary
-from guide_sim.trial.summary_fields import (
+from guide_sim.summary.fields import (
     AnyObject,
     Boolean,
     Integer,
@@ -37,7 +34,10 @@ from guide_sim.trial.summary_fields import (
     Table,
     Text,
 )
-from guide_sim.trial.summary_text import EXAMPLE, report_columns, summary_markdown
+from guide_sim.summary.results import SUMMARY_FIELDS, WALL_CLOCK_FIELDS, TrialMetrics, TrialSummary
+from guide_sim.summary.text import EXAMPLE, report_columns, summary_markdown
+from guide_sim.trial import loop
+from guide_sim.trial.loop import run_trial
 from guide_sim.trial.visitors import NEEDS_NAVGROUND, VISITORS
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "summary.md"
@@ -74,7 +74,7 @@ def real_summaries(scene1: Scene, tmp_path_factory: pytest.TempPathFactory) -> l
 
 def test_docs_summary_md_is_generated_from_the_declarations() -> None:
     assert DOC.read_text(encoding="utf-8") == summary_markdown(), (
-        "docs/summary.md is stale: run `python -m guide_sim.trial.summary_text > "
+        "docs/summary.md is stale: run `python -m guide_sim.summary.text > "
         "docs/summary.md`")
 
 

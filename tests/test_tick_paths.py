@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from guide_sim.sim.base_guard import BaseGuard
+from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.params import DEFAULT_BASE
-from guide_sim.sim.plant import PathFollower
-from guide_sim.sim.point_at import PointAt
+from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.plant import PathFollower
 from tests.fused import dot, norm
 
 
@@ -195,7 +195,7 @@ def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
     """The posed bodies (and robot_xy, visitor_xy) are read once per state: the same objects
     until a control period moves the bodies, then new ones with the values read field by
     field from the simulated state; the arrays handed out are read-only."""
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1)
     plant.gesture("left", PointAt(np.array([6.0, 8.0, 1.0])))
@@ -227,7 +227,7 @@ def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
 def test_the_compiled_visitor_command_is_the_tracker_then_yield_to():
     """VisitorTracker.yielding_velocity_xy (compiled) gives velocity_xy followed by yield_to
     bit for bit, and records the same tracking errors, over random segments and states."""
-    from guide_sim.sim.visitor_tracking import VisitorTracker, yield_to
+    from guide_sim.sim.plants.visitor_tracking import VisitorTracker, yield_to
 
     rng = np.random.default_rng(11)
     a, b = VisitorTracker(np.zeros(2)), VisitorTracker(np.zeros(2))

@@ -27,7 +27,7 @@ from guide_sim.scene import SCENES_DIR, Scene, load_scene
 from guide_sim.sim import names
 from guide_sim.sim.render import HallRenderer, RenderingUnavailableError
 from guide_sim.sim.world import build_model, make_data
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
 SHORT = 6.0  # s of simulated time per filmed trial

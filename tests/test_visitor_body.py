@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim.visitor_tracking import VisitorTracker
-from guide_sim.trial.config import DEFAULT_CONFIG
+from guide_sim.sim.plants.visitor_tracking import VisitorTracker
 from guide_sim.trial.loop import make_plant, run_trial
 
 

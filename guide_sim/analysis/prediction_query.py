@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import Scene
-from guide_sim.trial.config import DEFAULT_CONFIG
 from planner.prediction import Guidance, HumanMotionPredictor, Prediction
 
 MAX_STEPS = 1000

@@ -107,7 +107,7 @@ def bench_planner() -> dict[str, Any]:
     States are those of a kinematic APF trial in scene1 (a realistic spread of visitor and
     robot positions along a guided walk).
     """
-    from guide_sim.trial.config import DEFAULT_CONFIG
+    from guide_sim.config.trial_config import DEFAULT_CONFIG
     from guide_sim.trial.guides import make_guide
     from guide_sim.trial.loop import run_trial
     from planner.mcts_guide import MCTSPlanner

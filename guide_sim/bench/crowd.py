@@ -14,8 +14,8 @@ import statistics
 from typing import Any
 
 from guide_sim.bench.timing import timed_trial
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import load_scene
-from guide_sim.trial.config import DEFAULT_CONFIG
 
 CROWD = 8
 PAIRS = 3

@@ -9,8 +9,8 @@ from __future__ import annotations
 from typing import Any
 
 from guide_sim.bench.timing import timed_trial
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import load_scene
-from guide_sim.trial.config import DEFAULT_CONFIG
 
 GROUP_SIZES = (1, 3, 5)
 GROUP_SCENE = "scene1"

@@ -30,8 +30,8 @@ import numpy as np
 from guide_sim.bench.group import by_group_size
 from guide_sim.bench.timing import timed_trial
 from guide_sim.bench.world import physics_rtf
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import BUILTIN_SCENES, Scene, load_scene
-from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.loop import run_trial
 from planner.mcts_guide import MCTSPlanner

@@ -10,8 +10,8 @@ from collections.abc import Iterator
 
 import mujoco
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.loop import ClosedLoop
 

@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 
 from guide_sim.scene import load_scene
-from guide_sim.sim.gestures import GestureSolver
-from guide_sim.sim.mujoco_plant import MujocoPlant
+from guide_sim.sim.arm.gestures import GestureSolver
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 from guide_sim.sim.robot import RobotHandle, VisitorHandle
 from guide_sim.sim.world import build_model, make_data
 

@@ -10,7 +10,7 @@ import argparse
 import math
 from collections.abc import Callable
 
-from guide_sim.trial.plugins import DEFAULT_TIMEOUT_S, MAX_TIMEOUT_S, MIN_TIMEOUT_S
+from guide_sim.plugins.plugin_guide import DEFAULT_TIMEOUT_S, MAX_TIMEOUT_S, MIN_TIMEOUT_S
 
 MAX_SEED = 2**63 - 1
 """Seeds are integers in [0, 2^63 - 1] (numpy's SeedSequence takes non-negative integers)."""

@@ -48,9 +48,9 @@ def _check_settings_read(args: argparse.Namespace) -> None:
     """Refuse a sweep over a key no trial of the study reads; warn of a single such value.
     Any other problem of the inputs is left to the study's own checks, which name it."""
     from guide_sim.common.errors import GuideSimError
+    from guide_sim.config.trial_config import DEFAULT_CONFIG
     from guide_sim.scene import load_scene
     from guide_sim.study.sweep import parse_sets, unread_settings
-    from guide_sim.trial.config import DEFAULT_CONFIG
 
     if not args.set:
         return
@@ -66,9 +66,9 @@ def _check_settings_read(args: argparse.Namespace) -> None:
 
 def main(args: argparse.Namespace) -> int:
     if args.list_keys:
-        from guide_sim.trial.config import config_leaves
-        from guide_sim.trial.config_docs import configuration_markdown
-        from guide_sim.trial.keys import format_value
+        from guide_sim.config.docs import configuration_markdown
+        from guide_sim.config.keys import format_value
+        from guide_sim.config.trial_config import config_leaves
 
         if args.markdown:
             print(configuration_markdown(), end="")

@@ -9,8 +9,8 @@ from pathlib import Path
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import remove_stale_stages, staged_outputs
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene.names import GENERATED, generated_seeds
-from guide_sim.trial.config import DEFAULT_CONFIG
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

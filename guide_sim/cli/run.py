@@ -10,14 +10,14 @@ from guide_sim.cli.arguments import add_plugin_timeout, seed
 from guide_sim.cli.inputs import command_inputs
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_text, check_outputs
+from guide_sim.config.readers import unread
+from guide_sim.config.trial_config import DEFAULT_CONFIG
+from guide_sim.plugins.plugin_guide import plugin_time_limit
 from guide_sim.scene import load_scene
 from guide_sim.sim.robot_file import check_robot_file
-from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.trial.group import group_starts
 from guide_sim.trial.guides import GUIDES, PLUGIN_FORM, check_guide
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.plugins import plugin_time_limit
-from guide_sim.trial.readers import unread
 from guide_sim.trial.visitors import VISITORS, check_visitor
 from guide_sim.visitors.bystanders import check_bystanders
 

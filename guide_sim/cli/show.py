@@ -10,8 +10,8 @@ from pathlib import Path
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import check_outputs
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.scene import load_scene, resolve_scene_path
-from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.visitors.bystanders import check_bystanders
 
 

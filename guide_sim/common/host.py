@@ -1,6 +1,6 @@
 """A host: someone else's code in a process tree of its own that ends whole, when told.
 
-``Host(serve, what)`` forks four processes (guide_sim.trial.plugins runs each plug-in in
+``Host(serve, what)`` forks four processes (guide_sim.plugins.plugin_guide runs each plug-in in
 one):
 
 - the *keeper*, guide-sim's child: leaves guide-sim's session and process group (a signal

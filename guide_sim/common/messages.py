@@ -1,7 +1,7 @@
 """Messages between guide-sim's processes over pipes: length-prefixed pickles.
 
 Used between a study and its local worker processes (guide_sim.study.executors) and between a
-trial and a plug-in's process (guide_sim.trial.plugins). A reader can wait with a deadline
+trial and a plug-in's process (guide_sim.plugins.plugin_guide). A reader can wait with a deadline
 and can refuse anything but builtin data (``plain``): a plug-in's process is someone else's
 code, and unpickling its objects would run it here.
 """

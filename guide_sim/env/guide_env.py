@@ -4,7 +4,7 @@ One step is one decision period of the closed loop that ``guide-sim run`` uses
 (:class:`guide_sim.trial.loop.ClosedLoop`: the same plants, visitors, behavior execution and
 metrics); the action takes the place of the guide's Command. The reward is minus the paper's
 cost (eq. 1-10) of the visitor's position at the end of the period
-(:meth:`guide_sim.trial.guide_cost.GuideCost.step`), so an episode's return is minus C_final
+(:meth:`guide_sim.summary.guide_cost.GuideCost.step`), so an episode's return is minus C_final
 of the visitor's walk and maximising it is the planner's objective.
 """
 
@@ -20,6 +20,7 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.env.spaces import (
     DEFAULT_ENV_PARAMS,
     ActionDecoder,
@@ -32,10 +33,9 @@ from guide_sim.env.spaces import (
 )
 from guide_sim.scene import Scene, load_scene
 from guide_sim.scene.loader import MAX_TIME_LIMIT, MIN_TIME_LIMIT
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
-from guide_sim.trial.guide_cost import GuideCost
+from guide_sim.summary.guide_cost import GuideCost
+from guide_sim.summary.results import TrialResult
 from guide_sim.trial.loop import ClosedLoop
-from guide_sim.trial.results import TrialResult
 from guide_sim.trial.visitors import check_visitor
 from planner.registry import Registry
 
@@ -100,7 +100,8 @@ class GuideEnv(gymnasium.Env):
             raise GuideSimError(f"render_mode: unknown {render_mode!r} (choose None or "
                                 f"{', '.join(self.metadata['render_modes'])})")
         if not isinstance(config, TrialConfig):
-            raise GuideSimError(f"config: expected a guide_sim.trial.config.TrialConfig, got "
+            raise GuideSimError("config: expected a guide_sim.config.trial_config.TrialConfig, "
+                                f"got "
                                 f"{type(config).__name__} (KEY=VALUE settings go in "
                                 "overrides)")
         if overrides is None or (isinstance(overrides, Mapping | tuple | list)

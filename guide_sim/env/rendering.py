@@ -16,8 +16,8 @@ import numpy as np
 
 from guide_sim.scene import Scene
 from guide_sim.sim import names
-from guide_sim.sim.mujoco_plant import MujocoPlant
-from guide_sim.sim.plant import Plant
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
+from guide_sim.sim.plants.plant import Plant
 from guide_sim.sim.render import HallRenderer
 from guide_sim.sim.world import build_model, make_data
 

@@ -16,8 +16,8 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import InvalidAction
 
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.trial.config import TrialConfig
 from planner.behaviors import Behavior
 from planner.cost import GuidingMap
 from planner.guide import Command, Observation

@@ -28,8 +28,8 @@ from planner.mdp import MotionModel
 from planner.paths import truncate
 
 if TYPE_CHECKING:  # only for the types: the trial hands these in
+    from guide_sim.config.trial_config import TrialConfig
     from guide_sim.scene import Scene
-    from guide_sim.trial.config import TrialConfig
 
 AHEAD = 2.0
 """Where the robot stands: this far [m] along the target path from the visitor ..."""

@@ -26,8 +26,8 @@ from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_output
 from guide_sim.scene import Scene
 from guide_sim.sim import names
+from guide_sim.sim.arm.gestures import DEFAULT_GESTURE, GestureParams
 from guide_sim.sim.gesture_trial import GestureRunner
-from guide_sim.sim.gestures import DEFAULT_GESTURE, GestureParams
 from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams, reset_home
 
 GESTURES_FILE = "gestures.jsonl"

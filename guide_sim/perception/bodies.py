@@ -1,7 +1,7 @@
 """The posed bodies a plant hands to perception: where the robot's base, head, speaker and arms
 are, and where the visitor stands, at one instant (world frame, metres).
 
-The MuJoCo plant reads them off its simulated state (guide_sim.sim.mujoco_plant); the
+The MuJoCo plant reads them off its simulated state (guide_sim.sim.plants.mujoco_plant); the
 kinematic plant, which simulates no arm, builds an *ideal* robot (:func:`ideal_bodies`): an
 arm that points exactly at what the executor aims it at, at once, so a kinematic trial takes
 every gesture as perfectly executed.

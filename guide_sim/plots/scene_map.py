@@ -27,9 +27,9 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from guide_sim.common import palette
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.plots.hall import draw_hall, new_figure, save_figure
 from guide_sim.scene import Scene
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from planner.cost import GuidingMap
 from planner.layout import Layout
 from planner.paths import distance_field, grid_graph

@@ -15,8 +15,8 @@ from guide_sim.recording.planner_drawing import TRAIL_Z
 from guide_sim.recording.shapes import at_height
 from guide_sim.recording.writer import Recorder
 from guide_sim.sim import names
-from guide_sim.sim.plant import Plant
-from guide_sim.trial.group_metrics import spread
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.summary.group_metrics import spread
 
 MEMBER_COLOURS: tuple[tuple[int, int, int], ...] = (
     (31, 119, 180), (148, 103, 189), (23, 190, 207), (227, 119, 194))

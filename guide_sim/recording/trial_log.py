@@ -17,18 +17,18 @@ import numba
 import numpy as np
 
 from guide_sim.common.planar import norm
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.percept import Perceiver
 from guide_sim.perception.pointing import Ray
 from guide_sim.recording.group_drawing import colour_members, group_decision_hook
 from guide_sim.recording.video import DEFAULT_VIDEO, SimVideo, VideoParams, open_video
 from guide_sim.recording.writer import Recorder
 from guide_sim.scene import Scene
-from guide_sim.sim.mujoco_plant import MujocoPlant
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
+from guide_sim.summary.results import TrialResult
 from guide_sim.trial.group import group_size
 from guide_sim.trial.loop import TrialHooks, make_plant, run_trial
 from guide_sim.trial.pointing import PointingSample
-from guide_sim.trial.results import TrialResult
 from planner.guide import Command
 from planner.layout import Layout
 from planner.per_layout import per_layout

@@ -27,7 +27,7 @@ Layout of a recording (a tree of entity paths, one ``sim_time`` timeline in seco
   (guide_sim.recording.planner_drawing).
 - ``log/speech`` (``TextLog``), ``world/speech`` (the sentence at the robot's speaker),
   ``metrics/<name>`` (``Scalars``); ``log/safety`` (``TextLog``, a warning): each protective
-  stop's onset (guide_sim.sim.separation).
+  stop's onset (guide_sim.sim.plants.separation).
 - ``world/pointing/{ray,aim,perceived}``: every control period of a gesture, the executed
   pointing ray (fingertip to where it lands), the point it is meant for and where the visitor
   reads it to land; cleared when the gesture ends (``metrics/pointing_error_deg`` beside).
@@ -209,7 +209,7 @@ class Recorder:
                           labels=[text])
 
     def log_protective_stop(self, sim_time: float) -> None:
-        """A protective stop's onset (guide_sim.sim.separation): a warning entry of the text
+        """A protective stop's onset (guide_sim.sim.plants.separation): a warning entry of the text
         log at ``log/safety``."""
         self._check_open()
         self.rows.add("log/safety", sim_time, rr.TextLog,

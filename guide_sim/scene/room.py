@@ -5,7 +5,7 @@ grid-then-exact check of whether points have a given room.
 cell centre of the scene's layout to walls, obstacles and board panels, computed once per
 scene and process; the distance is 1-Lipschitz, so the grid decides wherever a point is clear
 either way by more than :func:`grid_slack` (half a cell diagonal), and the exact distance
-decides the rest. The base guard (guide_sim.sim.base_guard) reads the same grid every control
+decides the rest. The base guard (guide_sim.sim.plants.base_guard) reads the same grid every control
 period; :class:`Room` answers whether points have room (an arm swung out from the base).
 """
 

@@ -1,7 +1,7 @@
 """One pointing gesture in physics, from the robot's start pose with the arms at rest, measured
 in the simulated state: `guide-sim gesture` runs one, the gesture bench a sweep.
 
-The gesture is executed by the closed loop's plant (guide_sim.sim.mujoco_plant.MujocoPlant):
+The gesture is executed by the closed loop's plant (guide_sim.sim.plants.mujoco_plant.MujocoPlant):
 its solver (mink) solves the pointing, its servo loop moves the arm's and the head's servo
 targets along minimum-jerk profiles of GestureParams.gesture_duration, commanded every physics
 step, re-aims the head as the base turns and counts the robot's self-contacts; its base
@@ -23,18 +23,18 @@ import numpy as np
 
 from guide_sim.scene import Scene
 from guide_sim.sim import names
-from guide_sim.sim.gestures import (
+from guide_sim.sim.arm.gestures import (
     DEFAULT_GESTURE,
     GestureParams,
     gaze_error_deg,
     joint_limit_margin_deg,
     pointing_error_deg,
 )
-from guide_sim.sim.mujoco_plant import CONTROL_DT, MujocoPlant
+from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.sim.names import Side
-from guide_sim.sim.point_at import PointAt
+from guide_sim.sim.plants.mujoco_plant import CONTROL_DT, MujocoPlant
+from guide_sim.sim.plants.stability import PhysicsDivergedError
 from guide_sim.sim.robot_checks import unstable_servos
-from guide_sim.sim.stability import PhysicsDivergedError
 from guide_sim.sim.world import DEFAULT_PARAMS, WorldParams
 
 StateObserver = Callable[[float, mujoco.MjData], None]
@@ -139,7 +139,7 @@ class GestureRunner:
 
     A gesture is *invalid* (``valid`` false, ``invalid_reason`` saying why, the measured
     fields null) when its physics cannot be trusted, as a trial is: the simulation diverged
-    (guide_sim.sim.stability: a MuJoCo warning, a reset, a non-finite state; the gesture ends
+    (guide_sim.sim.plants.stability: a MuJoCo warning, a reset, a non-finite state; the gesture ends
     there), MuJoCo's soft constraints were overpowered (ConstraintWatch: a contact or a joint
     limit that gave way; at the start pose the gesture is not run), a servo of the robot is
     unstable at the physics step (guide_sim.sim.robot_checks.unstable_servos; the gesture is

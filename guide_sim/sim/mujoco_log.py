@@ -4,7 +4,8 @@ MuJoCo's default warning handler prints to stdout and appends to ``MUJOCO_LOG.TX
 process's working directory, i.e. wherever the user ran guide-sim. :func:`install` replaces it
 (``mujoco.set_mju_user_warning``) with the ``guide_sim.mujoco`` logger: a warning is one line
 on stderr unless the application configures logging. Whether a trial's physics stayed valid
-does not depend on this handler: it is read from ``MjData.warning`` (guide_sim.sim.stability).
+does not depend on this handler: it is read from ``MjData.warning``
+(guide_sim.sim.plants.stability).
 """
 
 from __future__ import annotations

@@ -43,7 +43,7 @@ DEFAULT_PARAMS = WorldParams()
 
 @dataclass(frozen=True)
 class GuardParams(Checked):
-    """The base guard (guide_sim.sim.base_guard), configuration keys ``base.guard.*``.
+    """The base guard (guide_sim.sim.plants.base_guard), configuration keys ``base.guard.*``.
 
     Attributes:
         margin: Kept between the base's collision cylinder and any wall or obstacle [m].
@@ -95,7 +95,7 @@ class VisitorBodyParams(Checked):
 
     Attributes:
         tracking_gain: Position feedback gain [1/s] of the body's tracking controller
-            (guide_sim.sim.visitor_tracking); with the servos' lag (~0.12 s) gain * lag ~ 0.5
+            (guide_sim.sim.plants.visitor_tracking); with the servos' lag (~0.12 s) gain * lag ~ 0.5
             keeps the loop well damped. The reference is looked ahead by one control period.
         turn_gain: The body turns to face its walking direction with this P gain [1/s] ...
         turn_rate: ... up to this yaw rate [rad/s] ...
@@ -103,7 +103,7 @@ class VisitorBodyParams(Checked):
         yield_braking: The body does not walk into the robot it sees (its tracking target may
             lie beyond the robot's base): its approach speed to the base is limited to what
             stops it at this deceleration [m/s^2] within the gap
-            (guide_sim/sim/visitor_tracking.py); the speed along the robot is kept, so it
+            (guide_sim/sim/plants/visitor_tracking.py); the speed along the robot is kept, so it
             walks round. Every bystander keeps the same rule between its re-plans
             (guide_sim/visitors/bystanders.py).
             A body that shoved the robot would push it into walls and partitions.
@@ -186,7 +186,7 @@ DEFAULT_GESTURE = GestureParams()
 
 @dataclass(frozen=True)
 class BeckonParams(Checked):
-    """The beckoning wave (guide_sim.sim.beckon), configuration keys ``beckon.*``: the arm on
+    """The beckoning wave (guide_sim.sim.arm.beckon), configuration keys ``beckon.*``: the arm on
     the visitor's side is raised towards the visitor by the pointing IK (``gesture.*``), then
     waves towards the body and back, each stroke a minimum-jerk movement (Flash & Hogan 1985;
     guide_sim.sim.motion): the "come here" gesture, the hand drawn back towards the body,
@@ -210,7 +210,7 @@ DEFAULT_BECKON = BeckonParams()
 
 @dataclass(frozen=True)
 class SeparationParams(Checked):
-    """The separation monitor (guide_sim.sim.separation), configuration keys
+    """The separation monitor (guide_sim.sim.plants.separation), configuration keys
     ``separation.*``: ISO/TS 15066:2016 speed and separation monitoring (clause 5.5.4.2.3),
     applied as ISO 13482:2014 (safety of personal-care robots, mobile servant robots) asks of
     a mobile robot among people. The protective separation distance between the robot and a

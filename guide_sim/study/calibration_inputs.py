@@ -41,7 +41,7 @@ from guide_sim.study.paper_results import PAPER_SCENES
 from guide_sim.study.records import TrialRecord
 from guide_sim.study.schema import Problem
 from guide_sim.study.store import TRIALS_FILE, scan_trials
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 
 PLANNER = "apf"
 """The only rows fitted: the paper's real-world APF row."""

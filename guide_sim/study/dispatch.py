@@ -3,7 +3,7 @@
 Only this process writes the study's directory (guide_sim.study.runner describes it): a
 trial's trajectory is written under a temporary name, its line appended to trials.jsonl, then
 the file moved into place. A trial whose plug-in guide fails (it raised, exited, took too
-long or returned a bad Command: guide_sim.trial.plugins) is bad input: the other trials go
+long or returned a bad Command: guide_sim.plugins.plugin_guide) is bad input: the other trials go
 on, no further trial of that plug-in starts, and the study ends with one line (exit 2). A
 worker process that dies loses its trial; the study ends with one line naming it.
 """
@@ -26,8 +26,8 @@ from guide_sim.study.schema import check_summary
 from guide_sim.study.signals import DeferredStop
 from guide_sim.study.store import TRAJECTORY_DIR, TRIALS_FILE, TrialLog, row_trajectory_name
 from guide_sim.study.worker import TrialTask
+from guide_sim.summary.results import Trajectory
 from guide_sim.trial.guides import is_plugin
-from guide_sim.trial.results import Trajectory
 
 POLL_S = 0.2
 """How often [s] the trial loop wakes up to check for Ctrl-C / SIGTERM / SIGHUP."""

@@ -17,7 +17,7 @@ from guide_sim.plots.hall import draw_hall, draw_trajectory, save_figure
 from guide_sim.scene import Scene
 from guide_sim.study.pooling import PooledDiff
 from guide_sim.study.statistics import CellStats, FactorPoint
-from guide_sim.trial.results import Trajectory
+from guide_sim.summary.results import Trajectory
 
 
 def plot_metrics(path: str | Path, cells: Sequence[CellStats],

@@ -21,8 +21,8 @@ from guide_sim.study.store import (
     setting_tag,
     summary_key,
 )
-from guide_sim.trial.summary_fields import Table
-from guide_sim.trial.summary_text import report_columns, sweep_columns
+from guide_sim.summary.fields import Table
+from guide_sim.summary.text import report_columns, sweep_columns
 
 PAPER_METRICS = report_columns(Table.PAPER)
 """The paper's metrics (success, ambiguity, discomfort t_di / t_dp): summary key -> label."""

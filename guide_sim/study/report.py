@@ -44,7 +44,7 @@ from guide_sim.study.store import (
     load_scene_copy,
     load_trajectory,
 )
-from guide_sim.trial.results import Trajectory
+from guide_sim.summary.results import Trajectory
 
 TRAJECTORIES_PER_PLANNER = 5
 """Trials (lowest seeds) drawn per planner in DIR/<scene>_trajectories.png."""

@@ -37,6 +37,8 @@ from typing import Any
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import atomic_write_bytes, read_regular
 from guide_sim.common.provenance import bytes_sha256, package_version, source_hash
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.plugins.plugin_guide import DEFAULT_TIMEOUT_S, check_time_limit, plugin_time_limit
 from guide_sim.scene import BUILTIN_SCENES, Scene, scene_sources
 from guide_sim.scene.loader import MAX_FILE_BYTES
 from guide_sim.study.dispatch import (
@@ -70,10 +72,8 @@ from guide_sim.study.store import (
 )
 from guide_sim.study.sweep import Cell, grid, parse_sets
 from guide_sim.study.worker import TrialTask
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.group import group_starts
 from guide_sim.trial.guides import check_guide, plugin_sources
-from guide_sim.trial.plugins import DEFAULT_TIMEOUT_S, check_time_limit, plugin_time_limit
 from guide_sim.trial.visitors import check_visitor
 from guide_sim.visitors.bystanders import check_bystanders
 

@@ -3,7 +3,7 @@
 ``report`` checks every line against it and skips (and names) the lines that fail, so that a
 damaged or hand-edited trials.jsonl cannot put impossible values into the tables; ``experiment``
 refuses to resume into a file with such lines. The checks are the summary fields' own
-declarations (guide_sim.trial.results.SUMMARY_FIELDS): the keys written since the first study
+declarations (guide_sim.summary.results.SUMMARY_FIELDS): the keys written since the first study
 are required, the keys added since are checked when present (lines of older versions lack
 them), null only where the field declares when it is null. Unknown keys are allowed (a newer
 writer may add some).
@@ -14,8 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from guide_sim.trial.results import SUMMARY_FIELDS
-from guide_sim.trial.summary_fields import NAME, FieldSpec, show
+from guide_sim.summary.fields import NAME, FieldSpec, show
+from guide_sim.summary.results import SUMMARY_FIELDS
 
 __all__ = ["NAME", "OPTIONAL", "REQUIRED", "Problem", "check_summary", "is_valid_trial"]
 

@@ -28,8 +28,8 @@ from guide_sim.common.errors import GuideSimError
 from guide_sim.common.files import check_kind, open_regular
 from guide_sim.scene import BUILTIN_SCENES, Scene, load_scene
 from guide_sim.study.schema import Problem, check_summary
+from guide_sim.summary.results import Trajectory
 from guide_sim.trial.guides import file_safe
-from guide_sim.trial.results import Trajectory
 
 TRIALS_FILE = "trials.jsonl"
 TRAJECTORY_DIR = "trajectories"

@@ -2,7 +2,7 @@
 
 A KEY names a leaf of the configuration (``planner.iterations``,
 ``behaviors.pointing.legibility_gain``, ``visitor.mismatched_legibility_scale``, ...); each of
-its values is parsed and checked at the configuration layer (guide_sim.trial.keys, the same
+its values is parsed and checked at the configuration layer (guide_sim.config.keys, the same
 checks as ``run --set``) before anything runs. Several ``--set`` options span a grid; every
 cell is the base configuration with that cell's values (:meth:`TrialConfig.with_overrides`,
 which checks the values together too) and is identified by its digest.
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.keys import Leaf, format_value, parse_assignment, parse_value, split_values
+from guide_sim.config.readers import unread
+from guide_sim.config.trial_config import TrialConfig, config_leaves
 from guide_sim.scene import Scene
-from guide_sim.trial.config import TrialConfig, config_leaves
-from guide_sim.trial.keys import Leaf, format_value, parse_assignment, parse_value, split_values
-from guide_sim.trial.readers import unread
 from guide_sim.visitors.bystanders import effective_count
 
 __all__ = ["MAX_CELLS", "Cell", "Factor", "apply", "config_leaves", "format_value", "grid",
@@ -98,7 +98,7 @@ def grid(base: TrialConfig, factors: tuple[Factor, ...]) -> list[Cell]:
 
 def unread_settings(factors: tuple[Factor, ...], base: TrialConfig, planners: tuple[str, ...],
                     visitor: str, scenes: list[Scene]) -> list[str]:
-    """Refuse a sweep over a key that no trial of the study reads (guide_sim.trial.readers:
+    """Refuse a sweep over a key that no trial of the study reads (guide_sim.config.readers:
     its cells would be identical trials under different digests), in one line naming the
     key, who reads it and the study's guides and visitor; return a warning for each key set
     to one value that none reads."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Mapping, Sequence
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.study.grouping import SweepCell, by_scene_planner
 from guide_sim.study.paper_results import (
     PAPER_LABELS,
@@ -46,7 +47,6 @@ from guide_sim.study.statistics import (
 )
 from guide_sim.study.store import TRIALS_FILE
 from guide_sim.study.sweep import format_value
-from guide_sim.trial.config import DEFAULT_CONFIG
 
 RATIO_DIGITS = 4
 """Decimals for ratios in tables.md (the paper prints values down to 0.0060)."""

@@ -23,11 +23,11 @@ from dataclasses import dataclass
 from functools import cache
 
 from guide_sim.common import messages, processes
+from guide_sim.config.trial_config import TrialConfig
+from guide_sim.plugins.plugin_guide import DEFAULT_TIMEOUT_S, plugin_time_limit
 from guide_sim.scene import Scene, scene_from_bytes
-from guide_sim.trial.config import TrialConfig
+from guide_sim.summary.results import Trajectory
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.plugins import DEFAULT_TIMEOUT_S, plugin_time_limit
-from guide_sim.trial.results import Trajectory
 
 PARENT_POLL_S = 1.0
 """How often [s] the watchdog checks that the study is alive where there is no pidfd."""

@@ -5,7 +5,7 @@ guide_sim.visitors.reactions).
 The executor (``drive-then-beckon``) drives to the step's spot as a pointing step does (no
 further than the behavior's speed allows in a decision period, at
 ``execution.gesture_drive_speed``), stops, turns to the visitor, waves it over with the arm on
-its side (guide_sim.sim.beckon.Beckon: the pointing IK's raise towards the visitor, then strokes
+its side (guide_sim.sim.arm.beckon.Beckon: the pointing IK's raise towards the visitor, then strokes
 towards the body), looks at it and calls "Please follow me to board C." (said once while the
 beckoning continues, by the loop's Speech). Where the arm lacks room (the behavior's
 clearance, checked as for pointing), where the visitor is within the arm's reach (that
@@ -21,9 +21,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.sim.arm_motion import executing, target_side
-from guide_sim.sim.beckon import Beckon
-from guide_sim.sim.plant import Plant
+from guide_sim.sim.arm.arm_motion import executing, target_side
+from guide_sim.sim.arm.beckon import Beckon
+from guide_sim.sim.plants.plant import Plant
 from guide_sim.trial.execution import Execution, ExecutionContext
 from planner.guide import Command
 

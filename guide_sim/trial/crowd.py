@@ -1,7 +1,7 @@
 """The bystanders in a trial: built from the configuration, walked every control period beside
 the guided visitor, shown to the plant (whose robot yields to them and whose bodies block
 sight) and to an independent visitor (they are its navground neighbours), and measured
-(guide_sim.trial.crowd_metrics).
+(guide_sim.summary.crowd_metrics).
 
 The model visitor is sampled from the paper's model, which knows no other people, so it walks
 as the model says; the bystanders give way to it (it is their neighbour), and in physics the
@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import MetricParams, TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.sim.plant import Plant
-from guide_sim.trial.config import MetricParams, TrialConfig
-from guide_sim.trial.crowd_metrics import crowd_metrics
-from guide_sim.trial.results import Trajectory
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.summary.crowd_metrics import crowd_metrics
+from guide_sim.summary.results import Trajectory
 from guide_sim.visitors.base import Visitor
 from guide_sim.visitors.bystanders import Crowd, check_bystanders
 from guide_sim.visitors.locomotion import Neighbour

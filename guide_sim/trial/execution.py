@@ -38,14 +38,14 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from guide_sim.common.rotations import wrap_angle
+from guide_sim.config.trial_config import ExecutionParams, TrialConfig
 from guide_sim.scene import Scene
 from guide_sim.scene.room import Room
-from guide_sim.sim.arm_motion import executing, target_side
+from guide_sim.sim.arm.arm_motion import executing, target_side
+from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.sim.params import SeparationParams
-from guide_sim.sim.plant import Plant, stop_point
-from guide_sim.sim.point_at import PointAt
-from guide_sim.sim.separation import arm_clear
-from guide_sim.trial.config import ExecutionParams, TrialConfig
+from guide_sim.sim.plants.plant import Plant, stop_point
+from guide_sim.sim.plants.separation import arm_clear
 from planner.cost import GuidingMap
 from planner.guide import Command
 from planner.paths import resample, truncate
@@ -179,7 +179,7 @@ class ExecutionContext:
         ``aim_xyz``, passes every person's body (the visitor's, each bystander's) by
         ``separation.arm_margin``, also when the person and the base keep closing on each
         other (at their speeds over the last control period) while it comes down
-        (guide_sim.sim.separation.arm_clear)."""
+        (guide_sim.sim.plants.separation.arm_clear)."""
         arm = next(a for a in plant.posed_bodies().arms if a.side == side)
         length = float(np.linalg.norm(arm.elbow_xyz - arm.shoulder_xyz)
                        + np.linalg.norm(arm.fingertip_xyz - arm.elbow_xyz))

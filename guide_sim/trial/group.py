@@ -2,7 +2,7 @@
 four more visitors of the same kind, each with its own draw, perception and body (a mocap
 body of the plant, placed every control period like a bystander's: the separation monitor
 protects it, it blocks sight), walking together with the group forces
-(guide_sim.visitors.group) and measured (guide_sim.trial.group_metrics).
+(guide_sim.visitors.group) and measured (guide_sim.summary.group_metrics).
 
 Every decision each member decides on what it perceives from where it stands (the others'
 bodies block its sight); every control period each member's velocity relaxes towards its own
@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.sim.plant import Plant
-from guide_sim.trial.config import TrialConfig
-from guide_sim.trial.group_metrics import group_metrics
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.summary.group_metrics import group_metrics
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue, Visitor
 from guide_sim.visitors.group import forces_on, member_velocity, start_positions

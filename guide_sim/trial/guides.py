@@ -5,7 +5,7 @@ A new guide is one line in :data:`GUIDES` or a plug-in (docs/guides.md): a name
 imported from Python's path or the current directory and built per trial with
 ``Class.from_scene(scene, config)`` when the class defines it, else ``Class(layout)`` with
 the scene's planner.layout.Layout, in a process of its own behind a checked boundary
-(guide_sim.trial.plugins). The trial loop, the study and the report take every name from this
+(guide_sim.plugins.plugin_guide). The trial loop, the study and the report take every name from this
 registry; a plug-in's name is its ``package.module:Class`` text, in summaries and tables
 alike.
 """
@@ -15,10 +15,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
+from guide_sim.plugins.plugin_guide import PLUGIN_FORM, PluginGuide, load_plugin
 from guide_sim.scene import Scene
-from guide_sim.sim.base_limits import base_limits
-from guide_sim.trial.config import TrialConfig
-from guide_sim.trial.plugins import PLUGIN_FORM, PluginGuide, load_plugin
+from guide_sim.sim.plants.base_limits import base_limits
 from planner.adaptive import AdaptivePlanner
 from planner.apf import APFGuide
 from planner.cost import GuidingMap

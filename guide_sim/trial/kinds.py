@@ -9,10 +9,10 @@ with the executor of its behavior's kind.
 from __future__ import annotations
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.sim.plant import Plant
+from guide_sim.sim.plants.plant import Plant
 from guide_sim.trial.beckoning import BeckoningExecutor
-from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.execution import (
     DriveExecutor,
     DriveThenGestureExecutor,

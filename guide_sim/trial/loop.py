@@ -24,21 +24,21 @@ import numpy as np
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import norm
 from guide_sim.common.provenance import file_sha256, package_version, source_hash
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Scene
-from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.sim.plant import Plant
-from guide_sim.sim.separation import min_separation
-from guide_sim.sim.stability import PhysicsDivergedError
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.sim.plants.separation import min_separation
+from guide_sim.sim.plants.stability import PhysicsDivergedError
+from guide_sim.summary.metrics import compute_metrics, trial_collisions, walk_cost
+from guide_sim.summary.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.crowd import TrialCrowd, make_crowd
 from guide_sim.trial.execution import Execution
 from guide_sim.trial.group import TrialGroup, group_size
 from guide_sim.trial.guides import make_guide
 from guide_sim.trial.kinds import BehaviorExecutor
-from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
-from guide_sim.trial.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.bystanders import effective_count
@@ -118,7 +118,7 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
                               config.execution.control_dt, config.base,
                               scene=trial_scene(scene, config), world=config.world,
                               separation=config.separation)
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,

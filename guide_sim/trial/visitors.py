@@ -9,9 +9,9 @@ from dataclasses import replace
 import numpy as np
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Scene
-from guide_sim.trial.config import TrialConfig
 from guide_sim.visitors.base import Visitor
 from guide_sim.visitors.locomotion import require_navground
 from guide_sim.visitors.model_visitor import StochasticVisitor, mismatched_prediction

@@ -213,7 +213,7 @@ class VisitorParams(Checked):
             planner.prediction.PredictionParams, the planner's own belief of it). A gap
             between the bodies' surfaces, not the personal distance d_p = 1.2 m of the
             metrics (``metrics.d_personal``, the zone's outer limit, between centres). The
-            key ``visitor.personal_distance`` it had is still accepted.
+            key ``visitor.intimate_distance`` it had is still accepted.
         mismatched_legibility_scale: A ``mismatched`` visitor perceives each behavior's
             legibility gain xi scaled by this.
         follower: The independent visitor (``--visitor sfm``).

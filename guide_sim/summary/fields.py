@@ -1,10 +1,10 @@
 """The words a summary field is declared in: its JSON value and check, unit, meaning, when it
 is null, whether it measures wall-clock time, and the report column it feeds.
 
-Every field of :class:`~guide_sim.trial.results.TrialSummary` carries one :class:`FieldSpec`
+Every field of :class:`~guide_sim.summary.results.TrialSummary` carries one :class:`FieldSpec`
 as dataclass metadata (:func:`summary_field`); from that one declaration come the schema's
 checks (guide_sim.study.schema), the report's columns and labels (guide_sim.study.records)
-and docs/summary.md (guide_sim.trial.summary_text). A check returns None when a value is fine,
+and docs/summary.md (guide_sim.summary.text). A check returns None when a value is fine,
 else what is wrong with it, in words that name the value.
 """
 

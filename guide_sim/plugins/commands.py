@@ -1,6 +1,6 @@
 """A plug-in's Command, checked: plain data from the plug-in's process back to a Command.
 
-:func:`plain_command` runs in the plug-in's process (guide_sim.trial.plugins) and turns
+:func:`plain_command` runs in the plug-in's process (guide_sim.plugins.plugin_guide) and turns
 whatever ``command()`` returned into builtin values that say what it was, without judging;
 :func:`checked_command` runs in guide-sim's process and either rebuilds the Command from the
 trial's own records or names the first thing wrong: the type, a field's type, a shape other

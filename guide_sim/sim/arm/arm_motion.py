@@ -6,8 +6,8 @@ its own parameters (what it aims at, how it moves) and is started from a configu
 robot's joint positions, the base turned as commanded) and ticked before every control period
 by the MuJoCo plant, through the :class:`Arm` it drives; the kinematic plant poses any motion
 ideally, the arm straight at the motion's ``aim_xyz``. The kinds shipped:
-:class:`guide_sim.sim.point_at.PointAt` (the pointing IK, re-aimed as the base moves) and
-:class:`guide_sim.sim.beckon.Beckon` (the same IK's raise, then strokes towards the body).
+:class:`guide_sim.sim.arm.point_at.PointAt` (the pointing IK, re-aimed as the base moves) and
+:class:`guide_sim.sim.arm.beckon.Beckon` (the same IK's raise, then strokes towards the body).
 A new arm motion is one module of this shape.
 """
 
@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Protocol, TypeVar
 import numpy as np
 
 if TYPE_CHECKING:  # annotations only: these load MuJoCo and mink
-    from guide_sim.sim.gestures import GestureSolver
+    from guide_sim.sim.arm.gestures import GestureSolver
     from guide_sim.sim.motion import MinimumJerk
     from guide_sim.sim.names import Side
 

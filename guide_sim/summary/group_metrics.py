@@ -3,7 +3,7 @@ personal-space ratio (the paper's metrics per member and for the worst one), the
 spread (mean distance of the members to their centre), the members left behind (farther than
 ``group.left_behind_distance`` from every other member for longer than
 ``group.left_behind_time``, the issue's definition) and the robot's contacts with members 1..
-(split by who moved into whom as for bystanders: guide_sim.trial.crowd_metrics)."""
+(split by who moved into whom as for bystanders: guide_sim.summary.crowd_metrics)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.trial.config import TrialConfig
-from guide_sim.trial.crowd_metrics import crowd_metrics
-from guide_sim.trial.metrics import longest_run
+from guide_sim.summary.crowd_metrics import crowd_metrics
+from guide_sim.summary.metrics import longest_run
 
 
 def spread(members_xy: np.ndarray) -> np.ndarray:

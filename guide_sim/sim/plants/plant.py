@@ -2,7 +2,7 @@
 
 A plant holds the robot and the visitor bodies. It offers actuator-level commands (drive along
 waypoints, face a heading, move an arm (``gesture``: one verb for every arm motion,
-guide_sim.sim.arm_motion), look at a point, walk the visitor to a target) and advances one
+guide_sim.sim.arm.arm_motion), look at a point, walk the visitor to a target) and advances one
 control period. How a guiding behavior uses them is decided one
 layer up, in guide_sim.trial.execution; the plants only execute.
 """
@@ -18,7 +18,7 @@ from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import BaseParams
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
-    from guide_sim.sim.arm_motion import ArmMotion
+    from guide_sim.sim.arm.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
 
 
@@ -42,7 +42,7 @@ class Plant(Protocol):
 
     def drive(self, waypoints: np.ndarray, speed: float) -> None:
         """Follow waypoints (n, 2) [m] at ``speed`` [m/s], never into a person
-        (guide_sim.sim.separation)."""
+        (guide_sim.sim.plants.separation)."""
 
     def face(self, yaw: float | None) -> None:
         """Turn the base to ``yaw`` [rad]; None faces the direction of travel."""
@@ -80,7 +80,7 @@ class Plant(Protocol):
 
 class PathFollower:
     """Planar velocity along waypoints at a speed limit (people are the separation monitor's,
-    guide_sim.sim.separation). Runs every control period on plain floats
+    guide_sim.sim.plants.separation). Runs every control period on plain floats
     (guide_sim.common.planar: numpy's results, bit for bit)."""
 
     def __init__(self, params: BaseParams) -> None:

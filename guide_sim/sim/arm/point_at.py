@@ -1,5 +1,5 @@
 """Pointing as an arm motion: the arm's pointing ray through a target, solved by the pointing
-IK (guide_sim.sim.gestures) from the configuration it starts in; a new target for the arm
+IK (guide_sim.sim.arm.gestures) from the configuration it starts in; a new target for the arm
 that already points re-aims the motion under way at ``gesture.reaim_speed``, else the arm
 moves there in ``gesture.gesture_duration``; the other arm rests."""
 
@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.sim.arm_motion import Arm, ArmMotion
+from guide_sim.sim.arm.arm_motion import Arm, ArmMotion
 
 if TYPE_CHECKING:  # annotations only: these load MuJoCo and mink
-    from guide_sim.sim.gestures import Gesture
+    from guide_sim.sim.arm.gestures import Gesture
     from guide_sim.sim.names import Side
 
 

@@ -1,8 +1,8 @@
 """The summary fields' declarations as text: the report's column labels and docs/summary.md.
 
-Both are generated from :data:`guide_sim.trial.results.SUMMARY_FIELDS`, with the defaults the
+Both are generated from :data:`guide_sim.summary.results.SUMMARY_FIELDS`, with the defaults the
 declarations name (``{c.metrics.d_social:g}``) filled in from the default configuration. After
-adding or changing a field, run ``python -m guide_sim.trial.summary_text > docs/summary.md``
+adding or changing a field, run ``python -m guide_sim.summary.text > docs/summary.md``
 (the test suite fails while the page is stale).
 """
 
@@ -13,9 +13,9 @@ import sys
 import textwrap
 from typing import Any
 
-from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.results import SUMMARY_FIELDS, WALL_CLOCK_FIELDS
-from guide_sim.trial.summary_fields import FieldSpec, Mapping, Section, Table
+from guide_sim.config.trial_config import DEFAULT_CONFIG
+from guide_sim.summary.fields import FieldSpec, Mapping, Section, Table
+from guide_sim.summary.results import SUMMARY_FIELDS, WALL_CLOCK_FIELDS
 
 EXAMPLE: dict[str, Any] = {
     "ambiguity_ratio": 0.0, "arrival_time": 14.679999999999776, "behavior_time": {'leading':
@@ -134,14 +134,14 @@ def summary_markdown() -> str:
         "fields may be added, existing ones keep their name, type and meaning."), "",
         "Metric definitions: [docs/metrics.md](metrics.md).", "", _para(
         "This file is generated from the fields' declarations (`TrialSummary` in "
-        "`guide_sim/trial/results.py`): after adding or changing a field, run "
-        "`python -m guide_sim.trial.summary_text > docs/summary.md` (the test suite fails "
+        "`guide_sim/summary/results.py`): after adding or changing a field, run "
+        "`python -m guide_sim.summary.text > docs/summary.md` (the test suite fails "
         "while a field is missing or stale)."), "",
         "## Reproducibility", "", _para(
         "The same scene file, planner, visitor, setting (`kinematic`), configuration and seed "
         "give the same summary, bit for bit (same code and dependencies), apart from the "
         f"fields that measure wall-clock time: {_names(wall)} (`WALL_CLOCK_FIELDS` in "
-        "`guide_sim/trial/results.py`). One more caveat: a decision whose search hits its "
+        "`guide_sim/summary/results.py`). One more caveat: a decision whose search hits its "
         f"time cap ({c.planner.time_budget:g} s) before its iteration budget "
         f"({c.planner.iterations}) depends on the machine's load; `time_capped_decisions` "
         "counts them, and with 0 the seed alone fixes the trial."), "",
@@ -181,6 +181,6 @@ def summary_markdown() -> str:
 if __name__ == "__main__":
     from guide_sim.common.streams import module_main
 
-    sys.exit(module_main("python -m guide_sim.trial.summary_text",
+    sys.exit(module_main("python -m guide_sim.summary.text",
                          "it prints docs/summary.md",
                          lambda: sys.stdout.write(summary_markdown())))

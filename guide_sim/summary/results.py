@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from guide_sim.trial.summary_fields import (
+from guide_sim.summary.fields import (
     AnyObject,
     Boolean,
     Column,
@@ -36,7 +36,7 @@ NO_SAMPLE = ("the trial has no sample: it stopped in its first control period (a
 
 @dataclass(frozen=True)
 class TrialMetrics:
-    """What :func:`guide_sim.trial.metrics.compute_metrics` measures on a trajectory: the
+    """What :func:`guide_sim.summary.metrics.compute_metrics` measures on a trajectory: the
     paper's metrics and the social-navigation ones (docs/metrics.md); a summary has them all."""
 
     success: bool = summary_field(
@@ -126,7 +126,7 @@ class TrialMetrics:
 class TrialSummary(TrialMetrics):
     """One trial's results; one line of trials.jsonl. Field names are a public contract.
 
-    Every field is declared here once (guide_sim.trial.summary_fields): docs/summary.md, the
+    Every field is declared here once (guide_sim.summary.fields): docs/summary.md, the
     schema and the report's columns are generated from these declarations. The JSON is
     written from this record in one place (:meth:`to_json`), keys sorted, never NaN.
     """

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config import keys
 from guide_sim.perception.params import PerceptionParams
 from guide_sim.scene.hall import HUMAN_RADIUS, ROBOT_RADIUS
 from guide_sim.scene.hall_params import HallParams
@@ -36,7 +37,6 @@ from guide_sim.sim.params import (
     VisitorBodyParams,
     WorldParams,
 )
-from guide_sim.trial import keys
 from guide_sim.visitors.group_params import GroupParams
 from guide_sim.visitors.params import FOLLOWER_RAMP, BystanderParams, VisitorParams
 from planner.apf import APFParams
@@ -231,7 +231,7 @@ class TrialConfig:
     execution: ExecutionParams = field(default_factory=ExecutionParams)
     gesture: GestureParams = field(default_factory=GestureParams)
     beckon: BeckonParams = field(default_factory=BeckonParams)
-    """The beckoning wave (guide_sim.sim.beckon)."""
+    """The beckoning wave (guide_sim.sim.arm.beckon)."""
     world: WorldParams = field(default_factory=WorldParams)
     metrics: MetricParams = field(default_factory=MetricParams)
     base: BaseParams = field(default_factory=BaseParams)
@@ -239,7 +239,7 @@ class TrialConfig:
     halls: HallParams = field(default_factory=HallParams)
     """How generated halls (``generated:SEED``) are drawn (guide_sim.scene.halls)."""
     separation: SeparationParams = field(default_factory=SeparationParams)
-    """Speed and separation monitoring (guide_sim.sim.separation)."""
+    """Speed and separation monitoring (guide_sim.sim.plants.separation)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

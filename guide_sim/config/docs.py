@@ -10,8 +10,8 @@ import re
 import textwrap
 from functools import cache
 
-from guide_sim.trial.config import PAIR_CHECKS, config_leaves
-from guide_sim.trial.keys import Leaf, format_value
+from guide_sim.config.keys import Leaf, format_value
+from guide_sim.config.trial_config import PAIR_CHECKS, config_leaves
 
 
 @cache
@@ -68,7 +68,8 @@ def configuration_markdown() -> str:
         "# Configuration keys",
         "",
         "Every parameter of a trial lives in one frozen configuration (`TrialConfig` in",
-        "`guide_sim/trial/config.py`), written whole into each trial summary as `config` and",
+        "`guide_sim/config/trial_config.py`), written whole into each trial summary as",
+        "`config` and",
         "hashed into `config_digest`. Each key below can be set for one trial with",
         "`guide-sim run SCENE --set KEY=VALUE` (docs/cli.md), swept by `guide-sim experiment",
         "--set KEY=V1,V2,...` (docs/study.md) and given to the Gymnasium environment",
@@ -99,7 +100,7 @@ def configuration_markdown() -> str:
         "A refusal names both keys (`--set visitor.intimate_distance=2: accepted: at most",
         "2.15 m: ... (with visitor.follower.gap = 2.8)`). A sweep over a key that none of the",
         "study's guides and visitors reads is refused (`guide-sim experiment`), and `run`",
-        "warns of such a key (guide_sim/trial/readers.py says which parts read which keys).",
+        "warns of such a key (guide_sim/config/readers.py says which parts read which keys).",
         "",
         "This file is generated from the code: after adding or changing a parameter, run",
         "`guide-sim experiment --list-keys --markdown > docs/configuration.md`",

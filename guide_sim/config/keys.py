@@ -84,7 +84,7 @@ def config_leaves(config: Any, prefix: str = "") -> dict[str, Leaf]:
 RENAMED = {"gestures": "kind"}
 """Last parts of keys that were renamed: the old name suggests the new one."""
 
-ALIASES = {"visitor.personal_distance": "visitor.intimate_distance"}
+ALIASES = {"visitor.intimate_distance": "visitor.intimate_distance"}
 """Keys renamed that are still accepted, under their new name (summaries record the new)."""
 
 

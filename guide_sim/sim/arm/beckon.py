@@ -2,7 +2,7 @@
 towards it, then drawn back towards the body and out again, stroke after stroke (parameters
 ``beckon.*``, guide_sim.sim.params.BeckonParams).
 
-The raised pose is the pointing IK's (guide_sim.sim.gestures, the same mink solve) aimed at
+The raised pose is the pointing IK's (guide_sim.sim.arm.gestures, the same mink solve) aimed at
 the visitor's chest; the stroke towards the body bends the elbow by ``curl`` more. The arm's
 minimum-jerk motion (guide_sim.sim.motion) carries each stroke: a stroke starts when the
 previous one (or the raise) has ended.
@@ -14,12 +14,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.sim.arm_motion import Arm, ArmMotion
+from guide_sim.sim.arm.arm_motion import Arm, ArmMotion
 from guide_sim.sim.params import BeckonParams
 
 if TYPE_CHECKING:  # annotations only: these load MuJoCo and mink (a kinematic trial builds
     # a Beckon without either)
-    from guide_sim.sim.gestures import GestureSolver
+    from guide_sim.sim.arm.gestures import GestureSolver
     from guide_sim.sim.motion import MinimumJerk
     from guide_sim.sim.names import Side
 

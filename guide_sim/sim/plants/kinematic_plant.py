@@ -2,12 +2,12 @@
 posed bodies are an ideal robot's (guide_sim.perception.bodies.ideal_bodies), whose gestures
 are exactly what the executor commands, at once.
 
-The robot's point keeps the base's own limits as physics does (guide_sim.sim.base_limits,
+The robot's point keeps the base's own limits as physics does (guide_sim.sim.plants.base_limits,
 read from the MJCF): its command is clipped to the servos' top speed per axis, and it follows
 the command as the velocity servos do, ``kv (v_cmd - v)`` clipped to their force limit on the
 robot's mass, integrated at the world's physics step; the same separation monitor
-(guide_sim.sim.separation) and, in a trial's hall, the same wall guard
-(guide_sim.sim.base_guard, for the planner's body disc: the kinematic contacts are overlaps
+(guide_sim.sim.plants.separation) and, in a trial's hall, the same wall guard
+(guide_sim.sim.plants.base_guard, for the planner's body disc: the kinematic contacts are overlaps
 of it) stand between the command and that servo, so it neither drives into a person nor
 through a wall or a thin partition."""
 
@@ -18,9 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from guide_sim.perception.bodies import PosedBodies, ideal_bodies
-from guide_sim.sim.arm_motion import GesturingArm
-from guide_sim.sim.base_guard import BaseGuard
-from guide_sim.sim.base_limits import BaseLimits, base_limits
+from guide_sim.sim.arm.arm_motion import GesturingArm
 from guide_sim.sim.params import (
     CONTROL_DT,
     DEFAULT_BASE,
@@ -30,13 +28,15 @@ from guide_sim.sim.params import (
     SeparationParams,
     WorldParams,
 )
-from guide_sim.sim.plant import PathFollower
-from guide_sim.sim.separation import NO_ARMS, SeparationMonitor, raised_arms
+from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.base_limits import BaseLimits, base_limits
+from guide_sim.sim.plants.plant import PathFollower
+from guide_sim.sim.plants.separation import NO_ARMS, SeparationMonitor, raised_arms
 from planner.layout import Layout
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
     from guide_sim.scene import Scene
-    from guide_sim.sim.arm_motion import ArmMotion
+    from guide_sim.sim.arm.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
 
 

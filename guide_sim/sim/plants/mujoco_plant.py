@@ -2,7 +2,7 @@
 
 Physics runs at the model's timestep; ``advance`` is one control period (~50 Hz). The base
 follows its waypoints with the velocity servos (yielding to the visitor) and turns to the
-commanded heading (or its direction of travel); an arm motion (guide_sim.sim.arm_motion:
+commanded heading (or its direction of travel); an arm motion (guide_sim.sim.arm.arm_motion:
 pointing is solved by mink IK when commanded) is executed by the arm's position servos, the
 head's gaze in closed form, both with servo targets on minimum-jerk profiles
 (guide_sim.sim.motion), commanded every physics step: a new gesture (an arm starting a
@@ -10,9 +10,9 @@ motion, lowered to rest, or the head turning between straight ahead and a look-a
 takes GestureParams.gesture_duration; a re-solve of the arm or the gaze (the base moves)
 corrects the motion under way at GestureParams.reaim_speed; the visitor's body is
 driven to its target by its own velocity servos. Contacts are counted as onsets per kind, the
-robot's self-contacts as the pairs of bodies that touched (guide_sim.sim.contacts). Every control
-period the simulation's validity is checked (guide_sim.sim.stability): a MuJoCo warning, a
-reset or a non-finite state raises PhysicsDivergedError.
+robot's self-contacts as the pairs of bodies that touched (guide_sim.sim.plants.contacts). Every
+control period the simulation's validity is checked (guide_sim.sim.plants.stability): a MuJoCo
+warning, a reset or a non-finite state raises PhysicsDivergedError.
 """
 
 from __future__ import annotations
@@ -27,10 +27,8 @@ from guide_sim.common.planar import hypot
 from guide_sim.perception.bodies import PosedArm, PosedBodies
 from guide_sim.scene import Scene
 from guide_sim.sim import names
-from guide_sim.sim.arm_motion import ArmMotion, GesturingArm
-from guide_sim.sim.base_guard import BaseGuard
-from guide_sim.sim.contacts import ContactCounter
-from guide_sim.sim.gestures import GestureSolver
+from guide_sim.sim.arm.arm_motion import ArmMotion, GesturingArm
+from guide_sim.sim.arm.gestures import GestureSolver
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.names import SIDES, Side
 from guide_sim.sim.params import (
@@ -46,12 +44,14 @@ from guide_sim.sim.params import (
     VisitorBodyParams,
     WorldParams,
 )
-from guide_sim.sim.plant import PathFollower
+from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.contacts import ContactCounter
+from guide_sim.sim.plants.plant import PathFollower
+from guide_sim.sim.plants.separation import NO_ARMS, SeparationMonitor, raised_arms
+from guide_sim.sim.plants.stability import StabilityMonitor
+from guide_sim.sim.plants.visitor_tracking import VisitorTracker
 from guide_sim.sim.robot import RobotHandle, VisitorHandle, heading_rate
 from guide_sim.sim.robot_checks import unstable_servos
-from guide_sim.sim.separation import NO_ARMS, SeparationMonitor, raised_arms
-from guide_sim.sim.stability import StabilityMonitor
-from guide_sim.sim.visitor_tracking import VisitorTracker
 from guide_sim.sim.world import build_model, make_data, reset_home
 
 __all__ = ["CONTROL_DT", "MujocoPlant", "StepHook"]
@@ -167,7 +167,8 @@ class MujocoPlant(GesturingArm):
         return float(self.data.time)
 
     def arm_servo(self, side: Side) -> MinimumJerk:
-        """The minimum-jerk profile ``side``'s arm servos follow (guide_sim.sim.arm_motion.Arm)."""
+        """The minimum-jerk profile ``side``'s arm servos follow
+        (guide_sim.sim.arm.arm_motion.Arm)."""
         return self._arm_motion[side]
 
     def arm_qpos_adr(self, side: Side) -> np.ndarray:

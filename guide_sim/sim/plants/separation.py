@@ -20,7 +20,7 @@ with, for the robot's speed ``v`` towards the person (``separation.*``, Separati
 
 T_r is the control period plus the base's servo lag (mass / kv of its velocity servos, from
 the MJCF), ``a`` the braking the base plans its stops with (``base.braking``), never above
-what the MJCF's force limits give (force / mass, :func:`guide_sim.sim.base_limits`). Solving
+what the MJCF's force limits give (force / mass, :func:`guide_sim.sim.plants.base_limits`). Solving
 S_p <= d (the bodies' distance) for ``v`` gives the speed the robot may approach at,
 ``-u_h + sqrt(u_h^2 + 2 a g)`` with ``g`` what is left of the distance without the
 speed-dependent terms; where ``g < 0`` the robot is inside S_p: a protective stop, it may only

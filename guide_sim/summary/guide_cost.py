@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.trial.config import TrialConfig
 from planner.cost import (
     GuidingMap,
     TargetPath,

@@ -17,10 +17,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG, MetricParams, TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.trial.config import DEFAULT_CONFIG, MetricParams, TrialConfig
-from guide_sim.trial.guide_cost import GuideCost
-from guide_sim.trial.results import Trajectory, TrialMetrics
+from guide_sim.summary.guide_cost import GuideCost
+from guide_sim.summary.results import Trajectory, TrialMetrics
 from planner.paths import distance_field, grid_graph
 
 
@@ -272,6 +272,6 @@ def period_end_positions(traj: Trajectory, ticks_per_decision: int) -> np.ndarra
 def walk_cost(scene: Scene, config: TrialConfig, traj: Trajectory,
               ticks_per_decision: int) -> dict[str, float]:
     """The summary's ``guide_cost``: C_dist, C_time, C_aff and C_final (paper eq. 1-10) of the
-    visitor's walk, one position per decision period (guide_sim.trial.guide_cost)."""
+    visitor's walk, one position per decision period (guide_sim.summary.guide_cost)."""
     t = GuideCost(scene, config).terms(period_end_positions(traj, ticks_per_decision))
     return {"distance": t.distance, "time": t.time, "affordance": t.affordance, "final": t.final}

@@ -13,7 +13,7 @@ or a hang:
 - a call that takes longer than the plug-in time limit (:func:`plugin_time_limit`, the CLI's
   ``--plugin-timeout``) kills the host;
 - the Command it returns crosses back as plain data (no object of the plug-in's making is
-  ever unpickled here) and is checked field by field (:mod:`guide_sim.trial.commands`).
+  ever unpickled here) and is checked field by field (:mod:`guide_sim.plugins.commands`).
 
 The host (guide_sim.common.host) is a process tree of its own: the plug-in runs in a PID
 namespace where guide-sim's processes do not exist (a plug-in cannot signal guide-sim), and
@@ -235,7 +235,7 @@ def _build(cls: Any, scene: Any, config: Any) -> Any:
 
 class PluginGuide:
     """The plug-in ``name`` built for one trial in a host of its own; :meth:`command`
-    returns its Commands checked (guide_sim.trial.commands). Call :meth:`close` when the trial
+    returns its Commands checked (guide_sim.plugins.commands). Call :meth:`close` when the trial
     is over (the trial loop does; the host also ends when this object is collected).
 
     Args:
@@ -245,7 +245,7 @@ class PluginGuide:
 
     def __init__(self, name: str, scene: Any, config: Any, behaviors: tuple[Any, ...],
                  speed_limit: float) -> None:
-        from guide_sim.trial.commands import plain_command
+        from guide_sim.plugins.commands import plain_command
 
         _split(name, "--planner")
         _search_cwd()
@@ -291,7 +291,7 @@ class PluginGuide:
 
     def command(self, obs: Any) -> Any:
         """The plug-in's Command for ``obs``, checked; PluginError naming what went wrong."""
-        from guide_sim.trial.commands import CommandError, checked_command
+        from guide_sim.plugins.commands import CommandError, checked_command
 
         call = f"command() at t = {obs.time:.2f} s"
         status, payload = self._host.ask(obs, self._limit, call)

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from guide_sim.config.trial_config import MetricParams
 from guide_sim.scene import Scene
-from guide_sim.trial.config import MetricParams
-from guide_sim.trial.metrics import onsets, velocities
+from guide_sim.summary.metrics import onsets, velocities
 
 
 @dataclass(frozen=True)
