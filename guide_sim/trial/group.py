@@ -107,9 +107,9 @@ class TrialGroup:
         self._radius = scene.task.arrival_radius
         self._has_contacts = plant.bystander_contacts() is not None
         self._seen_onsets = 0
-        self._keep = config.visitor.intimate_distance + lay.robot_radius + lay.human_radius
+        self._keep = config.visitor.personal_distance + lay.robot_radius + lay.human_radius
         """No member steps closer to the robot's centre than this [m] (every visitor keeps
-        ``visitor.intimate_distance`` from the robot, docs/visitors.md)."""
+        ``visitor.personal_distance`` from the robot, docs/visitors.md)."""
         self._history = [self.xy[1:].copy()] * (config.prediction.history + 1)
         self._decision_ticks = round(config.decision_period / plant.control_dt)
 
