@@ -71,7 +71,7 @@ class AdaptiveSearchModel(WidenedSearchModel):
     def follower_pairs(self, B: int, rng: np.random.Generator) -> np.ndarray:
         """Root sampling: the (gap [m], delay share of the step) of each simulation's follower
         (B, 2), drawn from the belief's weights."""
-        p: AdaptivePlanner = self.p  # type: ignore[assignment]
+        p: AdaptivePlanner = self.planner  # type: ignore[assignment]
         cdf = np.cumsum(self.weights)
         pick = np.minimum(np.searchsorted(cdf, rng.random(B) * cdf[-1], side="right"),
                           len(cdf) - 1)
@@ -82,7 +82,7 @@ class AdaptiveSearchModel(WidenedSearchModel):
                  ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray]:
         """GuideSearchModel.simulate with perception and the visitor's kind drawn per
         simulation (planner/adaptive_rollouts.py)."""
-        p: AdaptivePlanner = self.p  # type: ignore[assignment]
+        p: AdaptivePlanner = self.planner  # type: ignore[assignment]
         B = len(paths)
         behaviors, uniforms = self.draws(B, max_depth, rng)
         follower = self.kinds(B, rng)
@@ -117,7 +117,7 @@ class AdaptiveSearchModel(WidenedSearchModel):
         computed once a decision)."""
         if self._information is not None:
             return self._information
-        p: AdaptivePlanner = self.p  # type: ignore[assignment]
+        p: AdaptivePlanner = self.planner  # type: ignore[assignment]
         rm, c = p.rollout_model, p.centers
         cur, prev, past = int(self.cells[-1]), int(self.cells[-2]), int(self.cells[0])
         acts = np.arange(self.n_actions)

@@ -75,7 +75,7 @@ class WidenedSearchModel(GuideSearchModel):
                        ) -> tuple[np.ndarray, np.ndarray]:
         """The spots of the planner's table (:func:`widened_spots`), usable if also in the
         visitor's sight (unless ``sight=False``)."""
-        p = self.p
+        p = self.planner
         rm = p.rollout_model
         pos, ok = rm.arc_xy[cells, actions], rm.arc_ok[cells, actions].copy()
         if sight:

@@ -12,23 +12,23 @@ import pytest
 
 from guide_sim import cli
 from guide_sim.common import palette
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.perception.percept import Percept
 from guide_sim.perception.pointing import pointing_arm
 from guide_sim.recording.planner_drawing import plan_colors
-from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.trial.beckoning import call_quality, call_sentence, called_over
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
-from guide_sim.trial.execution import BehaviorExecutor
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.summary.metrics import compute_metrics, visitor_lost
+from guide_sim.summary.results import Trajectory
+from guide_sim.trial.beckoning import call_sentence
 from guide_sim.trial.guides import make_guide
+from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.loop import ClosedLoop, make_plant, run_trial, trial_scene
-from guide_sim.trial.metrics import compute_metrics, visitor_lost
-from guide_sim.trial.results import Trajectory
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.base import RobotCue
-from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
-from guide_sim.visitors.pedestrian import FOLLOWING, REACTIONS
-from planner.beckoning import BECKON, BECKONING
+from guide_sim.visitors.pedestrian import FOLLOWING
+from guide_sim.visitors.reactions import REACTIONS, call_quality, called_over
+from planner.behaviors import BECKON, BECKONING
 from planner.guide import Command
 
 FAST = DEFAULT_CONFIG.with_overrides(["planner.iterations=100", "planner.time_budget=30"])
@@ -100,7 +100,7 @@ def test_in_physics_the_robot_turns_to_the_visitor_waves_towards_its_body_and_ca
     execution = executor.start(plant, cmd)
     assert execution.utterance == call_sentence("C") == "Please follow me to board C."
     assert execution.gesturing and execution.aim_xyz is None
-    side = plant.beckoning_arm
+    side = plant.gesturing_arm
     visitor, robot = plant.visitor_xy(), plant.robot_xy()
     assert side == ("left" if (visitor - robot)[1] > 0 else "right")  # the visitor's side
     reach: list[float] = []
@@ -127,7 +127,7 @@ def test_a_call_is_said_once_and_counts_as_beckoning(scene1):
     for _ in range(3):
         loop.step(guide.command(loop.observe()))
     assert [s for _, s in loop.speech.said] == ["Please follow me to board C."]
-    assert loop.plant.beckoning_arm is not None
+    assert loop.plant.gesturing_arm is not None
     assert set(loop.log.trajectory().behavior) == {"beckoning"}
 
 
@@ -138,13 +138,13 @@ def test_without_room_for_the_arm_it_still_calls_and_beckons(scene1, robot_xy, w
     plant = KinematicPlant(np.array(robot_xy), np.array(scene1.task.human_start))
     loop = ClosedLoop(scene1, 0, config=FAST, plant=plant)
     loop.step(_Beckon(FAST).command(loop.observe()))
-    assert plant.beckoning_arm is None, why
+    assert plant.gesturing_arm is None, why
     assert loop.speech.said and loop.speech.said[0][1] == "Please follow me to board C."
     assert set(loop.log.trajectory().behavior) == {"beckoning"}
 
 
 def test_the_model_visitor_counts_a_call_seen_or_heard():
-    assert PERCEIVED_QUALITY[BECKON] is call_quality
+    assert REACTIONS[BECKON].quality is call_quality
     p = DEFAULT_CONFIG.perception
 
     def percept(seen: bool, heard: str | None) -> Percept:
@@ -157,7 +157,7 @@ def test_the_model_visitor_counts_a_call_seen_or_heard():
 
 def test_the_independent_visitor_called_over_follows_the_robot_to_the_named_board(scene1):
     pytest.importorskip("navground")
-    assert REACTIONS[BECKON] is called_over
+    assert REACTIONS[BECKON].independent is called_over
     config = TrialConfig()
     start = np.array(scene1.task.human_start)
     robot = start + [2.5, 0.0]

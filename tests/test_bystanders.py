@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.perception.bodies import ideal_bodies
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.trial.config import DEFAULT_CONFIG
-from guide_sim.trial.crowd_metrics import crowd_metrics
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.summary.crowd_metrics import crowd_metrics
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from guide_sim.visitors.bystanders import effective_count, start_slots
 from tests.hostile import assert_refused, run_cli
 
@@ -159,7 +159,7 @@ def test_robot_goes_round_a_standing_bystander_kinematic() -> None:
 
 @pytest.mark.physics
 def test_robot_does_not_drive_into_a_standing_bystander_physics(scene1) -> None:
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1, bystanders=1)
     start = plant.robot_xy()
@@ -221,7 +221,7 @@ def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
     """A pointing step with a bystander in the arm's way (on the line from the robot to the
     aim, within the arm's length) keeps the arm at rest; once the bystander has walked off,
     the arm points."""
-    from guide_sim.trial.execution import BehaviorExecutor
+    from guide_sim.trial.kinds import BehaviorExecutor
     from planner.guide import Command
 
     config = DEFAULT_CONFIG
@@ -235,12 +235,12 @@ def test_the_arm_stays_down_while_a_bystander_is_in_its_way(scene1) -> None:
     near = start + 0.8 * towards  # where the stretched arm reaches
     plant.place_bystanders(near[None], np.zeros((1, 2)))
     execution = executor.start(plant, cmd)
-    assert execution.arm and plant.pointing_arm is None
+    assert execution.arm and plant.gesturing_arm is None
     executor.tick(plant)
-    assert plant.pointing_arm is None
+    assert plant.gesturing_arm is None
     far = start + np.array([0.0, pointing.clearance + scene1.layout.human_radius + 0.5])
     plant.place_bystanders(far[None], np.zeros((1, 2)))
     executor.tick(plant)
-    assert plant.pointing_arm is not None
+    assert plant.gesturing_arm is not None
     executor.start(plant, cmd)  # no bystander in the way: the gesture starts with the step
-    assert plant.pointing_arm is not None
+    assert plant.gesturing_arm is not None

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from guide_sim import cli
+from guide_sim.config.trial_config import DEFAULT_CONFIG
 from guide_sim.study.calibration_fit import FitPlan
 from guide_sim.study.calibration_record import (
     NOT_COMPARED,
@@ -31,7 +32,6 @@ from guide_sim.study.calibration_space import (
     values_of,
 )
 from guide_sim.study.calibration_surrogate import Surrogate, propose
-from guide_sim.trial.config import DEFAULT_CONFIG
 from guide_sim.visitors.fitted import fitted_record
 from guide_sim.visitors.params import ExhibitParams, FollowerParams
 from guide_sim.visitors.population import sample_individual

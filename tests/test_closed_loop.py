@@ -12,10 +12,10 @@ import pytest
 
 from guide_sim.recording.reader import read_recording
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim.gestures import pointing_error_deg
-from guide_sim.sim.mujoco_plant import MujocoPlant
+from guide_sim.sim.arm.gestures import pointing_error_deg
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from guide_sim.trial.loop import Speech, TrialHooks, run_trial
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
 
 SHORT = 12.0  # s of simulated time per test trial
 
@@ -90,10 +90,10 @@ def test_pointing_axis_hits_its_target_and_arms_rest_while_leading(short_scene):
         state = {"leading_since": None}
 
         def on_tick(p, rest=rest, lowered=lowered, state=state):
-            g = p.pointing_target
-            if g is not None and p.pointing_arm is not None:
+            g = (p.gesture_motion.aim_xyz if p.gesture_motion is not None else None)
+            if g is not None and p.gesturing_arm is not None:
                 state["leading_since"] = None
-                arm = p.pointing_arm
+                arm = p.gesturing_arm
                 u = p.robot.arm_actuator_ids(arm)
                 executed = np.abs(p.data.ctrl[u] - p.arm_goal(arm)).max() < 1e-9
                 still = abs(p.robot.base_velocity(p.data)[2]) < 0.1  # not turning
@@ -230,13 +230,13 @@ def test_without_arm_gestures_the_visitor_is_guided_worse(scenes):
     paired trials of scene2 (seeds 1-6; with the gestures on none enters the cordoned zone,
     off four of them do, 0.1-0.35 of the time; since the visitor's body yields to the robot
     instead of shoving it, seeds 1 and 3 keep out of it either way)."""
-    from guide_sim.trial.config import TrialConfig
+    from guide_sim.config.trial_config import TrialConfig
 
     off = TrialConfig().with_overrides(["execution.arm_gestures=false"])
     raised = []
 
     def on_tick(p):
-        if p.pointing_arm is not None:
+        if p.gesturing_arm is not None:
             raised.append(p.sim_time)
 
     worse = []

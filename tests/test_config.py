@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.trial.guides import GUIDES, make_guide
 from guide_sim.trial.visitors import NEEDS_NAVGROUND, VISITORS, make_visitor
 from planner.mcts_guide import MCTSPlanner
@@ -58,7 +58,7 @@ def test_registries_build_what_the_config_says(scene1):
 
 from guide_sim import cli  # noqa: E402
 from guide_sim.common.errors import GuideSimError  # noqa: E402
-from guide_sim.trial.config import PAIR_CHECKS  # noqa: E402
+from guide_sim.config.trial_config import PAIR_CHECKS  # noqa: E402
 
 
 @pytest.mark.hostile
@@ -96,6 +96,7 @@ def test_a_pair_checks_printed_bound_is_accepted_when_typed_back():
         assert base.with_overrides([f"{key}={bound}"])
     assert [c.key for c in PAIR_CHECKS] == ["visitor.follower.personal_distance",
                                             "visitor.follower.gap", "bystanders.update_period"]
+
 
 
 @pytest.mark.hostile
@@ -154,7 +155,7 @@ def test_beyond_a_printed_bound_is_still_refused(key, text):
 
 @pytest.mark.hostile
 def test_every_printed_bound_of_every_key_can_be_typed_back():
-    from guide_sim.trial.config import config_leaves
+    from guide_sim.config.trial_config import config_leaves
     from planner.params import format_number
 
     for leaf in config_leaves().values():
@@ -198,7 +199,7 @@ def test_a_sweep_over_a_key_no_trial_reads_is_refused(tmp_path, capsys, planners
 
 @pytest.mark.hostile
 def test_keys_read_by_someone_in_the_study_are_not_flagged():
-    from guide_sim.trial.readers import unread
+    from guide_sim.config.readers import unread
 
     assert unread(["visitor.follower.gap"], ["apf"], "sfm", False) == {}
     assert unread(["visitor.follower.gap"], ["apf"], "model", True) == {}  # bystanders read it

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -22,6 +21,7 @@ import pytest
 
 from guide_sim.cli import main as cli_main
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.gesture_bench import sweep as sweep_mod
 from guide_sim.gesture_bench.report import ERROR_MAP, REPORT_FILE, SETTLE_MAP, write_report
 from guide_sim.gesture_bench.sweep import (
@@ -37,19 +37,18 @@ from guide_sim.gesture_bench.sweep import (
 )
 from guide_sim.recording.reader import read_recording
 from guide_sim.scene import SCENES_DIR, load_scene
-from guide_sim.sim import names, world
+from guide_sim.sim import names, robot_file, world
+from guide_sim.sim.arm.gestures import GestureSolver
 from guide_sim.sim.gesture_trial import MAX_LIMIT_VIOLATION, GestureRunner
-from guide_sim.sim.gestures import GestureSolver
-from guide_sim.sim.mujoco_plant import MujocoPlant
 from guide_sim.sim.params import GestureParams
+from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 from guide_sim.sim.robot_checks import servo_stability_ratio, unstable_servos
 from guide_sim.sim.world import WorldParams
-from guide_sim.trial.config import TrialConfig
-from tests.hostile import GOOD, REPO, listing
+from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
 DATA = Path(__file__).parent / "data"
 LONG_ARMS = DATA / "robot_long_arms.xml"
-ROBOT_XML = Path(world.ROBOT_XML)
+ROBOT_XML = Path(robot_file.ROBOT_XML)
 
 FRONT = SweepSpec(azimuth=AngleRange(-75.0, 75.0, 30.0), elevation=AngleRange(-10.0, 30.0, 20.0),
                   distances=(2.0, 7.0, 15.0), boards=True)
@@ -378,7 +377,7 @@ def test_the_documented_reference_sweep_is_the_code_s(scene):
 
 # --- hostile: diverged physics, unstable servos, giant arms, NaN sites, bad robots ------------
 
-SHIPPED = Path(world.ROBOT_XML).read_text()
+SHIPPED = Path(robot_file.ROBOT_XML).read_text()
 
 
 KP = r'(<position [^>]*?)kp="[^"]*"'
@@ -569,8 +568,8 @@ def test_a_guided_trial_with_unstable_servos_is_invalid_and_runs_no_step(
 
 @pytest.mark.hostile
 def test_a_robot_with_stable_servos_is_usable(scene, robots):
-    from guide_sim.sim.mujoco_plant import MujocoPlant
     from guide_sim.sim.params import WorldParams
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     assert MujocoPlant(scene).unusable is None
     stable = WorldParams(robot_xml=str(robots["wrist_1e4"]))
@@ -703,9 +702,9 @@ def test_ik_without_room_is_a_clear_error_not_no_solution_found(scene, robots):
     """R19 through the Python API: an elbow range of 0.9 rad passes the door with the default
     4-degree margin, not with a 0.5-rad one (the shipped robot passes both)."""
     wide = GestureParams(limit_margin=0.5)
-    assert world.check_robot_file(robots["short_elbow"]) == robots["short_elbow"]
+    assert robot_file.check_robot_file(robots["short_elbow"]) == robots["short_elbow"]
     with pytest.raises(GuideSimError, match=r"joint left_elbow: range \[0, 0\.9\] is not wider"):
-        world.check_robot_file(robots["short_elbow"], gesture=wide)
+        robot_file.check_robot_file(robots["short_elbow"], gesture=wide)
     with pytest.raises(GuideSimError, match=r"left_elbow.*gesture\.limit_margin = 0\.5 rad"):
         GestureRunner(scene, wide, world=world.WorldParams(robot_xml=str(robots["short_elbow"])))
     assert GestureRunner(scene, wide).run(scene.panel_center("C"))["valid"]
@@ -715,7 +714,7 @@ def test_ik_without_room_is_a_clear_error_not_no_solution_found(scene, robots):
 def test_a_qp_without_solution_keeps_the_best_iterate(scene, monkeypatch):
     """A QP without solution (DAQP's exit flag; mink's NoSolutionFound) in a later iteration
     ends the iterations; the solve returns."""
-    from guide_sim.sim import gestures
+    from guide_sim.sim.arm import gestures
 
     solver = GestureSolver(world.build_model(scene))
     q = world.make_data(solver.model).qpos.copy()
@@ -739,7 +738,7 @@ def test_a_qp_without_solution_keeps_the_best_iterate(scene, monkeypatch):
 def test_robot_with_include_measures_as_the_shipped_one(capsys, robots):
     """The with_include fixture of the QA round is a usable robot: same numbers."""
     rec, _ = _gesture_json(capsys, robots["with_include"])
-    ref, _ = _gesture_json(capsys, Path(world.ROBOT_XML))
+    ref, _ = _gesture_json(capsys, Path(robot_file.ROBOT_XML))
     for r in (rec, ref):
         del r["ik_solve_ms"]
     assert rec == ref and rec["valid"]
@@ -878,59 +877,9 @@ def test_documented_bounds_are_the_code_s(tmp_path):
 SHORT = GOOD.replace("time_limit = 90.0", "time_limit = 3.0")
 
 
-_STARTED: list[subprocess.Popen] = []
-
-
-@pytest.fixture(autouse=True)
-def _kill_leftovers():
-    yield
-    while _STARTED:
-        proc = _STARTED.pop()
-        if proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
-def _env(tmpdir: Path | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    if tmpdir is not None:
-        env["TMPDIR"] = str(tmpdir)
-    return env
-
-
-def _popen(args: list[str], cwd: Path, *, tmpdir: Path | None = None,
-           limit: int | None = None) -> subprocess.Popen:
-    def setup() -> None:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        if limit is not None:
-            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-            resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    proc = subprocess.Popen([sys.executable, "-m", "guide_sim", *args], cwd=cwd,
-                            env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=setup, start_new_session=True)
-    _STARTED.append(proc)
-    return proc
-
-
-def _one_line(proc: subprocess.Popen, code: int, *needles: str, timeout: float = 180) -> str:
-    _, err = proc.communicate(timeout=timeout)
-    lines = err.strip().splitlines()
-    assert proc.returncode == code, err
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
-
-
 @pytest.fixture
 def workdir(tmp_path):
-    (tmp_path / "S.toml").write_text(SHORT)
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    return tmp_path
+    return scene_workdir(tmp_path, SHORT)
 
 
 @pytest.mark.processes
@@ -940,13 +889,13 @@ def test_a_full_disk_leaves_no_partial_gesture_set(workdir):
     --out directory the run created is removed again."""
     args = ["gestures", "S.toml", "--azimuth", "-30:30:30", "--elevation", "0:0:1",
             "--distance", "2", "--out", "o", "--no-progress"]
-    proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
-    _one_line(proc, 2, "cannot write")
+    proc = popen_cli(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
+    one_line(proc, 2, "cannot write")
     assert listing(workdir) == {"S.toml", "tmp"}
     (workdir / "o").mkdir()
     (workdir / "o" / "gestures.md").write_text("old report\n")
-    proc = _popen(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
-    _one_line(proc, 2, "cannot write")
+    proc = popen_cli(args, workdir, tmpdir=workdir / "tmp", limit=12_000)
+    one_line(proc, 2, "cannot write")
     assert listing(workdir / "o") == {"gestures.md"}  # the old set untouched, nothing added
     assert (workdir / "o" / "gestures.md").read_text() == "old report\n"
 
@@ -957,7 +906,7 @@ def test_a_full_disk_leaves_no_partial_gesture_set(workdir):
 @pytest.mark.hostile
 def test_a_signal_during_gestures_leaves_no_new_directory(workdir, sig):
     """SG05, SG06: the new, empty --out directory is removed with the temporary files."""
-    proc = _popen(["gestures", "S.toml", "--out", "o", "--no-progress"], workdir)
+    proc = popen_cli(["gestures", "S.toml", "--out", "o", "--no-progress"], workdir)
     deadline = time.monotonic() + 60
     while not (workdir / "o").exists() and time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
@@ -965,5 +914,5 @@ def test_a_signal_during_gestures_leaves_no_new_directory(workdir, sig):
     time.sleep(1.0)  # into the sweep
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(sig)
-    _one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
+    one_line(proc, 130 if sig == signal.SIGINT else 128 + sig, timeout=60)
     assert listing(workdir) == {"S.toml", "tmp"}

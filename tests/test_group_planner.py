@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from guide_sim.config.readers import unread
+from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import load_scene
-from guide_sim.trial.config import TrialConfig
 from guide_sim.trial.loop import run_trial
-from guide_sim.trial.readers import unread
 from planner import adaptive_rollouts
 from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
 from planner.behaviors import LEADING, POINTING

@@ -10,10 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from guide_sim.sim.base_guard import BaseGuard
+from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.params import DEFAULT_BASE
-from guide_sim.sim.plant import PathFollower
+from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.plant import PathFollower
 from tests.fused import dot, norm
 
 
@@ -96,7 +97,7 @@ def test_path_follower_is_its_numpy_reference():
             else robot
         f.set(waypoints, speed)
         ref, left = _follower_reference(DEFAULT_BASE, waypoints, speed, robot, 0.02)
-        v = f.velocity(robot, 0.02)
+        v = np.array(f.velocity_xy(float(robot[0]), float(robot[1]), 0.02))
         assert v.tobytes() == ref.tobytes()
         assert f.waypoints.tobytes() == left.tobytes()
 
@@ -156,12 +157,12 @@ def test_servo_profiles_are_their_numpy_reference():
 
 
 def test_arm_room_on_floats_is_its_array_path(scenes):
-    """ArmRoom.enough answers a few points on floats, more with arrays: the same answers
+    """Room.enough answers a few points on floats, more with arrays: the same answers
     (the same points repeated go the array way)."""
-    from guide_sim.trial.execution import FEW_POINTS, ArmRoom
+    from guide_sim.scene.room import FEW_POINTS, Room
 
     for scene in scenes.values():
-        room = ArmRoom(scene)
+        room = Room(scene)
         rng = np.random.default_rng(2)
         w, h = scene.hall_size
         for _ in range(2000):
@@ -194,10 +195,10 @@ def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
     """The posed bodies (and robot_xy, visitor_xy) are read once per state: the same objects
     until a control period moves the bodies, then new ones with the values read field by
     field from the simulated state; the arrays handed out are read-only."""
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     plant = MujocoPlant(scene1)
-    plant.point("left", np.array([6.0, 8.0, 1.0]))
+    plant.gesture("left", PointAt(np.array([6.0, 8.0, 1.0])))
     plant.drive(np.array([[3.0, 3.0]]), 0.5)
     for _ in range(10):
         plant.advance()
@@ -226,7 +227,7 @@ def test_the_plant_reads_its_posed_bodies_once_per_state(scene1):
 def test_the_compiled_visitor_command_is_the_tracker_then_yield_to():
     """VisitorTracker.yielding_velocity_xy (compiled) gives velocity_xy followed by yield_to
     bit for bit, and records the same tracking errors, over random segments and states."""
-    from guide_sim.sim.visitor_tracking import VisitorTracker, yield_to
+    from guide_sim.sim.plants.visitor_tracking import VisitorTracker, yield_to
 
     rng = np.random.default_rng(11)
     a, b = VisitorTracker(np.zeros(2)), VisitorTracker(np.zeros(2))

@@ -12,7 +12,7 @@ import pytest
 
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.scene import HUMAN_RADIUS, ROBOT_RADIUS, SCENES_DIR, AvoidArea, load_scene
-from guide_sim.sim import names, world
+from guide_sim.sim import names, robot_file, world
 from guide_sim.sim.robot import RobotHandle, VisitorHandle
 
 SCENE_FILES = sorted(SCENES_DIR.glob("*.toml"))
@@ -82,8 +82,8 @@ def test_every_scene_compiles_with_all_names(path: Path, models) -> None:
 
 
 def test_models_compile_alone_with_home_keyframe() -> None:
-    robot = mujoco.MjModel.from_xml_path(str(world.ROBOT_XML))
-    human = mujoco.MjModel.from_xml_path(str(world.HUMAN_XML))
+    robot = mujoco.MjModel.from_xml_path(str(robot_file.ROBOT_XML))
+    human = mujoco.MjModel.from_xml_path(str(robot_file.HUMAN_XML))
     assert robot.nu == 17 and human.nu == 3
     d = mujoco.MjData(robot)
     mujoco.mj_resetDataKeyframe(robot, d, robot.key("home").id)
@@ -218,7 +218,7 @@ def test_visitor_reaches_commanded_position(models) -> None:
         v = err / dist * speed if dist > 1e-9 else np.zeros(2)
         visitor.set_velocity(d, float(v[0]), float(v[1]))
         mujoco.mj_step(m, d)
-        peak = max(peak, float(np.linalg.norm(visitor.velocity(d))))
+        peak = max(peak, math.hypot(*visitor.velocity_xy(d)))
     assert np.linalg.norm(visitor.position(d) - target) < 0.05
     assert peak >= 1.3
     assert visitor.max_speed >= 1.3
@@ -303,7 +303,7 @@ def test_build_model_hands_out_independent_copies_of_one_compile(tmp_path) -> No
     assert b.geom_rgba[0, 3] == fresh.geom_rgba[0, 3] and b.opt.timestep == fresh.opt.timestep
     assert world.build_model(scene).opt.timestep == fresh.opt.timestep
     robot = tmp_path / "robot.xml"
-    text = Path(world.ROBOT_XML).read_text()
+    text = Path(robot_file.ROBOT_XML).read_text()
     robot.write_text(text)
     params = world.WorldParams(robot_xml=str(robot))
     base = mujoco.mj_name2id(fresh, mujoco.mjtObj.mjOBJ_GEOM, names.BASE_COLLISION)

@@ -21,12 +21,12 @@ from typing import Any
 from guide_sim.common.files import atomic_write_bytes
 from guide_sim.common.package_data import SCENES_DIR
 from guide_sim.common.provenance import bytes_sha256, package_version, source_hash
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.study.calibration_inputs import PLANNER
 from guide_sim.study.calibration_space import clean, config_of
 from guide_sim.study.calibration_trials import VISITOR
 from guide_sim.study.worker import TrialTask, run_task
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
-from guide_sim.trial.results import WALL_CLOCK_FIELDS
+from guide_sim.summary.results import WALL_CLOCK_FIELDS
 
 FINGERPRINT_SCENES = ("scene1", "scene2", "scene3")
 FINGERPRINT_SEEDS = (0, 1)

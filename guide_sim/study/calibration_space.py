@@ -26,11 +26,11 @@ from typing import Any
 
 import numpy as np
 
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.scene.hall import HUMAN_RADIUS, ROBOT_RADIUS
 from guide_sim.study.calibration_inputs import PLANNER
 from guide_sim.study.paper_results import PAPER_REAL_WORLD, PAPER_SCENES
 from guide_sim.study.records import TrialRecord
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.visitors.params import FOLLOWER_RAMP
 from planner.params import field_range
 

@@ -1,23 +1,17 @@
-"""Beckoning in the closed loop: the executor of its kind and how the visitors perceive it
-(the behavior's record and its prediction values: planner/beckoning.py).
+"""Beckoning in the closed loop: the executor of its kind (the behavior's record and its
+prediction values: planner.behaviors.BECKONING; how the visitors perceive it:
+guide_sim.visitors.reactions).
 
 The executor (``drive-then-beckon``) drives to the step's spot as a pointing step does (no
 further than the behavior's speed allows in a decision period, at
 ``execution.gesture_drive_speed``), stops, turns to the visitor, waves it over with the arm on
-its side (guide_sim.sim.beckon: the pointing IK's raise towards the visitor, then strokes
+its side (guide_sim.sim.arm.beckon.Beckon: the pointing IK's raise towards the visitor, then strokes
 towards the body), looks at it and calls "Please follow me to board C." (said once while the
 beckoning continues, by the loop's Speech). Where the arm lacks room (the behavior's
 clearance, checked as for pointing), where the visitor is within the arm's reach (that
 clearance plus the visitor's body radius: the wave would touch it), or
 ``execution.arm_gestures`` is false, it turns, looks and calls with its arms at rest: still
 beckoning; an arm that waves comes down when either happens during the step.
-
-The visitors perceive it through guide_sim.perception: a call is seen (the robot in sight) or
-heard (within earshot). The model visitor applies the behavior's xi times q, q = 1 when the
-robot is seen or heard, else 0 (:func:`call_quality`; a kinematic trial's ideal robot is
-perceived the same way, exactly); the independent visitor takes the robot as its leader again
-(:meth:`IndependentPedestrian.acquire_leader`), and the board it hears named becomes its
-intended one. Importing this module registers all three.
 """
 
 from __future__ import annotations
@@ -27,17 +21,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.perception.params import PerceptionParams
-from guide_sim.perception.percept import Percept
-from guide_sim.sim.plant import Plant, target_side
-from guide_sim.trial.execution import (
-    Execution,
-    ExecutionContext,
-    register_executor,
-)
-from guide_sim.visitors.model_visitor import PERCEIVED_QUALITY
-from guide_sim.visitors.pedestrian import REACTIONS, IndependentPedestrian
-from planner.beckoning import BECKON
+from guide_sim.sim.arm.arm_motion import executing, target_side
+from guide_sim.sim.arm.beckon import Beckon
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.trial.execution import Execution, ExecutionContext
 from planner.guide import Command
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
@@ -49,7 +36,6 @@ def call_sentence(board: str) -> str:
     return f"Please follow me to board {board}."
 
 
-@register_executor(BECKON)
 class BeckoningExecutor:
     """Drive to the spot, stop, turn to the visitor, wave it over where there is room for the
     arm, look at it and call it."""
@@ -75,12 +61,14 @@ class BeckoningExecutor:
         plant.face(self._facing)
         self._near = cmd.behavior.clearance + ctx.layout.human_radius
         # The arm on the visitor's side of the base as it stands (before it turns).
-        side = target_side(pose, visitor, plant.beckoning_arm, p.side_hysteresis)
-        self._arm = (side, np.array([*visitor, ctx.beckon.aim_height]))
+        waving = plant.gesturing_arm if executing(plant, Beckon) is not None else None
+        side = target_side(pose, visitor, waving, p.side_hysteresis)
+        self._arm = (side, np.array([*visitor, ctx.config.beckon.aim_height]))
         self.waving = room and p.arm_gestures and not self._within_reach(spot, visitor) \
             and ctx.arm_clear_of_people(plant, *self._arm)
         if self.waving:
-            plant.beckon(*self._arm, base_yaw=self._facing)
+            side, toward = self._arm
+            plant.gesture(side, Beckon(toward, ctx.config.beckon), base_yaw=self._facing)
         else:
             plant.rest_arms()
         plant.look_at(np.array([*visitor, p.head_height]))
@@ -105,22 +93,3 @@ class BeckoningExecutor:
         centre: a wave there would touch it, and a visitor that close is called by voice."""
         d = np.asarray(visitor_xy, float) - np.asarray(robot_xy, float)
         return float(np.hypot(*d)) < self._near
-
-
-def call_quality(percept: Percept, params: PerceptionParams) -> float:
-    """q of a call for the model visitor: 1 when the robot is seen or its call heard, else 0."""
-    return 1.0 if percept.robot_seen or percept.heard is not None else 0.0
-
-
-def called_over(pedestrian: IndependentPedestrian, xy: np.ndarray, robot: np.ndarray,
-                percept: Percept) -> bool:
-    """The independent visitor called over takes the robot as its leader again; the board
-    the call names, heard, becomes its intended one."""
-    named = pedestrian.named_board(percept.heard)
-    if named is not None:
-        pedestrian.intended = named
-    return pedestrian.acquire_leader(percept)
-
-
-PERCEIVED_QUALITY[BECKON] = call_quality
-REACTIONS[BECKON] = called_over

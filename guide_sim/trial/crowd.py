@@ -1,7 +1,7 @@
 """The bystanders in a trial: built from the configuration, walked every control period beside
 the guided visitor, shown to the plant (whose robot yields to them and whose bodies block
 sight) and to an independent visitor (they are its navground neighbours), and measured
-(guide_sim.trial.crowd_metrics).
+(guide_sim.summary.crowd_metrics).
 
 The model visitor is sampled from the paper's model, which knows no other people, so it walks
 as the model says; the bystanders give way to it (it is their neighbour), and in physics the
@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 
 from guide_sim.common.errors import GuideSimError
+from guide_sim.config.trial_config import MetricParams, TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.sim.plant import Plant
-from guide_sim.trial.config import MetricParams, TrialConfig
-from guide_sim.trial.crowd_metrics import crowd_metrics
-from guide_sim.trial.results import Trajectory
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.summary.crowd_metrics import crowd_metrics
+from guide_sim.summary.results import Trajectory
 from guide_sim.visitors.base import Visitor
 from guide_sim.visitors.bystanders import Crowd, check_bystanders
 from guide_sim.visitors.locomotion import Neighbour
@@ -39,13 +39,13 @@ def make_crowd(scene: Scene, config: TrialConfig, seed: int) -> Crowd | None:
 class TrialCrowd:
     """A trial's crowd, its plant and its visitor, stepped by the closed loop."""
 
-    def __init__(self, crowd: Crowd, plant: Plant, person: Visitor, *, members: int = 0
+    def __init__(self, crowd: Crowd, plant: Plant, visitor: Visitor, *, members: int = 0
                  ) -> None:
         held = getattr(plant, "n_bystanders", None)
         if held is not None and held != crowd.count + members:
             raise GuideSimError(f"plant: built for {held} bystanders, the trial has "
                                 f"{crowd.count} (make it with guide_sim.trial.loop.make_plant)")
-        self.crowd, self.plant, self.person = crowd, plant, person
+        self.crowd, self.plant, self.visitor = crowd, plant, visitor
         self.members: tuple[np.ndarray, np.ndarray] = (np.zeros((members, 2)),
                                                        np.zeros((members, 2)))
         """(m, 2) positions and velocities of the visitor's group members beside it, whose
@@ -73,8 +73,8 @@ class TrialCrowd:
 
     def before_steer(self) -> None:
         """An independent visitor walks round the bystanders (its navground neighbours)."""
-        if hasattr(self.person, "others"):
-            self.person.others = self.crowd.neighbours()
+        if hasattr(self.visitor, "others"):
+            self.visitor.others = self.crowd.neighbours()
 
     def advance(self) -> None:
         """Walk the bystanders through the next control period (the robot and the visitor as

@@ -1,10 +1,10 @@
 """How a guide's Command becomes plant commands: one executor per execution kind.
 
-A behavior names its kind (planner.behaviors); :data:`EXECUTORS` holds the executor of each,
-registered with :func:`register_executor` (beckoning's, ``drive-then-beckon``, in
-guide_sim.trial.beckoning); :class:`BehaviorExecutor` runs a trial's commands,
-each with the executor of its behavior's kind. A new way of moving is a new executor class
-registered under a new kind; nothing else branches on kinds but the visitors' reactions.
+A behavior names its kind (planner.behaviors); guide_sim.trial.kinds lists the executor of
+each (beckoning's, ``drive-then-beckon``, in guide_sim.trial.beckoning) and runs a trial's
+commands, each with the executor of its behavior's kind. A new way of moving is a new executor
+class listed under a new kind; nothing else branches on kinds but the visitors' reactions
+(guide_sim.visitors.reactions).
 
 ``drive`` (leading): drives to the commanded position at the behavior's speed, facing the
 direction of travel, arms at rest, silent. ``drive-then-gesture`` (pointing): drives to its
@@ -38,12 +38,14 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from guide_sim.common.rotations import wrap_angle
+from guide_sim.config.trial_config import ExecutionParams, TrialConfig
 from guide_sim.scene import Scene
-from guide_sim.sim.params import BeckonParams, SeparationParams
-from guide_sim.sim.plant import Plant, stop_point, target_side
-from guide_sim.sim.separation import arm_clear
-from guide_sim.trial.config import ExecutionParams, TrialConfig
-from planner.behaviors import DRIVE, DRIVE_THEN_GESTURE, register_kind
+from guide_sim.scene.room import Room
+from guide_sim.sim.arm.arm_motion import executing, target_side
+from guide_sim.sim.arm.point_at import PointAt
+from guide_sim.sim.params import SeparationParams
+from guide_sim.sim.plants.plant import Plant, stop_point
+from guide_sim.sim.plants.separation import arm_clear
 from planner.cost import GuidingMap
 from planner.guide import Command
 from planner.paths import resample, truncate
@@ -53,47 +55,6 @@ if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
 
 ROOM_SPACING = 0.1
 """The arm's room is checked every this many metres along a step's drive [m]."""
-FEW_POINTS = 4
-"""ArmRoom.enough checks this many points or fewer on floats, more with arrays."""
-
-
-class ArmRoom:
-    """Where an arm swung out from the base touches nothing: the exact distance from the base
-    centre to walls, obstacles and board panels is at least the behavior's clearance.
-
-    A grid (the layout's clearance, and the panels', at cell centres) decides wherever it is
-    clear either way by more than half a cell diagonal (the distance is 1-Lipschitz); the
-    exact distance (Scene.clearance) decides the rest.
-    """
-
-    def __init__(self, scene: Scene) -> None:
-        self.scene = scene
-        self.layout = layout = scene.layout
-        panels = [b.panel_footprint(scene.hall).signed_distance(layout.flat_centers())
-                  for b in scene.boards]
-        self._grid = np.minimum.reduce([layout.clearance.reshape(-1), *panels])
-        self._grid_values = self._grid.tolist()
-        self._slack = layout.cell * math.sqrt(0.5)
-
-    def enough(self, points_xy: np.ndarray, need: float) -> bool:
-        """Whether every point (n, 2) [m] has at least ``need`` [m] of room."""
-        pts = np.asarray(points_xy, float).reshape(-1, 2)
-        if len(pts) <= FEW_POINTS:  # every control period while pointing: no arrays
-            cell, grid, xy = self.layout.cell_index, self._grid_values, pts.tolist()
-            g = [grid[cell(x, y)] for x, y in xy]
-            if any(v + self._slack < need for v in g):
-                return False
-            unsure = [(x, y) for (x, y), v in zip(xy, g, strict=True) if v - self._slack < need]
-            return all(d >= need for d in self.scene.clearance_xy(unsure, boards=True))
-        g = self._grid[self.layout.to_cell(pts)]
-        if bool((g + self._slack < need).any()):
-            return False
-        unsure = g - self._slack < need
-        if not unsure.any():
-            return True
-        return bool((self.scene.clearance(pts[unsure], boards=True) >= need).all())
-
-
 @dataclass(frozen=True)
 class Gesture:
     """Point at ``target_xyz`` and look at ``look_at_xyz`` [m] (world)."""
@@ -141,7 +102,7 @@ class ExecutionContext:
         self.scene = scene
         self.layout = scene.layout
         self.params: ExecutionParams = config.execution
-        self.beckon: BeckonParams = config.beckon
+        self.config = config
         self.separation: SeparationParams = config.separation
         self.arm_lead_time = config.gesture.gesture_duration + config.execution.control_dt
         """How long an arm takes to come down once it stops [s] (a person's approach over it
@@ -157,8 +118,11 @@ class ExecutionContext:
         self._dt = 0.0
 
     @cached_property
-    def arm_room(self) -> ArmRoom:
-        return ArmRoom(self.scene)
+    def arm_room(self) -> Room:
+        """Where an arm swung out from the base touches nothing: the exact distance from the
+        base centre to walls, obstacles and board panels is at least the behavior's
+        clearance."""
+        return Room(self.scene)
 
     def track(self, plant: Plant) -> None:
         """Note the base's position (before every control period): :attr:`velocity` is
@@ -215,7 +179,7 @@ class ExecutionContext:
         ``aim_xyz``, passes every person's body (the visitor's, each bystander's) by
         ``separation.arm_margin``, also when the person and the base keep closing on each
         other (at their speeds over the last control period) while it comes down
-        (guide_sim.sim.separation.arm_clear)."""
+        (guide_sim.sim.plants.separation.arm_clear)."""
         arm = next(a for a in plant.posed_bodies().arms if a.side == side)
         length = float(np.linalg.norm(arm.elbow_xyz - arm.shoulder_xyz)
                        + np.linalg.norm(arm.fingertip_xyz - arm.elbow_xyz))
@@ -247,23 +211,6 @@ class KindExecutor(Protocol):
 
 ExecutorFactory = Callable[[ExecutionContext], KindExecutor]
 
-EXECUTORS: dict[str, ExecutorFactory] = {}
-"""The executor of each execution kind."""
-
-
-def register_executor(kind: str) -> Callable[[ExecutorFactory], ExecutorFactory]:
-    """Class decorator: ``cls(context)`` executes behaviors of ``kind`` (which becomes a kind
-    a Behavior may name)."""
-
-    def register(factory: ExecutorFactory) -> ExecutorFactory:
-        register_kind(kind)
-        EXECUTORS[kind] = factory
-        return factory
-
-    return register
-
-
-@register_executor(DRIVE)
 class DriveExecutor:
     """Drive to the commanded spot at the behavior's speed, facing the direction of travel,
     arms at rest, looking ahead, silent."""
@@ -282,7 +229,6 @@ class DriveExecutor:
         plant.face(None)
 
 
-@register_executor(DRIVE_THEN_GESTURE)
 class DriveThenGestureExecutor:
     """Drive to the spot (no further than a step at the behavior's speed), stop, point at the
     command's target where there is room for the arm, look at the visitor and speak."""
@@ -330,7 +276,7 @@ class DriveThenGestureExecutor:
         here = np.vstack([xy, ctx.stop_point(xy)])
         if not (ctx.arm_room.enough(here, self._clearance)
                 and ctx.arm_clear_of_people(plant, self._side(plant), self.gesture.target_xyz)):
-            if plant.pointing_arm is not None:
+            if executing(plant, PointAt) is not None:
                 plant.rest_arms()
             self._solved_at = None
             return
@@ -348,8 +294,9 @@ class DriveThenGestureExecutor:
         assert self.gesture is not None
         pose = plant.robot_pose()
         facing = pose[2] if self._facing is None else self._facing
+        pointing = plant.gesturing_arm if executing(plant, PointAt) is not None else None
         return target_side((pose[0], pose[1], facing), self.gesture.target_xyz[:2],
-                           plant.pointing_arm, self.context.params.side_hysteresis)
+                           pointing, self.context.params.side_hysteresis)
 
     def _aim_arm(self, plant: Plant) -> None:
         """Solve the gesture for the base as it stands (turned to its facing), with the arm on
@@ -357,32 +304,6 @@ class DriveThenGestureExecutor:
         assert self.gesture is not None
         pose = plant.robot_pose()
         facing = pose[2] if self._facing is None else self._facing
-        plant.point(self._side(plant), self.gesture.target_xyz, base_yaw=facing)
+        plant.gesture(self._side(plant), PointAt(self.gesture.target_xyz), base_yaw=facing)
         self._solved_at = pose
         self._solved_time = plant.sim_time
-
-
-class BehaviorExecutor:
-    """Executes one trial's commands on a plant, each with the executor of its behavior's
-    kind: ``start`` at each decision, ``tick`` before every control period."""
-
-    def __init__(self, scene: Scene, config: TrialConfig) -> None:
-        self.context = ExecutionContext(scene, config)
-        self._executors: dict[str, KindExecutor] = {}
-        self._current: KindExecutor | None = None
-
-    def executor(self, kind: str) -> KindExecutor:
-        """The trial's executor of ``kind`` (built on first use)."""
-        if kind not in self._executors:
-            self._executors[kind] = EXECUTORS[kind](self.context)
-        return self._executors[kind]
-
-    def start(self, plant: Plant, cmd: Command) -> Execution:
-        """Turn a decision into base waypoints, heading, gesture and speech."""
-        self._current = self.executor(cmd.behavior.kind)
-        return self._current.start(plant, cmd)
-
-    def tick(self, plant: Plant) -> None:
-        self.context.track(plant)
-        if self._current is not None:
-            self._current.tick(plant)

@@ -24,20 +24,21 @@ import numpy as np
 from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import norm
 from guide_sim.common.provenance import file_sha256, package_version, source_hash
+from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.percept import Perceiver
 from guide_sim.scene import Scene
-from guide_sim.sim.kinematic_plant import KinematicPlant
-from guide_sim.sim.plant import Plant
-from guide_sim.sim.separation import min_separation
-from guide_sim.sim.stability import PhysicsDivergedError
-from guide_sim.trial.config import DEFAULT_CONFIG, TrialConfig
+from guide_sim.sim.plants.kinematic_plant import KinematicPlant
+from guide_sim.sim.plants.plant import Plant
+from guide_sim.sim.plants.separation import min_separation
+from guide_sim.sim.plants.stability import PhysicsDivergedError
+from guide_sim.summary.metrics import compute_metrics, trial_collisions, walk_cost
+from guide_sim.summary.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.crowd import TrialCrowd, make_crowd
-from guide_sim.trial.execution import BehaviorExecutor, Execution
+from guide_sim.trial.execution import Execution
 from guide_sim.trial.group import TrialGroup, group_size
 from guide_sim.trial.guides import make_guide
-from guide_sim.trial.metrics import compute_metrics, trial_collisions, walk_cost
+from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
-from guide_sim.trial.results import Trajectory, TrajectoryBuffer, TrialResult, TrialSummary
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.bystanders import effective_count
@@ -56,7 +57,7 @@ def perceived_behavior(config: TrialConfig, behavior: Behavior) -> Behavior:
         names = ", ".join(config.behaviors)
         raise GuideSimError(f"Command.behavior: {getattr(behavior, 'name', behavior)!r} is not "
                             f"a behavior of the configuration ({names}; a new one is "
-                            "registered with planner.behaviors.register_behavior)") from None
+                            "listed in planner.behaviors.BEHAVIORS)") from None
 
 
 def perceived_robot_position(robot_xy: np.ndarray, goal_xy: np.ndarray,
@@ -117,12 +118,11 @@ def make_plant(scene: Scene, config: TrialConfig, *, kinematic: bool) -> Plant:
                               config.execution.control_dt, config.base,
                               scene=trial_scene(scene, config), world=config.world,
                               separation=config.separation)
-    from guide_sim.sim.mujoco_plant import MujocoPlant
+    from guide_sim.sim.plants.mujoco_plant import MujocoPlant
 
     return MujocoPlant(trial_scene(scene, config), control_dt=config.execution.control_dt,
                        world=config.world, gesture=config.gesture, base=config.base,
-                       visitor_body=config.visitor_body, beckon=config.beckon,
-                       separation=config.separation,
+                       visitor_body=config.visitor_body, separation=config.separation,
                        bystanders=effective_count(scene, config.bystanders)
                        + group_size(scene, config) - 1)
 
@@ -144,16 +144,16 @@ class ClosedLoop:
                  scene_hash: str | None = None) -> None:
         scene = trial_scene(scene, config)
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
-        self.person = make_visitor(visitor, scene, config, seed)
+        self.visitor = make_visitor(visitor, scene, config, seed)
         crowd = make_crowd(scene, config, seed)
         self.plant = plant if plant is not None else make_plant(scene, config,
                                                                 kinematic=kinematic)
         self.group: TrialGroup | None = None if group_size(scene, config) == 1 else \
-            TrialGroup(scene, config, seed, visitor, self.person, self.plant)
+            TrialGroup(scene, config, seed, visitor, self.visitor, self.plant)
         """The visitors guided with the visitor (None: it is guided alone)."""
         extra = 0 if self.group is None else self.group.extra
         self.crowd: TrialCrowd | None = None if crowd is None else TrialCrowd(
-            crowd, self.plant, self.person, members=extra)
+            crowd, self.plant, self.visitor, members=extra)
         """The bystanders and what they do in the hall (None: the hall holds none)."""
         if self.group is not None:
             members = (self.group.others_xy(), self.group.velocity())
@@ -235,12 +235,12 @@ class ClosedLoop:
                                         self.period)
         cue = RobotCue(seen, perceived, plant.posed_bodies(), execution.utterance,
                        execution.aim_xyz)
-        target = self.person.decide(plant.visitor_xy(), cue)
+        target = self.visitor.decide(plant.visitor_xy(), cue)
         self._command_visitor(target, self.period)
         if self.group is not None:
             self.group.decide(cue, plant.sim_time, self.period)
         self._watch = (seen, perceived, plant.sim_time + self.period) if execution.arm and \
-            hasattr(self.person, "reconsider") else None
+            hasattr(self.visitor, "reconsider") else None
         self.decisions += 1
         for _ in range(self.ticks_per_decision):
             if self.done:
@@ -268,7 +268,7 @@ class ClosedLoop:
         crowd = self.crowd
         if crowd is not None:
             crowd.before_steer()
-        steer = self.person.steer(plant.sim_time, plant.visitor_xy(), plant.robot_xy())
+        steer = self.visitor.steer(plant.sim_time, plant.visitor_xy(), plant.robot_xy())
         if steer is not None:
             self._command_visitor(*steer)
         group = self.group
@@ -308,7 +308,7 @@ class ClosedLoop:
         remaining = end - plant.sim_time
         cue = RobotCue(seen, behavior, plant.posed_bodies(), execution.utterance,
                        execution.aim_xyz)
-        target = self.person.reconsider(plant.visitor_xy(), cue, remaining)
+        target = self.visitor.reconsider(plant.visitor_xy(), cue, remaining)
         if target is not None:
             self._command_visitor(target, remaining)
         if self.group is not None:
@@ -320,7 +320,7 @@ class ClosedLoop:
         sample = self.pointing.tick(self.plant.posed_bodies())
         if sample is None or self.hooks.on_pointing is None:
             return
-        self.hooks.on_pointing(sample.time, sample, getattr(self.person, "perceiver", None))
+        self.hooks.on_pointing(sample.time, sample, getattr(self.visitor, "perceiver", None))
         self._pointing_shown = True
 
     def _note_contacts(self) -> None:
@@ -374,7 +374,7 @@ class ClosedLoop:
             config=self.config.to_dict(),
             time_capped_decisions=self.capped, utterances=len(self.speech.said),
             visitor_tracking_m=tracking, **self.pointing.summary(),
-            visitor_sample=self.person.sampled,
+            visitor_sample=self.visitor.sampled,
             valid=self.invalid_reason is None, invalid_reason=self.invalid_reason,
             visitor_type_belief=None if not self.beliefs else {
                 "final": self.beliefs[-1], "mean": float(np.mean(self.beliefs))},

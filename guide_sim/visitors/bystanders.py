@@ -98,7 +98,8 @@ class Crowd:
         params: ``bystanders.*`` (their count as :func:`effective_count` says).
         follower: ``visitor.follower.*``: HL's parameters and the walk's top speed.
         exhibits: ``visitor.exhibits.*``: their dwell times.
-        personal_distance: The gap [m] they keep from the other bodies.
+        personal_distance: The gap [m] they keep from the other bodies
+            (``visitor.personal_distance``).
         control_dt: The control period [s].
         seed: The trial seed.
 

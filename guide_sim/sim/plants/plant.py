@@ -1,14 +1,14 @@
 """What the closed loop drives: the Plant protocol and the base's path follower.
 
 A plant holds the robot and the visitor bodies. It offers actuator-level commands (drive along
-waypoints, face a heading, point an arm at a target, beckon, look at a point, walk the visitor to a
-target) and advances one control period. How a guiding behavior uses them is decided one
+waypoints, face a heading, move an arm (``gesture``: one verb for every arm motion,
+guide_sim.sim.arm.arm_motion), look at a point, walk the visitor to a target) and advances one
+control period. How a guiding behavior uses them is decided one
 layer up, in guide_sim.trial.execution; the plants only execute.
 """
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -18,6 +18,7 @@ from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import BaseParams
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
+    from guide_sim.sim.arm.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
 
 
@@ -41,29 +42,25 @@ class Plant(Protocol):
 
     def drive(self, waypoints: np.ndarray, speed: float) -> None:
         """Follow waypoints (n, 2) [m] at ``speed`` [m/s], never into a person
-        (guide_sim.sim.separation)."""
+        (guide_sim.sim.plants.separation)."""
 
     def face(self, yaw: float | None) -> None:
         """Turn the base to ``yaw`` [rad]; None faces the direction of travel."""
 
-    def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """Solve and execute a pointing gesture of ``side``'s arm at ``target_xyz`` [m], for
-        the base facing ``base_yaw`` [rad] (default: as it stands now)."""
-
-    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """Raise ``side``'s arm towards ``toward_xyz`` [m] and wave it towards the body (the
-        beckoning gesture), for the base facing ``base_yaw`` [rad]; the other arm rests."""
+    def gesture(self, side: Side, motion: ArmMotion, base_yaw: float | None = None) -> None:
+        """Execute ``motion`` with ``side``'s arm, for the base facing ``base_yaw`` [rad]
+        (default: as it stands now); the motion decides what the other arm does."""
 
     @property
-    def beckoning_arm(self) -> Side | None:
-        """The arm waving the visitor over (None: no beckoning)."""
+    def gesturing_arm(self) -> Side | None:
+        """The arm executing a motion (None while the arms rest)."""
+
+    @property
+    def gesture_motion(self) -> ArmMotion | None:
+        """The motion the gesturing arm executes (None while the arms rest)."""
 
     def rest_arms(self) -> None:
         """Both arms to their rest pose."""
-
-    @property
-    def pointing_arm(self) -> Side | None:
-        """The arm executing a pointing gesture (None while the arms rest)."""
 
     def look_at(self, target_xyz: np.ndarray | None) -> None:
         """Turn the head to look at a point [m]; None looks straight ahead."""
@@ -83,7 +80,7 @@ class Plant(Protocol):
 
 class PathFollower:
     """Planar velocity along waypoints at a speed limit (people are the separation monitor's,
-    guide_sim.sim.separation). Runs every control period on plain floats
+    guide_sim.sim.plants.separation). Runs every control period on plain floats
     (guide_sim.common.planar: numpy's results, bit for bit)."""
 
     def __init__(self, params: BaseParams) -> None:
@@ -103,12 +100,9 @@ class PathFollower:
         self._next = 0
         self.speed = float(speed)
 
-    def velocity(self, robot_xy: np.ndarray, dt: float) -> np.ndarray:
-        """Velocity (2,) [m/s] for the next ``dt``; zero at the end."""
-        return np.array(self.velocity_xy(float(robot_xy[0]), float(robot_xy[1]), dt))
-
     def velocity_xy(self, rx: float, ry: float, dt: float) -> tuple[float, float]:
-        """:meth:`velocity` of the robot at (rx, ry) [m]."""
+        """Velocity (vx, vy) [m/s] of the robot at (rx, ry) [m] for the next ``dt``; zero at
+        the end (its numpy reference: tests/test_tick_paths.py)."""
         p = self.params
         wps, i = self._waypoints, self._next
         while i < len(wps) and norm(wps[i][0] - rx, wps[i][1] - ry) < p.waypoint_tolerance:
@@ -131,19 +125,3 @@ def stop_point(robot_xy: np.ndarray, velocity: np.ndarray, braking: float) -> np
     (vx, vy), (x, y) = np.asarray(velocity, float).tolist(), np.asarray(robot_xy, float).tolist()
     speed, b2 = norm(vx, vy), 2.0 * braking
     return np.array([x + vx * speed / b2, y + vy * speed / b2])
-
-
-def lateral_offset(pose: tuple[float, float, float], target_xy: np.ndarray) -> float:
-    """Signed distance [m] of a target to the left of the base (+y of its frame)."""
-    x, y, yaw = pose
-    return -math.sin(yaw) * (target_xy[0] - x) + math.cos(yaw) * (target_xy[1] - y)
-
-
-def target_side(pose: tuple[float, float, float], target_xy: np.ndarray,
-                current: Side | None = None, hysteresis: float = 0.0) -> Side:
-    """The arm on the target's side of the base; ``current`` keeps pointing while the target
-    is within ``hysteresis`` [m] of the midline (no flapping between arms)."""
-    lateral = lateral_offset(pose, target_xy)
-    if current is not None and abs(lateral) < hysteresis:
-        return current
-    return "left" if lateral >= 0.0 else "right"

@@ -2,12 +2,12 @@
 posed bodies are an ideal robot's (guide_sim.perception.bodies.ideal_bodies), whose gestures
 are exactly what the executor commands, at once.
 
-The robot's point keeps the base's own limits as physics does (guide_sim.sim.base_limits,
+The robot's point keeps the base's own limits as physics does (guide_sim.sim.plants.base_limits,
 read from the MJCF): its command is clipped to the servos' top speed per axis, and it follows
 the command as the velocity servos do, ``kv (v_cmd - v)`` clipped to their force limit on the
 robot's mass, integrated at the world's physics step; the same separation monitor
-(guide_sim.sim.separation) and, in a trial's hall, the same wall guard
-(guide_sim.sim.base_guard, for the planner's body disc: the kinematic contacts are overlaps
+(guide_sim.sim.plants.separation) and, in a trial's hall, the same wall guard
+(guide_sim.sim.plants.base_guard, for the planner's body disc: the kinematic contacts are overlaps
 of it) stand between the command and that servo, so it neither drives into a person nor
 through a wall or a thin partition."""
 
@@ -18,8 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from guide_sim.perception.bodies import PosedBodies, ideal_bodies
-from guide_sim.sim.base_guard import BaseGuard
-from guide_sim.sim.base_limits import BaseLimits, base_limits
+from guide_sim.sim.arm.arm_motion import GesturingArm
 from guide_sim.sim.params import (
     CONTROL_DT,
     DEFAULT_BASE,
@@ -29,16 +28,19 @@ from guide_sim.sim.params import (
     SeparationParams,
     WorldParams,
 )
-from guide_sim.sim.plant import PathFollower
-from guide_sim.sim.separation import NO_ARMS, SeparationMonitor, raised_arms
+from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.base_limits import BaseLimits, base_limits
+from guide_sim.sim.plants.plant import PathFollower
+from guide_sim.sim.plants.separation import NO_ARMS, SeparationMonitor, raised_arms
 from planner.layout import Layout
 
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
     from guide_sim.scene import Scene
+    from guide_sim.sim.arm.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
 
 
-class KinematicPlant:
+class KinematicPlant(GesturingArm):
     """The robot as a point with the base's servo limits, the visitor as a point moving at
     its commanded velocity; no arms, no head; bystanders where they are placed
     (:meth:`place_bystanders`).
@@ -79,8 +81,8 @@ class KinematicPlant:
         self._bystander_v = np.zeros((0, 2))
         self._visitor_target = self._visitor.copy()
         self._visitor_speed = 0.0
-        self._pointing_arm: Side | None = None
-        self._beckoning_arm: Side | None = None
+        self._gesture: ArmMotion | None = None
+        self._gesture_side: Side | None = None
         self._aim: np.ndarray | None = None
         self._look_at: np.ndarray | None = None
 
@@ -99,38 +101,24 @@ class KinematicPlant:
     def face(self, yaw: float | None) -> None:
         """A point has no heading."""
 
-    def point(self, side: Side, target_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        self._pointing_arm = side
-        self._beckoning_arm = None
-        self._aim = np.asarray(target_xyz, float).copy()
-
-    def beckon(self, side: Side, toward_xyz: np.ndarray, base_yaw: float | None = None) -> None:
-        """The ideal robot's arm raised at once towards ``toward_xyz`` (no wave is drawn)."""
-        self._pointing_arm = None
-        self._beckoning_arm = side
-        self._aim = np.asarray(toward_xyz, float).copy()
-
-    @property
-    def beckoning_arm(self) -> Side | None:
-        return self._beckoning_arm
+    def gesture(self, side: Side, motion: ArmMotion, base_yaw: float | None = None) -> None:
+        """The ideal robot's arm on the motion's aim at once (whatever the motion)."""
+        self._gesture, self._gesture_side = motion, side
+        self._aim = np.asarray(motion.aim_xyz, float).copy()
 
     def rest_arms(self) -> None:
-        self._pointing_arm = None
-        self._beckoning_arm = None
+        self._gesture = None
+        self._gesture_side = None
         self._aim = None
-
-    @property
-    def pointing_arm(self) -> Side | None:
-        return self._pointing_arm
 
     def look_at(self, target_xyz: np.ndarray | None) -> None:
         """The ideal robot's head looks there at once (None: ahead)."""
         self._look_at = None if target_xyz is None else np.asarray(target_xyz, float).copy()
 
     def posed_bodies(self) -> PosedBodies:
-        """The ideal robot: the pointing (or beckoning) arm exactly on its aim, the head on its
+        """The ideal robot: the gesturing arm exactly on its motion's aim, the head on its
         point."""
-        arm = self._pointing_arm or self._beckoning_arm
+        arm = self._gesture_side
         pointing = None if arm is None or self._aim is None else (arm, self._aim)
         return ideal_bodies(self.sim_time, self._robot, self._visitor, pointing=pointing,
                             look_at_xyz=self._look_at, bystanders_xy=self._bystander_xy)

@@ -29,7 +29,6 @@ base commands with it.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numba
@@ -37,6 +36,7 @@ import numpy as np
 
 from guide_sim.common.planar import hypot
 from guide_sim.scene import Scene
+from guide_sim.scene.room import clearance_grid, grid_slack
 from guide_sim.sim.params import DEFAULT_BASE, BaseParams
 from planner.layout import grid_index
 
@@ -97,15 +97,6 @@ def _project(vx: float, vy: float, limits: np.ndarray) -> tuple[float, float]:
     return bx, by
 
 
-@functools.lru_cache(maxsize=8)
-def clearance_grid(scene: Scene) -> np.ndarray:
-    """The exact clearance [m] of each cell centre of the scene's layout to walls, obstacles
-    and board panels, flat (read-only; computed once per scene and process: ~10 ms)."""
-    grid = np.ascontiguousarray(scene.clearance(scene.layout.flat_centers(), boards=True))
-    grid.flags.writeable = False
-    return grid
-
-
 class BaseGuard:
     """Filters planar base velocity commands near walls and obstacles.
 
@@ -125,8 +116,9 @@ class BaseGuard:
         self.braking = params.braking
         self.retreat_gain = params.guard.retreat_gain
         self._grid = clearance_grid(scene)
-        """Exact clearance of each cell centre to walls, obstacles and board panels [m]."""
-        self._slack = layout.cell * math.sqrt(0.5)
+        """Exact clearance of each cell centre to walls, obstacles and board panels [m]
+        (guide_sim.scene.room: the grid the arm's room check reads too)."""
+        self._slack = grid_slack(scene)
         self._lookup = (*reversed(layout.shape), layout.cell, self._slack)
         """(nx, ny, cell, slack) of the grid test."""
 
