@@ -26,7 +26,7 @@ def simulate(model, paths: np.ndarray, lengths: np.ndarray, behaviors: np.ndarra
     kinds and follower pairs and a draw per member and step from ``rng``: into ``cost`` the
     mean of the members' costs; the trace is the anchor member's, whose cells are the
     model's root."""
-    p = model.p
+    p = model.planner
     g: GroupState = model.group
     uniforms = rng.random((len(paths), len(g.cells), paths.shape[1]))
     simulate_group(
