@@ -22,28 +22,28 @@ EXAMPLE: dict[str, Any] = {
     10.68, 'pointing': 4.0}, "bystander_intrusions": None, "bystander_personal_ratio": None,
     "bystanders": 0, "code_version": '0.1.0', "collisions": {'robot_human': 0,
     'robot_into_visitor': 0, 'robot_obstacle': 0, 'visitor_into_robot': 0}, "config_digest":
-    '1b3c1ebfadd58272', "decisions": 15, "discomfort_intimate_ratio": 0.0,
+    '775d174300f2606d', "decisions": 15, "discomfort_intimate_ratio": 0.0,
     "discomfort_personal_ratio": 0.3337874659400545, "duration": 14.68, "gesture_onset_s":
     None, "group_size": 1, "group_spread_m": None, "guide_cost": {'affordance': 0.0,
     'distance': 24.98827700221646, 'final': 3.2498827700221646, 'time': 3.0},
     "invalid_reason": None, "kinematic": True, "last_arrival_time": None,
     "longest_standstill_s": 0.0, "mcts_iterations": 300.0, "mean_distance":
     1.4122892476735105, "member_ambiguity_ratio": None, "member_discomfort_personal_ratio":
-    None, "members_arrived": None, "members_left_behind": None, "min_bystander_distance":
-    None, "min_distance": 0.9487481165555278, "min_member_distance": None,
-    "min_separation_m": 0.34874811655552784, "min_time_to_collision": 0.9258677244112861,
-    "path_efficiency": 0.8687924283630105, "path_length": {'robot': 13.097785368111378,
-    'visitor': 14.247945606098892}, "plan_latency_ms": {'mean': 8.30548813319183, 'p95':
-    15.681072900588333}, "planner": 'mcts', "pointing_error_deg": None,
-    "pointing_within_5deg": None, "protective_stops": 0, "robot_jerk": {'max':
-    93.97683215838771, 'mean': 4.096241771112122}, "scene": 'scene1', "scene_hash":
-    'cd61f0850b4e7c61', "seed": 0, "sim_time": 14.679999999999776, "social_space_ratio":
-    1.0, "source_hash": '8873e61cb79b9fc2', "stalled_time": 2.04, "success": True,
-    "time_capped_decisions": 0, "time_limit": 90.0, "time_not_moving": 0.0, "utterances": 3,
-    "valid": True, "visitor": 'model', "visitor_lost_ratio": 0.0, "visitor_sample": None,
-    "visitor_tracking_m": None, "visitor_type_belief": None, "wall_time":
-    0.2884738050015585, "worst_ambiguity_ratio": None, "worst_discomfort_personal_ratio":
-    None,
+    None, "member_samples": None, "members_arrived": None, "members_left_behind": None,
+    "min_bystander_distance": None, "min_distance": 0.9487481165555278,
+    "min_member_distance": None, "min_separation_m": 0.34874811655552784,
+    "min_time_to_collision": 0.9258677244112861, "path_efficiency": 0.8687924283630105,
+    "path_length": {'robot': 13.097785368111378, 'visitor': 14.247945606098892},
+    "plan_latency_ms": {'mean': 8.349714867411725, 'p95': 15.02612710210087}, "planner":
+    'mcts', "pointing_error_deg": None, "pointing_within_5deg": None, "protective_stops": 0,
+    "robot_jerk": {'max': 93.97683215838771, 'mean': 4.096241771112122}, "scene": 'scene1',
+    "scene_hash": 'cd61f0850b4e7c61', "seed": 0, "sim_time": 14.679999999999776,
+    "social_space_ratio": 1.0, "source_hash": '672d9dcb75bd8a23', "stalled_time": 2.04,
+    "success": True, "time_capped_decisions": 0, "time_limit": 90.0, "time_not_moving": 0.0,
+    "utterances": 3, "valid": True, "visitor": 'model', "visitor_lost_ratio": 0.0,
+    "visitor_sample": None, "visitor_tracking_m": None, "visitor_type_belief": None,
+    "wall_time": 0.2682639629965706, "worst_ambiguity_ratio": None,
+    "worst_discomfort_personal_ratio": None,
 }
 """What `guide-sim run scene1 --kinematic --summary s.json` wrote, without ``config``."""
 
