@@ -78,11 +78,15 @@ def _dykstra(v, limits):
     if keeps(v):
         return v
     u, fix = v.copy(), [np.zeros(2) for _ in limits]
-    for _ in range(20000):
+    for _ in range(20000):  # until a whole sweep moves nothing (converged), at most 20000
+        start = u.copy(), [f.copy() for f in fix]
         for i, (n, allowed) in enumerate(limits):
             w = u + fix[i]
             u = w + max(-allowed - dot(w, n), 0.0) * n
             fix[i] = w - u
+        if np.abs(u - start[0]).max() < 1e-13 and all(
+                np.abs(f - f0).max() < 1e-13 for f, f0 in zip(fix, start[1], strict=True)):
+            break
     return u if keeps(u) else v
 
 
