@@ -21,8 +21,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from guide_sim.sim.arm.arm_motion import executing, target_side
+from guide_sim.sim.arm.arm_motion import executing
 from guide_sim.sim.arm.beckon import Beckon
+from guide_sim.sim.arm.side import target_side
 from guide_sim.sim.plants.plant import Plant
 from guide_sim.trial.execution import Execution, ExecutionContext
 from planner.guide import Command

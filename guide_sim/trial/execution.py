@@ -41,8 +41,9 @@ from guide_sim.common.rotations import wrap_angle
 from guide_sim.config.trial_config import ExecutionParams, TrialConfig
 from guide_sim.scene import Scene
 from guide_sim.scene.room import Room
-from guide_sim.sim.arm.arm_motion import executing, target_side
+from guide_sim.sim.arm.arm_motion import executing
 from guide_sim.sim.arm.point_at import PointAt
+from guide_sim.sim.arm.side import target_side
 from guide_sim.sim.params import SeparationParams
 from guide_sim.sim.plants.plant import Plant, stop_point
 from guide_sim.sim.plants.separation import arm_clear

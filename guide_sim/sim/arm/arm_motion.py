@@ -13,7 +13,6 @@ A new arm motion is one module of this shape.
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Protocol, TypeVar
 
 import numpy as np
@@ -57,22 +56,6 @@ class ArmMotion(Protocol):
 
     def tick(self, arm: Arm, side: Side) -> None:
         """Before every control period while the arm executes this motion."""
-
-
-def lateral_offset(pose: tuple[float, float, float], target_xy: np.ndarray) -> float:
-    """Signed distance [m] of a target to the left of the base (+y of its frame)."""
-    x, y, yaw = pose
-    return -math.sin(yaw) * (target_xy[0] - x) + math.cos(yaw) * (target_xy[1] - y)
-
-
-def target_side(pose: tuple[float, float, float], target_xy: np.ndarray,
-                current: Side | None = None, hysteresis: float = 0.0) -> Side:
-    """The arm on the target's side of the base; ``current`` keeps pointing while the target
-    is within ``hysteresis`` [m] of the midline (no flapping between arms)."""
-    lateral = lateral_offset(pose, target_xy)
-    if current is not None and abs(lateral) < hysteresis:
-        return current
-    return "left" if lateral >= 0.0 else "right"
 
 
 M = TypeVar("M")

@@ -35,7 +35,7 @@ from guide_sim.common.errors import GuideSimError
 from guide_sim.common.planar import clip
 from guide_sim.perception.rays import norm
 from guide_sim.sim import names
-from guide_sim.sim.arm.arm_motion import lateral_offset, target_side
+from guide_sim.sim.arm.side import lateral_offset, target_side
 from guide_sim.sim.names import Side
 from guide_sim.sim.params import DEFAULT_GESTURE, GestureParams
 from guide_sim.sim.robot import RobotHandle
