@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from planner.layout import segment_clear_xy
-from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
+from planner.rollouts import _draw, action_at, cut_cost, mixture, robot_step, scratch, step_cost
 from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
@@ -50,20 +50,12 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
     gain, max_step, spread, goal_near = sense[4], sense[5], sense[6], sense[7]
     B, D = paths.shape[0], paths.shape[1]
     n_off = arc.shape[0]
-    centre = n_off // 2
     n_g = target_points.shape[0] - 1
     L = history.shape[0]
     hist = np.empty(L, np.int64)
     n_a = offsets.shape[0]
-    probs = np.empty(n_a)
-    kind = np.empty(n_a, np.int64)
-    pg = np.empty(V.shape[0])
-    fan_w = np.empty(n_a)
-    first = np.empty((arc_ok.shape[1], n_a))  # a walker's first step per action
-    first_done = np.zeros(arc_ok.shape[1], np.bool_)
-    f_iso = np.empty(radius.shape[0])
-    for beh in range(radius.shape[0]):
-        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
+                                                               scalars, 1)
     for b in range(B):
         for k in range(L):
             hist[k] = history[k]
@@ -73,18 +65,11 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
         c = 0.0
         active = True
         for i in range(D):
-            a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
+            a = action_at(paths, lengths, behavior_draws, b, i, n_off)
             beh = a // n_off
             cur = hist[L - 1]
-            if arc_ok[cur, a]:
-                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
-            else:
-                px, py = rx, ry
             ox, oy = rx, ry
-            dx, dy = px - rx, py - ry
-            dn = math.sqrt(dx * dx + dy * dy)
-            s = min(1.0, speed[beh] / max(dn, 1e-12))
-            rx, ry = rx + dx * s, ry + dy * s
+            rx, ry = robot_step(cur, a, beh, rx, ry, arc_ok, arc_xy, speed)
             vx, vy = centers[cur, 0], centers[cur, 1]
             prev = hist[L - 2]
             q = -1.0  # computed when needed (a line-of-sight test)
@@ -104,21 +89,21 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
                     follower_probabilities(cur, centers, offsets, blocked, ox, oy, lx, ly,
                                            pairs[b, 0], gain, max_step, spread, probs)
                     walks = False
-            if walks and (i > 0 or not first_done[a]) and q < 0.0:
+            if walks and (i > 0 or not first_done[0, a]) and q < 0.0:
                 q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx,
                                       ry, gestures[beh], cos_fov, earshot, readable, sight_free,
                                       ts, nx, ny, cell, size_x, size_y)
-            if walks and (i > 0 or not first_done[a]):
+            if walks and (i > 0 or not first_done[0, a]):
                 mixture(cur, hist[0], prev, rx, ry, xi[beh] * q, radius[beh], f_iso[beh],
                         centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,
                         destination_xy, scalars, kind, pg, fan_w, probs)
                 if i == 0:  # every walker's first step starts from the same state
-                    first_done[a] = True
+                    first_done[0, a] = True
                     for k in range(n_a):
-                        first[a, k] = probs[k]
+                        first[0, a, k] = probs[k]
             elif walks:
                 for k in range(n_a):
-                    probs[k] = first[a, k]
+                    probs[k] = first[0, a, k]
             plx, ply = rx - ox, ry - oy
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from planner.layout import _SEGMENT_T, segment_clear_xy
-from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
+from planner.rollouts import _draw, action_at, cut_cost, mixture, robot_step, scratch, step_cost
 from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
@@ -49,21 +49,13 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     B, D = paths.shape[0], paths.shape[1]
     M, L = histories.shape[0], histories.shape[1]
     n_off = arc.shape[0]
-    centre = n_off // 2
     hist = np.empty((M, L), np.int64)
     member_cost = np.empty(M)
     walking = np.empty(M, np.bool_)
     on_its_way = np.empty(M, np.bool_)
     n_a = offsets.shape[0]
-    probs = np.empty(n_a)
-    kind = np.empty(n_a, np.int64)
-    pg = np.empty(V.shape[0])
-    fan_w = np.empty(n_a)
-    first = np.empty((M, arc_ok.shape[1], n_a))  # each member's first walker step per action
-    first_done = np.zeros((M, arc_ok.shape[1]), np.bool_)
-    f_iso = np.empty(radius.shape[0])
-    for beh in range(radius.shape[0]):
-        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
+                                                               scalars, M)
     for b in range(B):
         for j in range(M):
             for k in range(L):
@@ -75,18 +67,10 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
         plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
         left = M
         for i in range(D):
-            a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
+            a = action_at(paths, lengths, behavior_draws, b, i, n_off)
             beh = a // n_off
-            cur = hist[anchor, L - 1]
-            if arc_ok[cur, a]:
-                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
-            else:
-                px, py = rx, ry
             ox, oy = rx, ry
-            dx, dy = px - rx, py - ry
-            dn = math.sqrt(dx * dx + dy * dy)
-            s = min(1.0, speed[beh] / max(dn, 1e-12))
-            rx, ry = rx + dx * s, ry + dy * s
+            rx, ry = robot_step(hist[anchor, L - 1], a, beh, rx, ry, arc_ok, arc_xy, speed)
             lx, ly = 0.0, 0.0
             if follower[b]:  # what a delayed follower matches this step
                 lx, ly = delayed_lead(pairs[b, 1], plx, ply, rx - ox, ry - oy)

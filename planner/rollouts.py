@@ -282,6 +282,47 @@ def spot_table(centers, clearance, lookahead, arc, radius, clear, destination_xy
     return arc_xy, arc_ok, arrived
 
 
+@numba.njit(cache=True, inline="always")
+def scratch(offsets, V, arc_ok, arc, radius, scalars, M):  # pragma: no cover
+    """The working arrays every simulation kernel sets up once per call, for ``M`` visitors:
+    a step's move probabilities, :func:`mixture`'s scratch (``kind``, ``pg``, ``fan_w``),
+    each visitor's first-step probabilities per action (every simulation's first step starts
+    from the same state: computed once) and whether they are computed, and each behavior's
+    :func:`isotropic_sum`."""
+    n_a, n_act = offsets.shape[0], arc_ok.shape[1]
+    probs = np.empty(n_a)
+    kind = np.empty(n_a, np.int64)
+    pg = np.empty(V.shape[0])
+    fan_w = np.empty(n_a)
+    first = np.empty((M, n_act, n_a))
+    first_done = np.zeros((M, n_act), np.bool_)
+    f_iso = np.empty(radius.shape[0])
+    for beh in range(radius.shape[0]):
+        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    return probs, kind, pg, fan_w, first, first_done, f_iso
+
+
+@numba.njit(cache=True, inline="always")
+def action_at(paths, lengths, behavior_draws, b, i, n_off):  # pragma: no cover
+    """Simulation ``b``'s action at step ``i``: its path's, then the drawn rollout behavior at
+    the centre of its arc."""
+    return paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + n_off // 2
+
+
+@numba.njit(cache=True, inline="always")
+def robot_step(cur, a, beh, rx, ry, arc_ok, arc_xy, speed):  # pragma: no cover
+    """The robot at (rx, ry) one step on: towards action ``a``'s arc position about the cell
+    ``cur`` (staying if it is not usable) at behavior ``beh``'s speed."""
+    if arc_ok[cur, a]:
+        px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
+    else:
+        px, py = rx, ry
+    dx, dy = px - rx, py - ry
+    dn = math.sqrt(dx * dx + dy * dy)
+    s = min(1.0, speed[beh] / max(dn, 1e-12))
+    return rx + dx * s, ry + dy * s
+
+
 @numba.njit(cache=True)
 def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target_points,
              centers, clearance, lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs,
@@ -295,21 +336,12 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
     B, D = paths.shape[0], paths.shape[1]
-    n_off = arc.shape[0]
-    centre = n_off // 2
+    n_off, n_a = arc.shape[0], offsets.shape[0]
     n_g = target_points.shape[0] - 1
     L = history.shape[0]
     hist = np.empty(L, np.int64)
-    probs = np.empty(offsets.shape[0])
-    kind = np.empty(offsets.shape[0], np.int64)
-    pg = np.empty(V.shape[0])
-    fan_w = np.empty(offsets.shape[0])
-    n_a = offsets.shape[0]
-    first = np.empty((arc_ok.shape[1], n_a))  # the first step's probabilities per action
-    first_done = np.zeros(arc_ok.shape[1], np.bool_)
-    f_iso = np.empty(radius.shape[0])
-    for beh in range(radius.shape[0]):
-        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
+                                                               scalars, 1)
     for b in range(B):
         for k in range(L):
             hist[k] = history[k]
@@ -317,28 +349,21 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
         c = 0.0
         active = True
         for i in range(D):
-            a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
+            a = action_at(paths, lengths, behavior_draws, b, i, n_off)
             beh = a // n_off
             cur = hist[L - 1]
-            if arc_ok[cur, a]:
-                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
-            else:
-                px, py = rx, ry
-            dx, dy = px - rx, py - ry
-            dn = math.sqrt(dx * dx + dy * dy)
-            s = min(1.0, speed[beh] / max(dn, 1e-12))
-            rx, ry = rx + dx * s, ry + dy * s
-            if i > 0 or not first_done[a]:
+            rx, ry = robot_step(cur, a, beh, rx, ry, arc_ok, arc_xy, speed)
+            if i > 0 or not first_done[0, a]:
                 mixture(cur, hist[0], hist[L - 2], rx, ry, xi[beh], radius[beh], f_iso[beh],
                         centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,
                         destination_xy, scalars, kind, pg, fan_w, probs)
                 if i == 0:  # every simulation's first step starts from the same state
-                    first_done[a] = True
+                    first_done[0, a] = True
                     for k in range(n_a):
-                        first[a, k] = probs[k]
+                        first[0, a, k] = probs[k]
             else:
                 for k in range(n_a):
-                    probs[k] = first[a, k]
+                    probs[k] = first[0, a, k]
             nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
             qx, qy = centers[nxt, 0], centers[nxt, 1]
             c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0,
