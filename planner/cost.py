@@ -38,6 +38,15 @@ class CostParams(Checked):
         near_avoid_weight: That multiplier.
         axis_lookahead: The sample arcs are symmetric about the visitor -> the point this far
             [m] further along the target path (the guiding direction; ours).
+        w_disc: Weight of a group member's discomfort (ours; the paper's C_final has no such
+            term): a group's simulations (planner/group_rollouts.py) charge ``w_disc *
+            t_per_step`` for every step that ends with the robot within ``personal_zone`` of a
+            member, every member counted alike, so the robot keeps out of every member's
+            personal zone as t_dp measures it. 1: a step in a member's personal zone costs
+            what a step of delay costs (``w_t``). A visitor guided alone is costed by the
+            paper's C_final only (its trials as before, bit for bit).
+        personal_zone: That zone's radius between the centres [m]: 1.2 m, the far limit of
+            Hall's personal distance (Hall 1966, 4 ft), the t_dp metric's d_p.
     """
 
     w_d: float = param(1.0, 0.0, 1e3)
@@ -49,6 +58,8 @@ class CostParams(Checked):
     avoid_margin: float = param(1.0, 0.0, 10.0, unit="m")
     near_avoid_weight: float = param(3.0, 1.0, 1e4)
     axis_lookahead: float = param(2.4, 0.0, 20.0, unit="m")
+    w_disc: float = param(1.0, 0.0, 1e3)
+    personal_zone: float = param(1.2, 0.0, 10.0, unit="m")
 
 
 @dataclass(frozen=True)

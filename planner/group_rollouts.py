@@ -12,8 +12,10 @@ the members of a group are visitors of the same kind; so are its follower's gap 
 the walker's way until a gesture it perceives calls it to follow again), starting from the
 planner's ``shown`` at the root. Each member's cost is the paper's
 C_final of its own steps against its own target path (its ambiguity: its steps in avoid areas;
-its time: the steps it still needs when the simulation is cut), and the simulation's cost is
-the members' mean: a member left behind costs the robot as much as one in front.
+its time: the steps it still needs when the simulation is cut) plus its discomfort
+(planner.rollouts.discomfort_cost: each step it ends with the robot in its personal zone), and
+the simulation's cost is the members' mean: a member left behind or crowded costs the robot as
+much as the guided one.
 """
 
 from __future__ import annotations
@@ -24,7 +26,16 @@ import numba
 import numpy as np
 
 from planner.layout import _SEGMENT_T, segment_clear_xy
-from planner.rollouts import _draw, action_at, cut_cost, mixture, robot_step, scratch, step_cost
+from planner.rollouts import (
+    _draw,
+    action_at,
+    cut_cost,
+    discomfort_cost,
+    mixture,
+    robot_step,
+    scratch,
+    step_cost,
+)
 from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
@@ -42,6 +53,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     ``anchor``, whose positions the trace holds."""
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    w_disc, zone = scalars[22], scalars[23]
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
     size_x, size_y = scalars[19], scalars[20]
     cos_fov, earshot, readable = sense[0], sense[1], sense[2]
@@ -123,6 +135,8 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
                 member_cost[j] = step_cost(member_cost[j], i, qx, qy,
                                            targets[j, :n_goals[j] + 1], avoid[nxt], w_d, k_d,
                                            w_t, w_aff, C_0, t_step)
+                member_cost[j] = discomfort_cost(member_cost[j], qx, qy, rx, ry, zone, w_disc,
+                                                 t_step)
                 for k in range(L - 1):
                     hist[j, k] = hist[j, k + 1]
                 hist[j, L - 1] = nxt

@@ -335,7 +335,8 @@ class MCTSPlanner:
             arrival_radius=self.arrival_radius, keep_free=self.keep_free,
             t_step=self.t_step, spacing=self.spacing,
             w_d=self.cost.w_d, k_d=self.cost.k_d, w_t=self.cost.w_t,
-            w_aff=self.cost.w_aff, C_0=self.cost.C_0, cell=L.cell, nx=L.shape[1],
+            w_aff=self.cost.w_aff, C_0=self.cost.C_0, w_disc=self.cost.w_disc,
+            personal_zone=self.cost.personal_zone, cell=L.cell, nx=L.shape[1],
             ny=L.shape[0], size_x=L.size[0], size_y=L.size[1])
         clearance = L.clearance.reshape(-1).copy()
         lookahead = self.guiding.lookahead_cells.astype(np.int64)

@@ -79,7 +79,7 @@ class RolloutModel:
 
 SCALARS = ("beta_g", "beta_a", "cos_half_fan", "keep_away", "d_social", "k_n", "lambda_",
            "destination", "arrival_radius", "t_step", "spacing", "w_d", "k_d", "w_t", "w_aff",
-           "C_0", "cell", "nx", "ny", "size_x", "size_y", "keep_free")
+           "C_0", "cell", "nx", "ny", "size_x", "size_y", "keep_free", "w_disc", "personal_zone")
 """The order of RolloutModel.scalars."""
 
 
@@ -229,6 +229,16 @@ def step_cost(c, i, qx, qy, target_points, avoided, w_d, k_d, w_t, w_aff, C_0, t
         c += w_t * t_step
     if avoided:
         c += w_aff * C_0
+    return c
+
+
+@numba.njit(cache=True, inline="always")
+def discomfort_cost(c, qx, qy, rx, ry, zone, w_disc, t_step):  # pragma: no cover
+    """``c`` plus the discomfort of a visitor at (qx, qy) with the robot at (rx, ry) at the end
+    of a step: ``w_disc * t_step`` (the step's time) if the robot is within ``zone`` of it
+    (planner.cost.CostParams.w_disc, personal_zone)."""
+    if w_disc > 0.0 and math.hypot(qx - rx, qy - ry) < zone:
+        c += w_disc * t_step
     return c
 
 

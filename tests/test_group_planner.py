@@ -13,6 +13,7 @@ from guide_sim.trial.loop import run_trial
 from planner import adaptive_rollouts
 from planner.adaptive import AdaptivePlanner, AdaptiveSearchModel
 from planner.behaviors import LEADING, POINTING
+from planner.cost import CostParams
 from planner.group import group_state
 from planner.group_rollouts import simulate_group
 from planner.guide import Observation
@@ -32,10 +33,66 @@ def _obs(planner, members_xy: np.ndarray, robot_xy: np.ndarray) -> Observation:
                        members_history_xy=hist[1:] if len(hist) > 1 else None)
 
 
-def test_identical_members_cost_as_one_visitor(planner, scene1):
+@pytest.fixture(scope="module")
+def calm(scene1) -> AdaptivePlanner:
+    """The planner without the members' discomfort term (CostParams.w_disc = 0)."""
+    return AdaptivePlanner(scene1.layout, behaviors=(LEADING, POINTING),
+                           arrival_radius=scene1.task.arrival_radius,
+                           cost=CostParams(w_disc=0.0))
+
+
+def _group_costs(planner, g, robot, seed: int = 4, B: int = 64, D: int = 12) -> np.ndarray:
+    """simulate_group's costs of ``B`` random plans for the group ``g``."""
+    rng = np.random.default_rng(seed)
+    cells = tuple(int(c) for c in g.cells[0])
+    model = AdaptiveSearchModel(planner, cells, robot, planner.guiding.target_path(
+        planner.layout.flat_centers()[cells[-1]], planner.spacing), p_follower=0.5)
+    paths = rng.integers(model.n_actions, size=(B, D))
+    lengths = rng.integers(1, 4, size=B)
+    behaviors = rng.integers(len(planner.behaviors), size=(B, D))
+    u = rng.random((B, g.cells.shape[0], D))
+    follower = rng.random(B) < 0.5
+    pairs = model.follower_pairs(B, rng)
+    cost = np.zeros(B)
+    simulate_group(paths, lengths, behaviors, u, follower, pairs, np.zeros(2), False, g.cells,
+                   g.anchor, robot, g.targets, g.n_goals, *planner.rollout_model.arrays(),
+                   planner.gestures, planner.shows, planner.sense, planner.sight_free,
+                   _SEGMENT_T, cost, False, np.full((1, 1, 2), np.nan),
+                   np.full((1, 1, 2), np.nan))
+    return cost
+
+
+def test_a_crowded_member_other_than_the_guided_one_costs(planner, calm, scene1):
+    """Member 1 standing beside the robot, the guided visitor 2.6 m from it: the members'
+    discomfort term makes the group's simulations cost more than without it, by whole steps
+    in a member's personal zone (w_disc * t_step each, over the 2 members)."""
+    L = planner.layout
+    start = np.asarray(scene1.task.human_start, float)
+    centers = L.flat_centers()
+    free = L.free_human.reshape(-1)
+
+    def cell_at(xy):
+        c = int(L.to_cell(np.asarray(xy, float)[None])[0])
+        return centers[c] if free[c] else None
+
+    robot = start + [2.6, 0.0]
+    near = cell_at(robot + [0.0, 0.6])
+    if near is None or cell_at(robot) is None:
+        pytest.skip("no free cells beside the robot in this scene")
+    obs = _obs(planner, np.stack([start, near]), robot)
+    g, g_calm = group_state(planner, obs), group_state(calm, obs)
+    crowded, without = _group_costs(planner, g, robot), _group_costs(calm, g_calm, robot)
+    assert np.all(crowded >= without) and np.mean(crowded - without) > 0.1
+    steps = (crowded - without) / (planner.cost.w_disc * planner.t_step / 2)
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
+
+
+def test_identical_members_cost_as_one_visitor(calm, scene1):
     """Members standing where the visitor stands, drawing its draws: the group's simulations
     cost what the one visitor's do (each member's steps are the visitor's; the mean of equal
-    costs)."""
+    costs) when members' discomfort is not charged (a lone visitor's cost has no such
+    term)."""
+    planner = calm
     start = np.asarray(scene1.task.human_start, float)
     robot = start + [1.0, 0.0]
     obs = _obs(planner, np.repeat(start[None], 3, axis=0), robot)

@@ -68,6 +68,8 @@ READERS: tuple[Readers, ...] = (
     Readers("planner.follower.", guides=ADAPTIVE),
     Readers("planner.belief.", guides=ADAPTIVE),
     Readers("planner.", guides=MCTS_GUIDES),
+    Readers("cost.w_disc", guides=ADAPTIVE),  # its group simulations only
+    Readers("cost.personal_zone", guides=ADAPTIVE),
     Readers("behaviors.pointing.", guides=frozenset({"mcts", "mcts-beckoning"}) | ADAPTIVE),
     Readers("behaviors.beckoning.", guides=frozenset({"mcts-beckoning"}) | ADAPTIVE),
     Readers("visitor.follower.", visitors=SFM, bystanders=True),
