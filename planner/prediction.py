@@ -39,6 +39,7 @@ from planner.behaviors import Behavior
 from planner.layout import Layout
 from planner.mdp import MotionModel, solved
 from planner.params import Checked, param
+from planner.per_layout import per_layout
 from planner.sample_area import SampleAreaParams, arc_positions
 from planner.social_force import social_force_magnitude
 
@@ -174,10 +175,24 @@ class HumanMotionPredictor:
         self.params = params or PredictionParams()
         self.values, self.actions, self.transitions = solved(layout, self.params.motion,
                                                              w=self.params.w)
-        V = self.values.V
+        # Read-only, so the predictors of one layout and model share them (a group's members
+        # each build one).
+        self.kernel, self._snap = per_layout(layout, ("predictor", self.params), self._arrays)
+        k = self.kernel
+        self._V, self._adv_by_cell, self._off = k.V, k.advantage_by_cell, k.offsets
+        self._off2 = (self._off**2).sum(axis=1)
+        self._reachable, self._dir, self._moving = k.reachable, k.directions, k.moving
+        self._centers = layout.flat_centers()
+        self._offsets = self.params.area.offsets
+        self._dest = layout.destination
+        self._keep_away = k.keep_away
+
+    def _arrays(self) -> tuple[PredictorKernel, np.ndarray]:
+        """The kernel's arrays and the nearest free cell of each cell (flat indices)."""
+        layout, V = self.layout, self.values.V
         floor = np.min(V[np.isfinite(V)]) - 100.0
         adv = self.values.advantage  # (G, n_cells, n_a)
-        self.kernel = PredictorKernel(
+        kernel = PredictorKernel(
             V=np.where(np.isfinite(V), V, floor),
             advantage_by_cell=np.ascontiguousarray(adv.transpose(1, 0, 2)),
             offsets=self.actions.offset_m,
@@ -187,16 +202,8 @@ class HumanMotionPredictor:
             reachable=np.isfinite(V),
             keep_away=(self.params.personal_distance + layout.robot_radius
                        + layout.human_radius))
-        k = self.kernel
-        self._V, self._adv_by_cell, self._off = k.V, k.advantage_by_cell, k.offsets
-        self._off2 = (self._off**2).sum(axis=1)
-        self._reachable, self._dir, self._moving = k.reachable, k.directions, k.moving
-        self._centers = layout.flat_centers()
         _, (iy, ix) = ndimage.distance_transform_edt(~layout.free_human, return_indices=True)
-        self._snap = (iy * layout.shape[1] + ix).reshape(-1)  # nearest free cell of each cell
-        self._offsets = self.params.area.offsets
-        self._dest = layout.destination
-        self._keep_away = k.keep_away
+        return kernel, (iy * layout.shape[1] + ix).reshape(-1)  # nearest free cell
 
     # ---- batched building blocks (B visitors) --------------------------------------------
 
