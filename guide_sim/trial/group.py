@@ -180,26 +180,25 @@ class TrialGroup:
             left = max(end - now, dt)
             wanted = ((tx - x) / left * factor, (ty - y) / left * factor)
             vel[j] = member_velocity(vel[j], wanted, force[j], pts[j], robot, keep, dt, params)
-        self.v = np.array(vel)
         for j in range(1, self.n):
-            self.xy[j] = self._walk(self.xy[j], j, dt)
+            pts[j], vel[j] = self._walk(pts[j], vel[j], dt)
+        self.xy[1:], self.v[:] = pts[1:], vel
         plant.command_visitor(self.xy[0] + self.v[0] * dt, dt)
 
-    def _walk(self, xy: np.ndarray, j: int, dt: float) -> np.ndarray:
-        """Member ``j``'s place after ``dt``: it slides along a wall it would walk into."""
-        x, y = float(xy[0]), float(xy[1])
-        vx, vy = float(self.v[j, 0]), float(self.v[j, 1])
+    def _walk(self, xy: list[float], v: list[float], dt: float
+              ) -> tuple[list[float], list[float]]:
+        """A member's place and velocity after ``dt`` from ``xy`` at ``v``: it slides along
+        a wall it would walk into (on floats: every member, every control period)."""
+        (x, y), (vx, vy) = xy, v
+        x1, y1 = x + vx * dt, y + vy * dt
         free = self._free
-        if free(x + vx * dt, y + vy * dt):
-            return np.array([x + vx * dt, y + vy * dt])
-        if free(x + vx * dt, y):
-            self.v[j, 1] = 0.0
-            return np.array([x + vx * dt, y])
-        if free(x, y + vy * dt):
-            self.v[j, 0] = 0.0
-            return np.array([x, y + vy * dt])
-        self.v[j] = 0.0
-        return xy
+        if free(x1, y1):
+            return [x1, y1], v
+        if free(x1, y):
+            return [x1, y], [vx, 0.0]
+        if free(x, y1):
+            return [x, y1], [0.0, vy]
+        return [x, y], [0.0, 0.0]
 
     def after(self, now: float, tick: int) -> None:
         """After the plant's period: member 0 measured, the members logged, arrivals and

@@ -66,7 +66,7 @@ def forces_on(pts: list[list[float]], vel: list[list[float]], params: GroupParam
             if 1e-9 < gap < d0:
                 f[0] += b3 * ax / gap
                 f[1] += b3 * ay / gap
-    return np.array(out)
+    return out
 
 
 def member_velocity(v: list[float], wanted: tuple[float, float], force: list[float],
