@@ -63,9 +63,11 @@ def _group_costs(planner, g, robot, seed: int = 4, B: int = 64, D: int = 12) -> 
 
 
 def test_a_crowded_member_other_than_the_guided_one_costs(planner, calm, scene1):
-    """Member 1 standing beside the robot, the guided visitor 2.6 m from it: the members'
-    discomfort term makes the group's simulations cost more than without it, by whole steps
-    in a member's personal zone (w_disc * t_step each, over the 2 members)."""
+    """Member 1 standing beside the robot, the guided visitor 4 m from it (one step: neither
+    the robot nor the visitor walks 1.4 m of it in that step): the discomfort term, member
+    1's alone, makes the group's one-step simulations cost more than without it, by whole
+    steps in its personal zone (w_disc * t_step each, over the 2 members); with member 1
+    beside the visitor instead it adds nothing."""
     L = planner.layout
     start = np.asarray(scene1.task.human_start, float)
     centers = L.flat_centers()
@@ -75,14 +77,21 @@ def test_a_crowded_member_other_than_the_guided_one_costs(planner, calm, scene1)
         c = int(L.to_cell(np.asarray(xy, float)[None])[0])
         return centers[c] if free[c] else None
 
-    robot = start + [2.6, 0.0]
+    robot = start + [4.0, 0.0]
     near = cell_at(robot + [0.0, 0.6])
     if near is None or cell_at(robot) is None:
         pytest.skip("no free cells beside the robot in this scene")
     obs = _obs(planner, np.stack([start, near]), robot)
     g, g_calm = group_state(planner, obs), group_state(calm, obs)
-    crowded, without = _group_costs(planner, g, robot), _group_costs(calm, g_calm, robot)
-    assert np.all(crowded >= without) and np.mean(crowded - without) > 0.1
+    crowded = _group_costs(planner, g, robot, D=1)
+    without = _group_costs(calm, g_calm, robot, D=1)
+    assert np.all(crowded >= without) and np.any(crowded > without)
+    beside = cell_at(start + [0.0, 0.8])  # member 1 beside the guided visitor instead
+    if beside is not None:
+        obs = _obs(planner, np.stack([start, beside]), robot)
+        np.testing.assert_array_equal(
+            _group_costs(planner, group_state(planner, obs), robot, D=1),
+            _group_costs(calm, group_state(calm, obs), robot, D=1))
     steps = (crowded - without) / (planner.cost.w_disc * planner.t_step / 2)
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
 
