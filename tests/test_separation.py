@@ -89,6 +89,70 @@ def test_every_limit_holds_together() -> None:
             assert out @ n <= allowed + 1e-9
 
 
+def _servo_force(cmd: np.ndarray, v_now: np.ndarray) -> np.ndarray:
+    """The base servos' force [N] for a world command: top speed and force clipped per axis
+    (docs/robot-model.md), the plants' model, in numpy."""
+    lim = base_limits()
+    cmd = np.clip(cmd, -lim.max_speed, lim.max_speed)
+    return np.clip(lim.kv * (cmd - v_now), -lim.max_force, lim.max_force)
+
+
+def test_a_base_already_too_fast_towards_a_person_brakes_before_it_turns() -> None:
+    """The case of a robot driving into a visitor (generated hall 27, seed 1, mcts-adaptive):
+    the base passes a visitor at 0.75 m/s who walks across its way and stops; the guide's
+    command is turned round the person (its speed across the line to them raised to 1.8 m/s).
+    The servos push per axis: the clipped axis turned the force, none of it braked, and the
+    base kept approaching at 0.55 m/s into the visitor. Braking along the line only (keeping
+    the current speed across it) leaves the servos' force to the braking."""
+    lim = base_limits()
+    m = SeparationMonitor(DEFAULT_SEPARATION, braking=min(1.0, lim.max_accel),
+                          reaction=0.02 + lim.lag, radii=RADII, top_speed=lim.max_speed)
+    robot, v_now, cmd = np.zeros(2), np.array([-0.70, 0.06]), np.array([-1.18, 0.92])
+    person = np.array([*(robot + 1.1 * np.array([-0.84, -0.55])), 0.28, 1.23])
+    n, allowed = _allowed(m, robot, v_now, person)
+    assert v_now @ n > allowed + 0.2  # already too fast towards them
+    out = np.array(m.enforce(0.0, 0.0, *m.limit(0.0, 0.0, 0.0, *cmd, *v_now, person[None]),
+                             *v_now, person[None]))
+    assert out @ n <= allowed + 1e-9
+    tangent = np.array([-n[1], n[0]])
+    assert out @ tangent == pytest.approx(v_now @ tangent)  # no turn while it brakes
+    braking = -(_servo_force(out, v_now) @ n) / lim.mass
+    assert braking >= m.braking
+    # commanded to stop, it stops: the speed across the line is not kept
+    stop = m.enforce(0.0, 0.0, *m.limit(0.0, 0.0, 0.0, 0.0, 0.0, *v_now, person[None]),
+                     *v_now, person[None])
+    assert stop == (0.0, 0.0)
+
+
+def test_a_turned_command_stays_within_the_servos_top_speed() -> None:
+    """A command turned round a person keeps within the top speed per axis by scaling (the
+    servos' ctrlrange would clip one axis alone and turn it back towards the person)."""
+    lim = base_limits()
+    m = SeparationMonitor(DEFAULT_SEPARATION, braking=1.0, reaction=0.18, radii=RADII,
+                          top_speed=lim.max_speed)
+    rng = np.random.default_rng(5)
+    turned = 0
+    for _ in range(2000):
+        person = np.r_[rng.uniform(-3.0, 3.0, 2), rng.normal(0.0, 0.5, 2)]
+        cmd = rng.uniform(-lim.max_speed, lim.max_speed, 2)
+        v_now = rng.normal(0.0, 0.3, 2)
+        out = np.array(m.enforce(0.0, 0.0, *m.limit(0.0, 0.0, 0.0, *cmd, *v_now,
+                                                    person[None]), *v_now, person[None]))
+        assert np.abs(out).max() <= lim.max_speed + 1e-12
+        n, allowed = _allowed(m, np.zeros(2), v_now, person)
+        assert np.clip(out, -lim.max_speed, lim.max_speed) @ n <= allowed + 1e-9
+        turned += np.abs(out - cmd).max() > 1e-6
+    assert turned > 100
+
+
+@pytest.mark.physics
+def test_a_robot_passing_a_visitor_who_stops_in_its_way_does_not_touch_them() -> None:
+    """The closed loop of the case above, in physics: no robot-into-visitor contact."""
+    result = run_trial(load_scene("generated:27"), "mcts-adaptive", 1)
+    assert result.summary.collisions["robot_into_visitor"] == 0
+    assert result.summary.min_separation_m > 0.0
+
+
 @pytest.mark.physics
 def test_the_base_brakes_within_the_monitors_model(scene1) -> None:
     """Measured on the MJCF: the base at speed, commanded to stop, stops within

@@ -74,7 +74,8 @@ class KinematicPlant(GesturingArm):
         self._radius = radius
         self.separation = SeparationMonitor(
             separation, braking=min(base.braking, lim.max_accel),
-            reaction=control_dt + lim.lag, radii=radius + human, person_radius=human)
+            reaction=control_dt + lim.lag, radii=radius + human, person_radius=human,
+            top_speed=lim.max_speed)
         """The speed and separation monitor between the commands and the base's servos."""
         self._visitor_v = (0.0, 0.0)
         self._bystander_xy = np.zeros((0, 2))

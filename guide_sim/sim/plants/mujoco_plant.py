@@ -123,7 +123,8 @@ class MujocoPlant(GesturingArm):
         self.separation = SeparationMonitor(
             separation, braking=min(base.braking, force / mass),
             reaction=self.control_dt + self._guard.lag,
-            radii=layout.robot_radius + layout.human_radius, person_radius=layout.human_radius)
+            radii=layout.robot_radius + layout.human_radius, person_radius=layout.human_radius,
+            top_speed=self.robot.max_speed)
         """The speed and separation monitor between the commands and the base's servos
         (braking at most the servos' force limit over the robot's mass)."""
         self._max_speed = self.robot.max_speed

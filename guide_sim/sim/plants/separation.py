@@ -26,7 +26,12 @@ S_p <= d (the bodies' distance) for ``v`` gives the speed the robot may approach
 speed-dependent terms; where ``g < 0`` the robot is inside S_p: a protective stop, it may only
 move away (or along the person). What a limit takes off a command is turned round the person
 (to the side the command leans to), so the base goes round a person who stands in its way;
-then every limit is enforced together by scaling the command (zero always satisfies them).
+but while the base already approaches a person faster than allowed it first brakes along the
+line to them, its speed across the line at most falling to the command's: the servos push per
+axis with a bounded force, and a turn would clip an axis and take the braking's share (a robot
+passing a visitor who stopped in its way drove into them so). Then every limit is enforced
+together by scaling the command (zero always satisfies them), also to within the servos' top
+speed per axis, which would otherwise clip one axis and turn the command back at a person.
 The plants call :meth:`SeparationMonitor.limit` before the wall guard and
 :meth:`SeparationMonitor.enforce` after it. Compiled (numba): it runs every control period.
 
@@ -50,16 +55,24 @@ import numpy as np
 from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import DEFAULT_SEPARATION, SeparationParams
 
+_TOLERANCE = 1e-9
+"""How far [m/s] a command may exceed an approach limit and still count as keeping it: the
+rounding of a command turned or braked to exactly the limit (scaling it for 1e-17 m/s would
+stop the base dead)."""
+
 
 @numba.njit(cache=True)
 def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
               people: np.ndarray, segments: np.ndarray, gap_base: float, gap_arm: float,
-              reaction: float, braking: float, turn: bool) -> tuple[float, float, bool]:
+              reaction: float, braking: float, top: float, turn: bool
+              ) -> tuple[float, float, bool]:
     """(vx, vy) limited for every person (rows of ``people``: x, y, vx, vy) against the base
     disc (``gap_base``: S_p's speed-free part with the discs) and every raised arm's segment
     (rows of ``segments``: x0, y0, x1, y1, moving with the base; ``gap_arm``), and whether a
     person inside S_p had the command approach them (a protective stop). Only the base's
-    limits turn the command round a person; all are enforced by scaling."""
+    limits turn the command round a person, and only while the base does not already
+    approach them faster than allowed (then it brakes along the line); all are enforced by
+    scaling, which also keeps the command within the servos' top speed ``top`` per axis."""
     n, k = people.shape[0], segments.shape[0]
     m = n * (1 + k)
     nx = np.empty(m)
@@ -97,19 +110,38 @@ def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: f
     if turn:
         for j in range(n):
             ux, uy = nx[j], ny[j]
+            tx, ty = -uy, ux  # left of the line to the person
+            now = vx_now * ux + vy_now * uy
             approach = vx * ux + vy * uy
+            if now > allowed[j] and now > 0.0:
+                # Already too fast towards them: brake along the line, and across it at
+                # most slow down to the command's speed, never speed up (a turn). The servos'
+                # force is bounded per axis: a command that also sped up across the line
+                # clips an axis, turns the force and leaves a fraction of it, or none, for
+                # the braking (the wall guard keeps the speed along a wall for the same
+                # reason).
+                a = approach if approach < allowed[j] else allowed[j]
+                t_now, t_cmd = vx_now * tx + vy_now * ty, vx * tx + vy * ty
+                t = 0.0 if t_now * t_cmd <= 0.0 else (
+                    t_cmd if abs(t_cmd) < abs(t_now) else t_now)
+                vx, vy = a * ux + t * tx, a * uy + t * ty
+                continue
             if approach <= allowed[j]:
                 continue
             excess = approach - allowed[j]
-            tx, ty = -uy, ux  # left of the line to the person
             side = -1.0 if vx * tx + vy * ty < 0.0 else 1.0
             t = excess if excess < approach else approach
             vx, vy = vx - excess * ux + side * t * tx, vy - excess * uy + side * t * ty
     scale = 1.0
     for r in range(m):
         approach = vx * nx[r] + vy * ny[r]
-        if approach > allowed[r] and approach > 0.0:
+        if approach > allowed[r] + _TOLERANCE and approach > 0.0:
             scale = min(scale, allowed[r] / approach)
+    faster = abs(vx) if abs(vx) > abs(vy) else abs(vy)
+    if faster * scale > top:
+        # within the servos' top speed by scaling: their ctrlrange would clip an axis alone,
+        # which turns the command back towards a person
+        scale = top / faster
     return vx * scale, vy * scale, stop
 
 
@@ -154,12 +186,15 @@ class SeparationMonitor:
         braking: The base's braking rate a [m/s^2] (at most the MJCF's force / mass).
         reaction: T_r [s]: the control period plus the base's servo lag.
         radii: The robot's and a person's body radii [m] together.
+        top_speed: The base servos' top speed per axis [m/s] (their ctrlrange).
     """
 
     def __init__(self, params: SeparationParams = DEFAULT_SEPARATION, *, braking: float,
-                 reaction: float, radii: float, person_radius: float = 0.25) -> None:
+                 reaction: float, radii: float, person_radius: float = 0.25,
+                 top_speed: float = math.inf) -> None:
         self.params = params
         self.braking, self.reaction, self.radii = braking, reaction, radii
+        self.top_speed = top_speed
         margins = (params.intrusion + params.person_uncertainty + params.robot_uncertainty
                    + params.person_speed * reaction)
         self.gap0 = radii + margins
@@ -190,7 +225,7 @@ class SeparationMonitor:
             self._stopping = False
             return vx, vy
         vx, vy, stop = _separate(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0,
-                                 self.gap_arm, self.reaction, self.braking, True)
+                                 self.gap_arm, self.reaction, self.braking, self.top_speed, True)
         if stop and not self._stopping:
             self.protective_stops += 1
             self.stop_times.append(t)
@@ -205,7 +240,8 @@ class SeparationMonitor:
         if not len(people):
             return vx, vy
         vx, vy, _ = _separate(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0,
-                              self.gap_arm, self.reaction, self.braking, False)
+                              self.gap_arm, self.reaction, self.braking, self.top_speed,
+                              False)
         return vx, vy
 
 
