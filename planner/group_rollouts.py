@@ -12,8 +12,10 @@ the members of a group are visitors of the same kind; so are its follower's gap 
 the walker's way until a gesture it perceives calls it to follow again), starting from the
 planner's ``shown`` at the root. Each member's cost is the paper's
 C_final of its own steps against its own target path (its ambiguity: its steps in avoid areas;
-its time: the steps it still needs when the simulation is cut), and the simulation's cost is
-the members' mean: a member left behind costs the robot as much as one in front.
+its time: the steps it still needs when the simulation is cut) plus its discomfort
+(planner.rollouts.discomfort_cost: each step it ends with the robot in its personal zone), and
+the simulation's cost is the members' mean: a member left behind or crowded costs the robot as
+much as the guided one.
 """
 
 from __future__ import annotations
@@ -24,7 +26,16 @@ import numba
 import numpy as np
 
 from planner.layout import _SEGMENT_T, segment_clear_xy
-from planner.rollouts import _draw, cut_cost, isotropic_sum, mixture, step_cost
+from planner.rollouts import (
+    _draw,
+    action_at,
+    cut_cost,
+    discomfort_cost,
+    mixture,
+    robot_step,
+    scratch,
+    step_cost,
+)
 from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
@@ -42,6 +53,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     ``anchor``, whose positions the trace holds."""
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    w_disc, zone = scalars[22], scalars[23]
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
     size_x, size_y = scalars[19], scalars[20]
     cos_fov, earshot, readable = sense[0], sense[1], sense[2]
@@ -49,21 +61,13 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     B, D = paths.shape[0], paths.shape[1]
     M, L = histories.shape[0], histories.shape[1]
     n_off = arc.shape[0]
-    centre = n_off // 2
     hist = np.empty((M, L), np.int64)
     member_cost = np.empty(M)
     walking = np.empty(M, np.bool_)
     on_its_way = np.empty(M, np.bool_)
     n_a = offsets.shape[0]
-    probs = np.empty(n_a)
-    kind = np.empty(n_a, np.int64)
-    pg = np.empty(V.shape[0])
-    fan_w = np.empty(n_a)
-    first = np.empty((M, arc_ok.shape[1], n_a))  # each member's first walker step per action
-    first_done = np.zeros((M, arc_ok.shape[1]), np.bool_)
-    f_iso = np.empty(radius.shape[0])
-    for beh in range(radius.shape[0]):
-        f_iso[beh] = isotropic_sum(arc, radius[beh], scalars)
+    probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
+                                                               scalars, M)
     for b in range(B):
         for j in range(M):
             for k in range(L):
@@ -75,18 +79,10 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
         plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
         left = M
         for i in range(D):
-            a = paths[b, i] if i < lengths[b] else behavior_draws[b, i] * n_off + centre
+            a = action_at(paths, lengths, behavior_draws, b, i, n_off)
             beh = a // n_off
-            cur = hist[anchor, L - 1]
-            if arc_ok[cur, a]:
-                px, py = arc_xy[cur, a, 0], arc_xy[cur, a, 1]
-            else:
-                px, py = rx, ry
             ox, oy = rx, ry
-            dx, dy = px - rx, py - ry
-            dn = math.sqrt(dx * dx + dy * dy)
-            s = min(1.0, speed[beh] / max(dn, 1e-12))
-            rx, ry = rx + dx * s, ry + dy * s
+            rx, ry = robot_step(hist[anchor, L - 1], a, beh, rx, ry, arc_ok, arc_xy, speed)
             lx, ly = 0.0, 0.0
             if follower[b]:  # what a delayed follower matches this step
                 lx, ly = delayed_lead(pairs[b, 1], plx, ply, rx - ox, ry - oy)
@@ -139,6 +135,8 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
                 member_cost[j] = step_cost(member_cost[j], i, qx, qy,
                                            targets[j, :n_goals[j] + 1], avoid[nxt], w_d, k_d,
                                            w_t, w_aff, C_0, t_step)
+                member_cost[j] = discomfort_cost(member_cost[j], qx, qy, rx, ry, zone, w_disc,
+                                                 t_step)
                 for k in range(L - 1):
                     hist[j, k] = hist[j, k + 1]
                 hist[j, L - 1] = nxt
