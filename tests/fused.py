@@ -6,22 +6,32 @@ the CPU does (the AVX-512 kernels do; others may not)."""
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 
 import numpy as np
 
 
 def fma(a: float, b: float, c: float) -> float:
-    """a * b + c rounded once, as IEEE 754's fusedMultiplyAdd."""
+    """a * b + c rounded once, as IEEE 754's fusedMultiplyAdd. Every finite double is an
+    integer over a power of two, so the exact sum is one integer over the larger denominator,
+    and int / int is correctly rounded (what Fraction's float() does, without its gcd)."""
     if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
         return a * b + c  # inf and NaN propagate as in the fused operation
-    exact = Fraction(a) * Fraction(b) + Fraction(c)
-    if exact == 0:
+    if c == 0.0:  # the product rounded once (an underflow keeps its sign) ...
+        return a * b + c if a == 0.0 or b == 0.0 else a * b  # ... an exact zero's as below
+    na, da = a.as_integer_ratio()
+    nb, db = b.as_integer_ratio()
+    nc, dc = c.as_integer_ratio()
+    d = da * db  # both powers of two: one divides the other
+    if d >= dc:
+        n = na * nb + nc * (d // dc)
+    else:
+        n, d = na * nb * (dc // d) + nc, dc
+    if n == 0:
         return a * b + c  # the exact zero's sign: as the unfused sum (both exact here)
     try:
-        return float(exact)  # int / int: correctly rounded
+        return n / d  # correctly rounded
     except OverflowError:
-        return math.inf if exact > 0 else -math.inf
+        return math.inf if n > 0 else -math.inf
 
 
 def dot(u: np.ndarray, w: np.ndarray) -> float:

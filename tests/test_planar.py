@@ -30,6 +30,38 @@ def _pairs(n: int = 60_000) -> np.ndarray:
     return np.vstack([random, grid])
 
 
+def _fma_by_fractions(a: float, b: float, c: float) -> float:
+    """a * b + c rounded once, through exact rationals (the slow, plain definition)."""
+    from fractions import Fraction
+
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c
+    exact = Fraction(a) * Fraction(b) + Fraction(c)
+    if exact == 0:
+        return a * b + c
+    try:
+        return float(exact)
+    except OverflowError:
+        return math.inf if exact > 0 else -math.inf
+
+
+def test_the_references_fma_is_the_exactly_rounded_sum():
+    rng = np.random.default_rng(13)
+    n = 5_000
+    finite = rng.normal(size=(n, 3)) * 2.0 ** rng.integers(-1074, 1023, size=(n, 3))
+    cancel = rng.normal(size=(n, 3))
+    cancel[:, 2] = -cancel[:, 0] * cancel[:, 1]  # the product's rounding error is all left
+    zero = finite.copy()
+    zero[:, 2] = np.where(rng.random(n) < 0.5, 0.0, -0.0)  # a product rounded once
+    edge = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
+            -1.7976931348623157e308, 1.0, -3.0, math.inf, -math.inf, math.nan]
+    grid = [(a, b, c) for a in edge for b in edge for c in edge]
+    with np.errstate(all="ignore"):
+        bad = [(a, b, c) for a, b, c in [*finite.tolist(), *cancel.tolist(), *zero.tolist(), *grid]
+               if not _same(fused.fma(a, b, c), _fma_by_fractions(a, b, c))]
+    assert not bad, bad[:5]
+
+
 def test_norm_dot_hypot_are_the_fused_forms_bit_for_bit():
     bad = []
     with np.errstate(all="ignore"):

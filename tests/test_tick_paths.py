@@ -71,22 +71,27 @@ def _guard_reference(g: BaseGuard, xy, v, v_now):
 
 def _dykstra(v, limits):
     """The projection of v onto the half-planes -v.n <= allowed (Dykstra's alternating
-    projections); v itself where it keeps them all or they have no common point."""
+    projections); v itself where it keeps them all or they have no common point. On plain
+    floats: each component's operations are numpy's elementwise ones, in the same order."""
     def keeps(u):
         return all(-dot(u, n) <= allowed + 1e-6 for n, allowed in limits)
 
     if keeps(v):
         return v
-    u, fix = v.copy(), [np.zeros(2) for _ in limits]
+    planes = [((float(n[0]), float(n[1])), allowed) for n, allowed in limits]
+    u, fix = (float(v[0]), float(v[1])), [(0.0, 0.0)] * len(planes)
     for _ in range(20000):  # until a whole sweep moves nothing (converged), at most 20000
-        start = u.copy(), [f.copy() for f in fix]
-        for i, (n, allowed) in enumerate(limits):
-            w = u + fix[i]
-            u = w + max(-allowed - dot(w, n), 0.0) * n
-            fix[i] = w - u
-        if np.abs(u - start[0]).max() < 1e-13 and all(
-                np.abs(f - f0).max() < 1e-13 for f, f0 in zip(fix, start[1], strict=True)):
+        start = u, list(fix)
+        for i, (n, allowed) in enumerate(planes):
+            w = (u[0] + fix[i][0], u[1] + fix[i][1])
+            step = max(-allowed - dot(w, n), 0.0)
+            u = (w[0] + step * n[0], w[1] + step * n[1])
+            fix[i] = (w[0] - u[0], w[1] - u[1])
+        if max(abs(u[0] - start[0][0]), abs(u[1] - start[0][1])) < 1e-13 and all(
+                max(abs(f[0] - f0[0]), abs(f[1] - f0[1])) < 1e-13
+                for f, f0 in zip(fix, start[1], strict=True)):
             break
+    u = np.array(u)
     return u if keeps(u) else v
 
 
@@ -118,7 +123,7 @@ def test_base_guard_is_its_numpy_reference(scenes):
             v, v_now = rng.normal(0.0, 0.8, 2), rng.normal(0.0, 0.8, 2)
             ours = guard.filter(xy, v, v_now)
             ref = _guard_reference(guard, xy, v, v_now)
-            np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-4, err_msg=str((name, xy)))
+            assert np.abs(np.subtract(ours, ref)).max() <= 1e-4, (name, xy, ours, ref)
 
 
 def _profile_reference(events, times):
