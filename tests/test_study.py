@@ -239,6 +239,11 @@ def test_read_trials_ignores_a_trailing_partial_line_and_refuses_damage(tmp_path
         read_trials(f)
 
 
+# Trials per scene of the studies below that are stopped after a few trials and then resumed
+# to the end (the stop comes at the third or sixth line of 2 x 10).
+RESUMED_TRIALS = 10
+
+
 def _run_cli(out: Path, trials: int) -> subprocess.Popen:
     argv = [sys.executable, "-m", "guide_sim",
             *_experiment_argv(out, "scene1,scene2", "apf", trials)]
@@ -272,7 +277,7 @@ def _assert_each_once(out: Path, expected: set[tuple[str, str, int]]) -> list[di
 @pytest.mark.physics
 def test_interrupt_and_kill_lose_nothing_and_duplicate_nothing(
         tmp_path: Path, scenes: dict[str, Scene]) -> None:
-    out, trials = tmp_path / "study", 25
+    out, trials = tmp_path / "study", RESUMED_TRIALS
     expected = {(s, "apf", k) for s in ("scene1", "scene2") for k in range(trials)}
 
     proc = _run_cli(out, trials)  # Ctrl-C (SIGINT to the process group)
@@ -308,7 +313,7 @@ def test_interrupt_and_kill_lose_nothing_and_duplicate_nothing(
 
 @pytest.mark.processes
 def test_a_killed_worker_keeps_finished_trials_and_names_the_lost_ones(tmp_path: Path) -> None:
-    out, trials = tmp_path / "study", 25
+    out, trials = tmp_path / "study", RESUMED_TRIALS
     expected = {(s, "apf", k) for s in ("scene1", "scene2") for k in range(trials)}
     proc = _run_cli(out, trials)
     _wait_for_lines(out, 3, proc)
@@ -680,7 +685,7 @@ def test_sigterm_and_sighup_stop_cleanly_like_ctrl_c(tmp_path: Path, sig: int) -
 
 @pytest.mark.processes
 def test_workers_die_with_a_killed_parent(tmp_path: Path) -> None:
-    out, trials = tmp_path / "study", 25
+    out, trials = tmp_path / "study", RESUMED_TRIALS
     expected = {(s, "apf", k) for s in ("scene1", "scene2") for k in range(trials)}
     proc = _run_cli(out, trials)
     _wait_for_lines(out, 3, proc)
@@ -1081,6 +1086,9 @@ def _wait_for_trials(out: Path, n: int, proc: subprocess.Popen, timeout: float =
 
 KILLED_STUDY = ["experiment", "--kinematic", "--scenes", "scene1", "--planners", "mcts,apf",
          "--trials", "12", "--workers", "2", "--out", "o", "--no-progress"]
+# The same study of S.toml (scene1 with a 3 s time limit): stopped after 3 of its 24 trials,
+# then resumed to the end, with 2 workers and in-flight trials as in KILLED_STUDY.
+STOPPED_STUDY = [x if x != "scene1" else "S.toml" for x in KILLED_STUDY]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT],
@@ -1092,7 +1100,7 @@ def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(tmpdir_workdir
     the study (SIGKILL of the parent alone included); the resumed study completes, and leaves
     nothing either."""
     tmpdir = tmpdir_workdir / "tmp"
-    proc = popen_cli(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
+    proc = popen_cli(STOPPED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
     _wait_for_trials(tmpdir_workdir / "o", 3, proc)
     workers = children_of(proc.pid)
     assert workers
@@ -1100,7 +1108,8 @@ def test_a_stopped_or_killed_local_study_leaves_nothing_in_tmpdir(tmpdir_workdir
     proc.communicate(timeout=60)
     assert gone(workers)
     assert list(tmpdir.iterdir()) == []
-    proc = popen_cli(KILLED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
+    assert (tmpdir_workdir / "o" / TRIALS_FILE).read_bytes().count(b"\n") < 24  # stopped
+    proc = popen_cli(STOPPED_STUDY, tmpdir_workdir, tmpdir=tmpdir)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     assert (tmpdir_workdir / "o" / TRIALS_FILE).read_bytes().count(b"\n") == 24
