@@ -30,7 +30,7 @@ from guide_sim.sim.world import build_model, make_data
 from guide_sim.summary.results import WALL_CLOCK_FIELDS
 from tests.hostile import GOOD, listing, one_line, popen_cli, scene_workdir
 
-SHORT = 6.0  # s of simulated time per filmed trial
+SHORT = 4.0  # s of simulated time per filmed trial (its still is at 3 s)
 
 
 def _gl_works() -> bool:
