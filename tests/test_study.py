@@ -240,7 +240,7 @@ def test_read_trials_ignores_a_trailing_partial_line_and_refuses_damage(tmp_path
 
 
 # Trials per scene of the studies below that are stopped after a few trials and then resumed
-# to the end (the stop comes at the third or sixth line of 2 x 10).
+# to the end (each stop comes 3 lines after the study started, of 2 x 10).
 RESUMED_TRIALS = 10
 
 
