@@ -10,6 +10,8 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 
 _CACHE: dict[tuple[int, Hashable], Any] = {}
+_WATCHED: set[int] = set()
+"""The layouts (ids) whose collection forgets their entries."""
 
 
 def per_layout(layout: object, key: Hashable, build: Callable[[], T]) -> T:
@@ -19,12 +21,16 @@ def per_layout(layout: object, key: Hashable, build: Callable[[], T]) -> T:
     """
     k = (id(layout), key)
     if k not in _CACHE:
-        if not any(c[0] == id(layout) for c in _CACHE):
+        if id(layout) not in _WATCHED:  # once per layout, also when a build nests another
+            _WATCHED.add(id(layout))
             weakref.finalize(layout, _forget, id(layout))
         _CACHE[k] = build()
     return _CACHE[k]
 
 
 def _forget(layout_id: int) -> None:
+    # pop, not del: dropping a cached value can collect another object whose finalizer
+    # forgets the same layout's entries while this loop runs (a traceback at exit)
+    _WATCHED.discard(layout_id)
     for k in [k for k in _CACHE if k[0] == layout_id]:
-        del _CACHE[k]
+        _CACHE.pop(k, None)

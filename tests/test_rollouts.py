@@ -82,3 +82,26 @@ def test_traced_simulation_stops_at_arrival(scene1):
         assert np.linalg.norm(last - scene1.destination.view_point) <= planner.arrival_radius
         assert np.isnan(visitor[b, k:]).all() and np.isnan(robot[b, k:]).all()
     assert np.all(cost > 0)
+
+
+def test_a_layouts_cache_is_forgotten_once_even_when_a_build_nests_another() -> None:
+    """A build that memoises another entry of the same layout registers one finalizer; the
+    layout's collection forgets both entries, and a forget that finds them gone is quiet
+    (at exit it printed a KeyError)."""
+    import gc
+
+    from planner import per_layout as pl
+
+    class _Layout:
+        pass
+
+    def fill(lay: _Layout) -> int:
+        return pl.per_layout(lay, "outer", lambda: pl.per_layout(lay, "inner", lambda: 1))
+
+    layout = _Layout()
+    assert fill(layout) == 1 and sum(k[0] == id(layout) for k in pl._CACHE) == 2
+    lid = id(layout)
+    del layout
+    gc.collect()
+    assert not any(k[0] == lid for k in pl._CACHE) and lid not in pl._WATCHED
+    pl._forget(lid)  # again: nothing left, no error
