@@ -548,6 +548,7 @@ BAD_PLUGINS = [k for k, (_, needle) in PLUGINS.items() if needle]
 
 
 @pytest.mark.parametrize("module", BAD_PLUGINS)
+@pytest.mark.processes
 @pytest.mark.hostile
 def test_a_misbehaving_plugin_is_one_line_naming_it(plugins, module):
     """P02-P27, P39, P41, P43: whatever a plug-in does, the run ends with one line naming it
@@ -709,6 +710,7 @@ def _left(plugin_dir: Path, name: str) -> int | None:
 
 
 @pytest.mark.hostile
+@pytest.mark.processes
 @pytest.mark.parametrize(("cls", "note"), [("ForkSleep", "fork_sleep.pid"),
                                            ("Daemon", "daemon.pid")])
 def test_nothing_a_plugin_starts_outlives_its_trial(in_plugin_dir, scene1, isolation, cls,
@@ -731,6 +733,7 @@ def test_a_study_leaves_no_process_a_plugin_started(plugin_dir, tmp_path, monkey
 
 
 @pytest.mark.hostile
+@pytest.mark.processes
 def test_a_plugin_that_signals_its_parent_is_reported_as_its_doing(in_plugin_dir, scene1,
                                                                    isolation):
     """The parent a plug-in sees is its host's, never guide-sim: a signal sent there ends
