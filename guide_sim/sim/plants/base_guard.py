@@ -53,9 +53,11 @@ def _clear_by_grid(x: float, y: float, vx: float, vy: float, vx_now: float, vy_n
     return grid[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)] - slack > reach, reach
 
 
-_TOLERANCE = 1e-9
-"""How far [m/s] a command may exceed an approach limit and still count as keeping it (the
-rounding of the limits' own arithmetic)."""
+LIMIT_TOLERANCE = 1e-9
+"""How far [m/s] a command may exceed an approach limit and still count as keeping it: the
+rounding of the limits' own arithmetic, of a command braked or turned to exactly a limit
+(the wall guard's and the separation monitor's; scaling a command for 1e-17 m/s would stop
+the base dead)."""
 
 
 @numba.njit(cache=True)
@@ -63,7 +65,7 @@ def _keeps(vx: float, vy: float, limits: np.ndarray) -> bool:
     """Whether the command (vx, vy) approaches no surface of ``limits`` (rows: unit direction
     away from it, allowed approach speed [m/s]) faster than allowed."""
     for i in range(limits.shape[0]):
-        if -(vx * limits[i, 0] + vy * limits[i, 1]) > limits[i, 2] + _TOLERANCE:
+        if -(vx * limits[i, 0] + vy * limits[i, 1]) > limits[i, 2] + LIMIT_TOLERANCE:
             return False
     return True
 
@@ -160,7 +162,7 @@ class BaseGuard:
                 a = vx * nx + vy * ny
                 vx, vy = a * nx - t * ny, a * ny + t * nx
         for nx, ny, allowed in limits:
-            if -(vx * nx + vy * ny) > allowed + _TOLERANCE:
+            if -(vx * nx + vy * ny) > allowed + LIMIT_TOLERANCE:
                 # a later limit (the kept speed along a nearer one, or a push off it) broke an
                 # earlier one: the nearest command that keeps them all
                 return _project(vx, vy, np.array(limits))

@@ -54,11 +54,7 @@ import numpy as np
 
 from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import DEFAULT_SEPARATION, SeparationParams
-
-_TOLERANCE = 1e-9
-"""How far [m/s] a command may exceed an approach limit and still count as keeping it: the
-rounding of a command turned or braked to exactly the limit (scaling it for 1e-17 m/s would
-stop the base dead)."""
+from guide_sim.sim.plants.base_guard import LIMIT_TOLERANCE
 
 
 @numba.njit(cache=True)
@@ -135,7 +131,7 @@ def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: f
     scale = 1.0
     for r in range(m):
         approach = vx * nx[r] + vy * ny[r]
-        if approach > allowed[r] + _TOLERANCE and approach > 0.0:
+        if approach > allowed[r] + LIMIT_TOLERANCE and approach > 0.0:
             scale = min(scale, allowed[r] / approach)
     faster = abs(vx) if abs(vx) > abs(vy) else abs(vy)
     if faster * scale > top:
