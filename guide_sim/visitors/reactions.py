@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -31,16 +31,29 @@ from guide_sim.perception.percept import Percept, pointing_quality
 from planner.behaviors import BECKON, DRIVE, DRIVE_THEN_GESTURE
 from planner.registry import Registry
 
-if TYPE_CHECKING:
-    from guide_sim.visitors.pedestrian import IndependentPedestrian
+
+class Pedestrian(Protocol):
+    """What a reaction uses of the independent visitor
+    (guide_sim.visitors.pedestrian.IndependentPedestrian): named here, so that this module
+    does not import the visitor that imports it."""
+
+    intended: int
+
+    def _led(self, xy: np.ndarray, robot: np.ndarray, percept: Percept) -> bool: ...
+
+    def _shown(self, xy: np.ndarray, robot: np.ndarray, percept: Percept) -> bool: ...
+
+    def named_board(self, sentence: str | None) -> int | None: ...
+
+    def acquire_leader(self, percept: Percept) -> bool: ...
 
 Quality = Callable[[Percept, PerceptionParams], float]
 """(what the model visitor perceives, its perception's parameters) -> q in [0, 1]."""
 
-Reaction = Callable[["IndependentPedestrian", np.ndarray, np.ndarray, Percept], bool]
+Reaction = Callable[[Pedestrian, np.ndarray, np.ndarray, Percept], bool]
 """(pedestrian, its position, where the robot is visibly heading, what it perceives) ->
 whether its waypoint is new. A reaction calls the pedestrian's leader bookkeeping
-(``_track_leader``) or :meth:`IndependentPedestrian.acquire_leader` itself."""
+(``_track_leader``) or its ``acquire_leader`` itself."""
 
 
 def seen_quality(percept: Percept, params: PerceptionParams) -> float:
@@ -62,19 +75,19 @@ def call_quality(percept: Percept, params: PerceptionParams) -> float:
     return 1.0 if percept.robot_seen or percept.heard is not None else 0.0
 
 
-def led(pedestrian: IndependentPedestrian, xy: np.ndarray, robot: np.ndarray,
+def led(pedestrian: Pedestrian, xy: np.ndarray, robot: np.ndarray,
         percept: Percept) -> bool:
     """It follows a robot that drives ahead of it."""
     return pedestrian._led(xy, robot, percept)
 
 
-def shown(pedestrian: IndependentPedestrian, xy: np.ndarray, robot: np.ndarray,
+def shown(pedestrian: Pedestrian, xy: np.ndarray, robot: np.ndarray,
           percept: Percept) -> bool:
     """It goes where it perceives a pointing robot to show."""
     return pedestrian._shown(xy, robot, percept)
 
 
-def called_over(pedestrian: IndependentPedestrian, xy: np.ndarray, robot: np.ndarray,
+def called_over(pedestrian: Pedestrian, xy: np.ndarray, robot: np.ndarray,
                 percept: Percept) -> bool:
     """The independent visitor called over takes the robot as its leader again; the board
     the call names, heard, becomes its intended one."""
