@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from guide_sim.scene.generator import generate_hall, generated_scene
-from guide_sim.sim.plants.base_guard import BaseGuard, _project
+from guide_sim.sim.plants.base_guard import BaseGuard, project_onto_limits
 from guide_sim.sim.plants.base_limits import base_limits
 from guide_sim.sim.plants.visitor_tracking import yield_to
 from guide_sim.trial.loop import run_trial
@@ -77,16 +77,17 @@ def test_a_base_already_too_fast_towards_a_wall_brakes_along_its_normal(scenes):
 def test_the_nearest_command_that_keeps_every_limit_is_an_exact_projection():
     # rows: unit direction away from the surface, allowed approach speed
     corner = np.array([[1.0, 0.0, 0.2], [0.0, 1.0, 0.1]])  # two walls at a right angle
-    assert _project(-1.0, -1.0, corner) == pytest.approx((-0.2, -0.1), abs=1e-12)
-    assert _project(-1.0, 0.5, corner) == pytest.approx((-0.2, 0.5), abs=1e-12)  # one edge
+    assert project_onto_limits(-1.0, -1.0, corner) == pytest.approx((-0.2, -0.1), abs=1e-12)
+    # one edge:
+    assert project_onto_limits(-1.0, 0.5, corner) == pytest.approx((-0.2, 0.5), abs=1e-12)
     c = math.sqrt(0.5)
     wedge = np.array([[1.0, 0.0, 0.0], [-c, c, 0.0]])  # a 45-degree wedge at the origin
-    x, y = _project(0.3, -1.0, wedge)
+    x, y = project_onto_limits(0.3, -1.0, wedge)
     assert (x, y) == pytest.approx((0.0, 0.0), abs=1e-12)  # its tip
-    x, y = _project(-1.0, 1.0, wedge)
+    x, y = project_onto_limits(-1.0, 1.0, wedge)
     assert (x, y) == pytest.approx((0.0, 1.0), abs=1e-12)
     boxed = np.array([[1.0, 0.0, -0.1], [-1.0, 0.0, -0.1]])  # back away from both at once
-    assert _project(0.4, 0.3, boxed) == (0.4, 0.3)  # no command does: left as it was
+    assert project_onto_limits(0.4, 0.3, boxed) == (0.4, 0.3)  # no command does: left as it was
 
 
 def _limits(guard, xy, v_now):

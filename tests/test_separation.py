@@ -124,6 +124,24 @@ def test_a_base_already_too_fast_towards_a_person_brakes_before_it_turns() -> No
     assert stop == (0.0, 0.0)
 
 
+def test_between_a_person_and_a_wall_the_base_slides_instead_of_standing() -> None:
+    """A person inside S_p to the north, a wall the guard keeps to the south: the command the
+    guard passed on (mostly east, a little towards the person) becomes the nearest one that
+    keeps both (east along them), not a dead stop (the scaling of the last round held a
+    guide 0.84 m from its visitor for 75 s); where no command keeps both, it stops."""
+    m = _monitor()
+    person = np.array([[0.0, 0.9, 0.0, 0.0]])
+    wall = np.array([[0.0, 1.0, 0.0]])  # away from it: +y; no approach allowed
+    vx, vy = m.enforce(0.0, 0.0, 0.5, 0.06, 0.0, 0.0, person, walls=wall)
+    assert (vx, vy) == pytest.approx((0.5, 0.0), abs=1e-9)
+    farther = np.array([[0.0, 1.0, 0.3]])  # the wall farther: approach it at 0.3 m/s
+    assert m.enforce(0.0, 0.0, 0.5, -0.2, 0.0, 0.0, person, walls=farther) == \
+        (0.5, -0.2)  # it keeps both limits: unchanged
+    retreat = np.array([[0.0, 1.0, -0.1]])  # inside the wall's margin: back away at 0.1 m/s
+    assert m.enforce(0.0, 0.0, 0.5, 0.06, 0.0, 0.0, person, walls=retreat) == \
+        pytest.approx((0.0, 0.0))
+
+
 def test_a_turned_command_stays_within_the_servos_top_speed() -> None:
     """A command turned round a person keeps within the top speed per axis by scaling (the
     servos' ctrlrange would clip one axis alone and turn it back towards the person)."""

@@ -154,6 +154,19 @@ class MinimumJerk:
                   lambda delta: max(PEAK_FACTOR * float(np.max(np.abs(delta))) / peak_speed,
                                     1e-3))
 
+    def hold(self, t: float, dt: float) -> np.ndarray:
+        """Stop the motion for ``dt`` [s] from ``t``: the command (returned, within the
+        bounds) stays what it is at ``t``, and every sub-movement under way resumes after
+        ``dt`` where it stopped (its clock shifted; a protective stop of the arm,
+        guide_sim.sim.plants.arm_hold)."""
+        q = self.command(t)
+        if t < self._end:
+            active = self._t0 + self._dur > t
+            self._t0 = np.where(active, self._t0 + dt, self._t0)
+            self._start += dt
+            self._end += dt
+        return q
+
     def _add(self, goal: np.ndarray, t: float, duration_of) -> None:
         goal = _clip(np.asarray(goal, dtype=float), self._lo, self._hi)
         if bool((goal == self._goal).all()):  # np.array_equal: same shape, same values

@@ -53,6 +53,9 @@ def _clear_by_grid(x: float, y: float, vx: float, vy: float, vx_now: float, vy_n
     return grid[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)] - slack > reach, reach
 
 
+NO_WALLS = np.zeros((0, 3))
+"""No wall, obstacle or panel within the guard's reach: no limit."""
+
 LIMIT_TOLERANCE = 1e-9
 """How far [m/s] a command may exceed an approach limit and still count as keeping it: the
 rounding of the limits' own arithmetic, of a command braked or turned to exactly a limit
@@ -61,7 +64,7 @@ the base dead)."""
 
 
 @numba.njit(cache=True)
-def _keeps(vx: float, vy: float, limits: np.ndarray) -> bool:
+def keeps_limits(vx: float, vy: float, limits: np.ndarray) -> bool:
     """Whether the command (vx, vy) approaches no surface of ``limits`` (rows: unit direction
     away from it, allowed approach speed [m/s]) faster than allowed."""
     for i in range(limits.shape[0]):
@@ -71,9 +74,9 @@ def _keeps(vx: float, vy: float, limits: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True)
-def _project(vx: float, vy: float, limits: np.ndarray) -> tuple[float, float]:
+def project_onto_limits(vx: float, vy: float, limits: np.ndarray) -> tuple[float, float]:
     """The command nearest (vx, vy) that approaches no surface of ``limits`` (rows as
-    :func:`_keeps`) faster than allowed: the exact projection onto the intersection of the
+    :func:`keeps_limits`) faster than allowed: the exact projection onto the intersection of the
     half-planes ``v . n >= -allowed``. The nearest point of a convex polygon is the point
     itself, the foot on one edge's line or a corner where two lines cross, whichever keeps
     every limit and is nearest (a few surfaces are within reach: every pair is cheap). Where
@@ -85,7 +88,7 @@ def _project(vx: float, vy: float, limits: np.ndarray) -> tuple[float, float]:
         k = b - (vx * nx + vy * ny)
         ux, uy = vx + k * nx, vy + k * ny  # the foot on line i
         dist = (ux - vx) ** 2 + (uy - vy) ** 2
-        if dist < best and _keeps(ux, uy, limits):
+        if dist < best and keeps_limits(ux, uy, limits):
             best, bx, by = dist, ux, uy
         for j in range(i + 1, n):
             mx, my, c = limits[j, 0], limits[j, 1], -limits[j, 2]
@@ -94,7 +97,7 @@ def _project(vx: float, vy: float, limits: np.ndarray) -> tuple[float, float]:
                 continue  # parallel: the feet cover it
             ux, uy = (b * my - c * ny) / det, (nx * c - mx * b) / det  # lines i and j cross
             dist = (ux - vx) ** 2 + (uy - vy) ** 2
-            if dist < best and _keeps(ux, uy, limits):
+            if dist < best and keeps_limits(ux, uy, limits):
                 best, bx, by = dist, ux, uy
     return bx, by
 
@@ -123,6 +126,10 @@ class BaseGuard:
         self._slack = grid_slack(scene)
         self._lookup = (*reversed(layout.shape), layout.cell, self._slack)
         """(nx, ny, cell, slack) of the grid test."""
+        self.limits = NO_WALLS
+        """The limits of the last filtered command (rows: unit direction away from a surface,
+        allowed approach [m/s]; none where nothing was near): the separation monitor keeps
+        them when it enforces the people's limits after the guard."""
 
     def filter(self, xy: np.ndarray, v: np.ndarray, v_now: np.ndarray) -> np.ndarray:
         """The command ``v`` (2,) [m/s] at base position ``xy`` moving at ``v_now``, with its
@@ -140,6 +147,7 @@ class BaseGuard:
         clear, reach = _clear_by_grid(x, y, vx, vy, vx_now, vy_now, self.radius, self.lag,
                                       self.braking, self._grid, *self._lookup)
         if clear:
+            self.limits = NO_WALLS
             return vx, vy  # the grid is exact to half a cell diagonal: nothing is that near
         near = sorted(self.scene.surroundings_xy(x, y, reach, boards=True), reverse=True)
         limits = []
@@ -161,9 +169,10 @@ class BaseGuard:
                 t = vx_now * -ny + vy_now * nx  # the current speed along it
                 a = vx * nx + vy * ny
                 vx, vy = a * nx - t * ny, a * ny + t * nx
+        self.limits = np.array(limits, float).reshape(-1, 3)
         for nx, ny, allowed in limits:
             if -(vx * nx + vy * ny) > allowed + LIMIT_TOLERANCE:
                 # a later limit (the kept speed along a nearer one, or a push off it) broke an
                 # earlier one: the nearest command that keeps them all
-                return _project(vx, vy, np.array(limits))
+                return project_onto_limits(vx, vy, self.limits)
         return vx, vy

@@ -28,7 +28,7 @@ from guide_sim.sim.params import (
     SeparationParams,
     WorldParams,
 )
-from guide_sim.sim.plants.base_guard import BaseGuard
+from guide_sim.sim.plants.base_guard import NO_WALLS, BaseGuard
 from guide_sim.sim.plants.base_limits import BaseLimits, base_limits
 from guide_sim.sim.plants.plant import PathFollower
 from guide_sim.sim.plants.separation import NO_ARMS, SeparationMonitor, raised_arms
@@ -158,7 +158,8 @@ class KinematicPlant(GesturingArm):
         vx, vy = monitor.limit(self.sim_time, x, y, vx, vy, vx_now, vy_now, people, arms)
         if self._guard is not None:
             vx, vy = self._guard.filter_xy(x, y, vx, vy, vx_now, vy_now)
-        vx, vy = monitor.enforce(x, y, vx, vy, vx_now, vy_now, people, arms)
+        vx, vy = monitor.enforce(x, y, vx, vy, vx_now, vy_now, people, arms,
+                                 NO_WALLS if self._guard is None else self._guard.limits)
         # the velocity servos: kv (v_cmd - v) within the force limit, on the robot's mass
         h = dt / self._substeps
         gain, force, mass = lim.kv, lim.max_force, lim.mass

@@ -44,6 +44,7 @@ from guide_sim.sim.params import (
     VisitorBodyParams,
     WorldParams,
 )
+from guide_sim.sim.plants.arm_hold import ArmHold
 from guide_sim.sim.plants.base_guard import BaseGuard
 from guide_sim.sim.plants.contacts import ContactCounter
 from guide_sim.sim.plants.plant import PathFollower
@@ -135,6 +136,9 @@ class MujocoPlant(GesturingArm):
         """Base centre to visitor centre [m] the visitor's body keeps (guide_sim.sim.
         visitor_tracking.yield_to)."""
         self._visitor_lag = self.visitor.servo_lag(model)
+        self._arm_hold = ArmHold(model, self.robot, need=self.separation.gap_arm,
+                                 lookahead=self.separation.reaction, reach=self._arm_reach())
+        """The arms' protective stop (guide_sim.sim.plants.arm_hold)."""
 
     def reset(self, *, home: bool = True) -> None:
         """Back to the start: the data at the ``home`` keyframe (``home`` False: as it is,
@@ -318,23 +322,26 @@ class MujocoPlant(GesturingArm):
             people[1:, :2] = d.mocap_pos[self._mocap, :2]
             people[1:, 2:] = self._bystander_v
         monitor = self.separation
-        arms = raised_arms(self.posed_bodies(), self._robot_radius) if self._arms_out() \
-            else NO_ARMS
+        arms_out = self._arms_out()
+        arms = raised_arms(self.posed_bodies(), self._robot_radius) if arms_out else NO_ARMS
         vx, vy = monitor.limit(float(d.time), rx, ry, vx, vy, vx_now, vy_now, people, arms)
         vx, vy = self._guard.filter_xy(rx, ry, vx, vy, vx_now, vy_now)
-        vx, vy = monitor.enforce(rx, ry, vx, vy, vx_now, vy_now, people, arms)
+        vx, vy = monitor.enforce(rx, ry, vx, vy, vx_now, vy_now, people, arms,
+                                 self._guard.limits)
         if self._heading is not None:
             self._yaw_goal = self._heading
         elif hypot(vx, vy) > self.base.travel_heading_speed:
             self._yaw_goal = math.atan2(vy, vx)
-        r.set_base_velocity(d, vx, vy, heading_rate(self.base, self._yaw_goal - yaw))
+        yaw_rate = heading_rate(self.base, self._yaw_goal - yaw)
         self._aim_head()
         if self._gesture is not None:
             self._gesture.tick(self, self._gesture_side)
+        held = self._hold_arms(rx, ry, yaw_rate, people) if arms_out else None
+        r.set_base_velocity(d, vx, vy, 0.0 if held else yaw_rate)
         self.visitor.set_velocity(d, *self.tracker.yielding_velocity_xy(
             float(d.time), hx, hy, wx_now, wy_now, rx, ry, self._yield_reach,
             self._visitor_lag, self.visitor_body.yield_braking), yaw=h_yaw)
-        servo = self._servo_commands()
+        servo = self._servo_commands(held)
         model, step, contacts = self.model, mujoco.mj_step, self._contacts
         stopped = False
         self._state_changed()
@@ -353,6 +360,14 @@ class MujocoPlant(GesturingArm):
                 break
         self._stability.check(d)  # raises PhysicsDivergedError
         return stopped
+
+    def _arm_reach(self) -> float:
+        """Base centre to fingertip [m] of the farther arm stretched out (its segments as
+        posed at rest)."""
+        bodies = self.posed_bodies()
+        return max(float(np.linalg.norm(a.shoulder_xyz[:2] - bodies.robot_xy)
+                         + np.linalg.norm(a.elbow_xyz - a.shoulder_xyz)
+                         + np.linalg.norm(a.fingertip_xyz - a.elbow_xyz)) for a in bodies.arms)
 
     def _arms_out(self) -> bool:
         """Whether an arm gestures or is still on its way (then the monitor keeps people off
@@ -379,21 +394,49 @@ class MujocoPlant(GesturingArm):
             self._head_motion.reaim(np.array(g, dtype=float), self.data.time,
                                     self.solver.params.reaim_speed)
 
-    def _servo_commands(self) -> list[tuple[np.ndarray, np.ndarray]]:
+    def _hold_arms(self, rx: float, ry: float, yaw_rate: float, people: np.ndarray
+                   ) -> dict[Side, np.ndarray] | None:
+        """The arms whose motion (their profile, the base's turn at ``yaw_rate``) is held
+        over the next control period, each with the command it holds (guide_sim.sim.plants.
+        arm_hold), or None: no arm is."""
+        guard = self._arm_hold
+        if not guard.near(rx, ry, people):
+            return None
+        d, dt = self.data, self._timestep
+        t = float(d.time)
+        held: dict[Side, np.ndarray] = {}
+        for side, motion in self._arm_motion.items():
+            moving = motion.moving(t + dt, dt)
+            if not (moving or (side == self._gesture_side and yaw_rate != 0.0)):
+                continue  # at rest and staying so: within the base's disc
+            if guard.swings_into_people(d, side, motion.command(t + guard.lookahead),
+                                        yaw_rate, people):
+                held[side] = motion.hold(t, self.control_dt)
+        if held:
+            guard.holds += 1
+        return held or None
+
+    def _servo_commands(self, held: dict[Side, np.ndarray] | None = None
+                        ) -> list[tuple[np.ndarray, np.ndarray]]:
         """(actuator ids, targets (substeps, n)) of the arms and head in motion, for the end of
         each physics step of the next control period: set every step, as held over a 20 ms
         control period the steps of the targets would jerk the hand by orders of magnitude
-        more than the profile itself. The profiles keep the targets inside the ctrlrange."""
+        more than the profile itself. The profiles keep the targets inside the ctrlrange. An
+        arm in ``held`` keeps its command the whole period."""
         dt = self._timestep
         t1 = self.data.time + dt
         moving = [(self.robot.arm_actuator_ids(side), motion)
-                  for side, motion in self._arm_motion.items() if motion.moving(t1, dt)]
+                  for side, motion in self._arm_motion.items() if motion.moving(t1, dt)
+                  and not (held and side in held)]
         if self._head_motion.moving(t1, dt):
             moving.append((self.robot.head_actuator_ids, self._head_motion))
+        out = [] if held is None else [
+            (self.robot.arm_actuator_ids(side), np.broadcast_to(q, (self.substeps, len(q))))
+            for side, q in held.items()]
         if not moving:
-            return []
+            return out
         times = self.data.time + dt * np.arange(1, self.substeps + 1)
-        return [(u, motion.commands(times)) for u, motion in moving]
+        return out + [(u, motion.commands(times)) for u, motion in moving]
 
     def collisions(self) -> dict[str, int] | None:
         """Contact onsets by kind; ``robot_bystander`` only in a hall with bystanders."""

@@ -54,21 +54,25 @@ import numpy as np
 
 from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import DEFAULT_SEPARATION, SeparationParams
-from guide_sim.sim.plants.base_guard import LIMIT_TOLERANCE
+from guide_sim.sim.plants.base_guard import (
+    LIMIT_TOLERANCE,
+    NO_WALLS,
+    keeps_limits,
+    project_onto_limits,
+)
 
 
 @numba.njit(cache=True)
-def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
-              people: np.ndarray, segments: np.ndarray, gap_base: float, gap_arm: float,
-              reaction: float, braking: float, top: float, turn: bool
-              ) -> tuple[float, float, bool]:
-    """(vx, vy) limited for every person (rows of ``people``: x, y, vx, vy) against the base
-    disc (``gap_base``: S_p's speed-free part with the discs) and every raised arm's segment
-    (rows of ``segments``: x0, y0, x1, y1, moving with the base; ``gap_arm``), and whether a
-    person inside S_p had the command approach them (a protective stop). Only the base's
-    limits turn the command round a person, and only while the base does not already
-    approach them faster than allowed (then it brakes along the line); all are enforced by
-    scaling, which also keeps the command within the servos' top speed ``top`` per axis."""
+def _person_limits(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
+                   people: np.ndarray, segments: np.ndarray, gap_base: float, gap_arm: float,
+                   reaction: float, braking: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Per person (rows of ``people``: x, y, vx, vy) against the base disc (``gap_base``: S_p's
+    speed-free part with the discs) and then against every raised arm's segment (rows of
+    ``segments``: x0, y0, x1, y1, moving with the base; ``gap_arm``): the unit direction
+    (nx, ny) towards the person and the speed [m/s] the base may approach them at along it;
+    and whether a person inside S_p had the command (vx, vy) approach them (a protective
+    stop). Rows: person j against the base at j, against segment a at (a + 1) n + j."""
     n, k = people.shape[0], segments.shape[0]
     m = n * (1 + k)
     nx = np.empty(m)
@@ -103,42 +107,94 @@ def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: f
                 stop = True
         else:
             allowed[r] = math.sqrt(u_h * u_h + 2.0 * braking * g) - u_h
-    if turn:
-        for j in range(n):
-            ux, uy = nx[j], ny[j]
-            tx, ty = -uy, ux  # left of the line to the person
-            now = vx_now * ux + vy_now * uy
-            approach = vx * ux + vy * uy
-            if now > allowed[j] and now > 0.0:
-                # Already too fast towards them: brake along the line, and across it at
-                # most slow down to the command's speed, never speed up (a turn). The servos'
-                # force is bounded per axis: a command that also sped up across the line
-                # clips an axis, turns the force and leaves a fraction of it, or none, for
-                # the braking (the wall guard keeps the speed along a wall for the same
-                # reason).
-                a = approach if approach < allowed[j] else allowed[j]
-                t_now, t_cmd = vx_now * tx + vy_now * ty, vx * tx + vy * ty
-                t = 0.0 if t_now * t_cmd <= 0.0 else (
-                    t_cmd if abs(t_cmd) < abs(t_now) else t_now)
-                vx, vy = a * ux + t * tx, a * uy + t * ty
-                continue
-            if approach <= allowed[j]:
-                continue
-            excess = approach - allowed[j]
-            side = -1.0 if vx * tx + vy * ty < 0.0 else 1.0
-            t = excess if excess < approach else approach
-            vx, vy = vx - excess * ux + side * t * tx, vy - excess * uy + side * t * ty
+    return nx, ny, allowed, stop
+
+
+@numba.njit(cache=True)
+def _scaled(vx: float, vy: float, nx: np.ndarray, ny: np.ndarray, allowed: np.ndarray,
+            top: float) -> tuple[float, float]:
+    """(vx, vy) scaled down until it keeps every limit (zero always does) and the servos'
+    top speed ``top`` per axis (their ctrlrange would clip an axis alone, which turns the
+    command towards a person)."""
     scale = 1.0
-    for r in range(m):
+    for r in range(nx.shape[0]):
         approach = vx * nx[r] + vy * ny[r]
         if approach > allowed[r] + LIMIT_TOLERANCE and approach > 0.0:
             scale = min(scale, allowed[r] / approach)
     faster = abs(vx) if abs(vx) > abs(vy) else abs(vy)
     if faster * scale > top:
-        # within the servos' top speed by scaling: their ctrlrange would clip an axis alone,
-        # which turns the command back towards a person
         scale = top / faster
-    return vx * scale, vy * scale, stop
+    return vx * scale, vy * scale
+
+
+@numba.njit(cache=True)
+def _separate(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
+              people: np.ndarray, segments: np.ndarray, gap_base: float, gap_arm: float,
+              reaction: float, braking: float, top: float) -> tuple[float, float, bool]:
+    """(vx, vy) limited for every person (:func:`_person_limits`), and whether a person inside
+    S_p had the command approach them. Only the base's limits turn the command round a
+    person, and only while the base does not already approach them faster than allowed (then
+    it brakes along the line); all are enforced by scaling, which also keeps the command
+    within the servos' top speed ``top`` per axis."""
+    n = people.shape[0]
+    nx, ny, allowed, stop = _person_limits(x, y, vx, vy, vx_now, vy_now, people, segments,
+                                           gap_base, gap_arm, reaction, braking)
+    for j in range(n):
+        ux, uy = nx[j], ny[j]
+        tx, ty = -uy, ux  # left of the line to the person
+        now = vx_now * ux + vy_now * uy
+        approach = vx * ux + vy * uy
+        if now > allowed[j] and now > 0.0:
+            # Already too fast towards them: brake along the line, and across it at
+            # most slow down to the command's speed, never speed up (a turn). The servos'
+            # force is bounded per axis: a command that also sped up across the line
+            # clips an axis, turns the force and leaves a fraction of it, or none, for
+            # the braking (the wall guard keeps the speed along a wall for the same
+            # reason).
+            a = approach if approach < allowed[j] else allowed[j]
+            t_now, t_cmd = vx_now * tx + vy_now * ty, vx * tx + vy * ty
+            t = 0.0 if t_now * t_cmd <= 0.0 else (
+                t_cmd if abs(t_cmd) < abs(t_now) else t_now)
+            vx, vy = a * ux + t * tx, a * uy + t * ty
+            continue
+        if approach <= allowed[j]:
+            continue
+        excess = approach - allowed[j]
+        side = -1.0 if vx * tx + vy * ty < 0.0 else 1.0
+        t = excess if excess < approach else approach
+        vx, vy = vx - excess * ux + side * t * tx, vy - excess * uy + side * t * ty
+    vx, vy = _scaled(vx, vy, nx, ny, allowed, top)
+    return vx, vy, stop
+
+
+@numba.njit(cache=True)
+def _enforce(x: float, y: float, vx: float, vy: float, vx_now: float, vy_now: float,
+             people: np.ndarray, segments: np.ndarray, gap_base: float, gap_arm: float,
+             reaction: float, braking: float, top: float, walls: np.ndarray
+             ) -> tuple[float, float]:
+    """(vx, vy) unchanged where it keeps every person's limit, the wall guard's ``walls``
+    (rows: unit direction away from a surface, allowed approach [m/s]) and the top speed;
+    else the nearest command that keeps them all (base_guard.project_onto_limits: onto the
+    half-planes), so that a base between a person and a wall slides along both instead of
+    standing; where none keeps them all, scaled as :func:`_scaled` (the people's limits
+    first)."""
+    nx, ny, allowed, _ = _person_limits(x, y, vx, vy, vx_now, vy_now, people, segments,
+                                        gap_base, gap_arm, reaction, braking)
+    m, w = nx.shape[0], walls.shape[0]
+    limits = np.empty((m + w + 4, 3))
+    for r in range(m):  # towards a person at most allowed: away from them at least -allowed
+        limits[r, 0], limits[r, 1], limits[r, 2] = -nx[r], -ny[r], allowed[r]
+    limits[m:m + w] = walls
+    for i in range(4):  # |vx|, |vy| <= top
+        limits[m + w + i, 0] = (-1.0, 1.0, 0.0, 0.0)[i]
+        limits[m + w + i, 1] = (0.0, 0.0, -1.0, 1.0)[i]
+        limits[m + w + i, 2] = top
+    if keeps_limits(vx, vy, limits):
+        return vx, vy
+    px, py = project_onto_limits(vx, vy, limits)
+    if keeps_limits(px, py, limits):
+        return px, py
+    return _scaled(vx, vy, nx, ny, allowed, top)
 
 
 NO_ARMS = np.zeros((0, 4))
@@ -221,7 +277,7 @@ class SeparationMonitor:
             self._stopping = False
             return vx, vy
         vx, vy, stop = _separate(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0,
-                                 self.gap_arm, self.reaction, self.braking, self.top_speed, True)
+                                 self.gap_arm, self.reaction, self.braking, self.top_speed)
         if stop and not self._stopping:
             self.protective_stops += 1
             self.stop_times.append(t)
@@ -229,16 +285,16 @@ class SeparationMonitor:
         return vx, vy
 
     def enforce(self, x: float, y: float, vx: float, vy: float, vx_now: float,
-                vy_now: float, people: np.ndarray, arms: np.ndarray = NO_ARMS
-                ) -> tuple[float, float]:
-        """The command with every person's limit enforced by scaling it (no turn): after the
-        wall guard, whose braking may have turned the command."""
+                vy_now: float, people: np.ndarray, arms: np.ndarray = NO_ARMS,
+                walls: np.ndarray = NO_WALLS) -> tuple[float, float]:
+        """The command with every person's limit enforced after the wall guard, whose braking
+        may have turned the command: unchanged where it keeps them, the guard's ``walls``
+        (BaseGuard.limits) and the top speed, else the nearest command that keeps them all
+        (no turn round a person; where none does, scaled)."""
         if not len(people):
             return vx, vy
-        vx, vy, _ = _separate(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0,
-                              self.gap_arm, self.reaction, self.braking, self.top_speed,
-                              False)
-        return vx, vy
+        return _enforce(x, y, vx, vy, vx_now, vy_now, people, arms, self.gap0, self.gap_arm,
+                        self.reaction, self.braking, self.top_speed, walls)
 
 
 def _closest(px: float, py: float, ax: float, ay: float, bx: float,
