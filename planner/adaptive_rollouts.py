@@ -23,7 +23,15 @@ import numba
 import numpy as np
 
 from planner.layout import segment_clear_xy
-from planner.rollouts import _draw, action_at, cut_cost, mixture, robot_step, scratch, step_cost
+from planner.rollouts import (
+    action_at,
+    cut_cost,
+    mixture,
+    robot_step,
+    scratch,
+    start_simulation,
+    visitor_step,
+)
 from planner.visitor_model import delayed_lead, follower_probabilities, perceived_quality
 
 
@@ -43,7 +51,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
     largest step [m], spread [m], distance [m] within which it walks to the destination);
     ``sight_free``, ``ts``: the layout's sight mask and segment samples."""
     t_step, spacing = scalars[9], scalars[10]
-    w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    w_t = scalars[13]
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
     size_x, size_y = scalars[19], scalars[20]
     cos_fov, earshot, readable = sense[0], sense[1], sense[2]
@@ -57,13 +65,9 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
     probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
                                                                scalars, 1)
     for b in range(B):
-        for k in range(L):
-            hist[k] = history[k]
-        rx, ry = robot_xy[0], robot_xy[1]
+        rx, ry, c, active = start_simulation(hist, history, robot_xy)
         plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
         on_its_way = shown  # a follower shown the way walks it
-        c = 0.0
-        active = True
         for i in range(D):
             a = action_at(paths, lengths, behavior_draws, b, i, n_off)
             beh = a // n_off
@@ -105,19 +109,11 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
                 for k in range(n_a):
                     probs[k] = first[0, a, k]
             plx, ply = rx - ox, ry - oy
-            nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
-            qx, qy = centers[nxt, 0], centers[nxt, 1]
-            c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0,
-                          t_step)
-            for k in range(L - 1):
-                hist[k] = hist[k + 1]
-            hist[L - 1] = nxt
-            if trace:
-                robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
-                visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
-            if arrived[nxt]:
-                active = False
-                break
-        if active:
+            c, active = visitor_step(c, b, i, cur, probs, uniforms, next_cell, centers,
+                                     target_points, avoid, scalars, hist, rx, ry, trace,
+                                     robot_trace, visitor_trace, arrived)
+            if not active:
+                break  # arrived
+        if active:  # cut before arrival
             c = cut_cost(c, steps_to_go[hist[L - 1]], spacing, D, n_g, w_t, t_step)
         cost[b] = c

@@ -296,16 +296,9 @@ class HumanMotionPredictor:
         pa = self.action_probabilities_batch(cur, self._centers[cur], robot_xy, kappa)
         return pg, pa, np.einsum("bg,bga->ba", pg, pa)
 
-    def step(
-        self,
-        rng: np.random.Generator,
-        cur: np.ndarray,
-        past: np.ndarray,
-        prev: np.ndarray,
-        robot_xy: np.ndarray | None = None,
-        xi: np.ndarray | None = None,
-        radius: np.ndarray | None = None,
-    ) -> np.ndarray:
+    def step(self, rng: np.random.Generator, cur: np.ndarray, past: np.ndarray,
+             prev: np.ndarray, robot_xy: np.ndarray | None = None,
+             xi: np.ndarray | None = None, radius: np.ndarray | None = None) -> np.ndarray:
         """Draw next cells (B,) from the exact mixture (equivalent to the K-draw final draw)."""
         _, _, mix = self.next_action_mixture(cur, past, prev, robot_xy, xi, radius)
         a = categorical(rng, mix)
@@ -368,18 +361,10 @@ class HumanMotionPredictor:
             final_xy=self._centers[final],
         )
 
-    def sample_batch(
-        self,
-        rng: np.random.Generator,
-        cur: np.ndarray,
-        past: np.ndarray,
-        prev: np.ndarray,
-        robot_xy: np.ndarray | None = None,
-        xi: np.ndarray | None = None,
-        radius: np.ndarray | None = None,
-        *,
-        samples: int | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def sample_batch(self, rng: np.random.Generator, cur: np.ndarray, past: np.ndarray,
+                     prev: np.ndarray, robot_xy: np.ndarray | None = None,
+                     xi: np.ndarray | None = None, radius: np.ndarray | None = None, *,
+                     samples: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The K-draw sampler for B visitors at once: (drawn cells (B, K), final cells (B,)).
 
         Each of the K draws picks a goal from p(g) and an action from pi_g; the layer L is the

@@ -252,6 +252,38 @@ def cut_cost(c, steps_to_go, spacing, D, n_g, w_t, t_step):  # pragma: no cover
     return c + w_t * t_step * extra
 
 
+@numba.njit(cache=True, inline="always")
+def start_simulation(hist, history, robot_xy):  # pragma: no cover
+    """A simulation at the root: ``hist`` the visitor's history there, and (robot x, y, cost
+    so far, whether the visitor walks on)."""
+    for k in range(hist.shape[0]):
+        hist[k] = history[k]
+    return robot_xy[0], robot_xy[1], 0.0, True
+
+
+@numba.njit(cache=True, inline="always")
+def visitor_step(c, b, i, cur, probs, uniforms, next_cell, centers, target_points, avoid,
+                 scalars, hist, rx, ry, trace, robot_trace, visitor_trace,
+                 arrived):  # pragma: no cover
+    """Simulation ``b``'s visitor at ``cur`` steps to the cell drawn from ``probs`` (its
+    uniform ``uniforms[b, i]``): the step's cost added to ``c``, ``hist`` shifted on, both
+    positions kept with ``trace``. Returns the cost and whether the visitor walks on (it has
+    not arrived)."""
+    t_step = scalars[9]
+    w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
+    qx, qy = centers[nxt, 0], centers[nxt, 1]
+    c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0, t_step)
+    L = hist.shape[0]
+    for k in range(L - 1):
+        hist[k] = hist[k + 1]
+    hist[L - 1] = nxt
+    if trace:
+        robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
+        visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
+    return c, not arrived[nxt]
+
+
 @numba.njit(cache=True)
 def spot_table(centers, clearance, lookahead, arc, radius, clear, destination_xy, scalars
                ):  # pragma: no cover
@@ -344,7 +376,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     ``trace``, the robot and visitor positions (B, max_depth, 2) per step (NaN after arrival).
     """
     t_step, spacing = scalars[9], scalars[10]
-    w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
+    w_t = scalars[13]
     B, D = paths.shape[0], paths.shape[1]
     n_off, n_a = arc.shape[0], offsets.shape[0]
     n_g = target_points.shape[0] - 1
@@ -353,11 +385,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
     probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
                                                                scalars, 1)
     for b in range(B):
-        for k in range(L):
-            hist[k] = history[k]
-        rx, ry = robot_xy[0], robot_xy[1]
-        c = 0.0
-        active = True
+        rx, ry, c, active = start_simulation(hist, history, robot_xy)
         for i in range(D):
             a = action_at(paths, lengths, behavior_draws, b, i, n_off)
             beh = a // n_off
@@ -374,19 +402,10 @@ def simulate(paths, lengths, behavior_draws, uniforms, history, robot_xy, target
             else:
                 for k in range(n_a):
                     probs[k] = first[0, a, k]
-            nxt = next_cell[cur, _draw(probs, uniforms[b, i])]
-            qx, qy = centers[nxt, 0], centers[nxt, 1]
-            c = step_cost(c, i, qx, qy, target_points, avoid[nxt], w_d, k_d, w_t, w_aff, C_0,
-                          t_step)
-            for k in range(L - 1):
-                hist[k] = hist[k + 1]
-            hist[L - 1] = nxt
-            if trace:
-                robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
-                visitor_trace[b, i, 0], visitor_trace[b, i, 1] = qx, qy
-            if arrived[nxt]:
-                active = False
+            c, active = visitor_step(c, b, i, cur, probs, uniforms, next_cell, centers,
+                                     target_points, avoid, scalars, hist, rx, ry, trace,
+                                     robot_trace, visitor_trace, arrived)
+            if not active:
                 break
-        if active:
-            c = cut_cost(c, steps_to_go[hist[L - 1]], spacing, D, n_g, w_t, t_step)
-        cost[b] = c
+        cost[b] = cut_cost(c, steps_to_go[hist[L - 1]], spacing, D, n_g, w_t, t_step) \
+            if active else c

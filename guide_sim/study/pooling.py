@@ -23,17 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from guide_sim.study import statistics as stats
 from guide_sim.study.grouping import planner_order
 from guide_sim.study.records import PAPER_METRICS, TrialRecord
-from guide_sim.study.statistics import (
-    BASELINE,
-    BOOTSTRAP_RESAMPLES,
-    BOOTSTRAP_SEED,
-    CONFIDENCE,
-    NAMED_PAIRS,
-    VARIANT_BASELINE,
-    Estimate,
-)
 
 GENERATED_PREFIX = "generated"
 """Scenes named so are generated halls (guide_sim.scene.halls): the ones a study pools."""
@@ -48,8 +40,8 @@ FAIL_BELOW = 1.0
 
 
 def two_level_means(groups: Sequence[Sequence[float] | np.ndarray], *,
-                    resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED
-                    ) -> np.ndarray:
+                    resamples: int = stats.BOOTSTRAP_RESAMPLES,
+                    seed: int = stats.BOOTSTRAP_SEED) -> np.ndarray:
     """(resamples,) bootstrap replicates of the mean of group means: each replicate draws
     len(groups) groups with replacement, then within each drawn group as many of its values
     as it has, with replacement. Drawn in chunks of replicates (a padded (chunk, H, n_max)
@@ -78,14 +70,15 @@ def two_level_means(groups: Sequence[Sequence[float] | np.ndarray], *,
 
 
 def two_level_estimate(groups: Sequence[Sequence[float] | np.ndarray], *,
-                       confidence: float = CONFIDENCE, resamples: int = BOOTSTRAP_RESAMPLES,
-                       seed: int = BOOTSTRAP_SEED) -> Estimate:
+                       confidence: float = stats.CONFIDENCE,
+                       resamples: int = stats.BOOTSTRAP_RESAMPLES,
+                       seed: int = stats.BOOTSTRAP_SEED) -> stats.Estimate:
     """The mean of the group means with its two-level percentile bootstrap interval."""
     means = two_level_means(groups, resamples=resamples, seed=seed)
     tail = (1 - confidence) / 2 * 100
     lo, hi = np.percentile(means, [tail, 100 - tail])
     value = float(np.mean([np.mean(np.asarray(g, float)) for g in groups]))
-    return Estimate(value, float(lo), float(hi))
+    return stats.Estimate(value, float(lo), float(hi))
 
 
 @dataclass(frozen=True)
@@ -95,7 +88,7 @@ class PooledCell:
     planner: str
     halls: int
     trials: int
-    estimates: dict[str, Estimate | None]
+    estimates: dict[str, stats.Estimate | None]
     """Metric (POOLED_METRICS) -> estimate over the halls with a value (None: none has)."""
 
 
@@ -108,7 +101,7 @@ class PooledDiff:
     metric: str
     halls: int
     pairs: int
-    diff: Estimate
+    diff: stats.Estimate
     per_hall: dict[str, float]
     """Hall -> its mean paired difference (the figure's dots)."""
 
@@ -192,10 +185,11 @@ def pool(rows: Sequence[TrialRecord]) -> Pooled | None:
                 failed.append((hall, n - k, n))
         failures[p] = failed
     diffs = []
-    pairs = [(p, BASELINE) for p in planners if p != BASELINE and BASELINE in table]
-    pairs += [(p, VARIANT_BASELINE) for p in planners
-              if p.startswith(f"{VARIANT_BASELINE}-") and VARIANT_BASELINE in table]
-    pairs += [(p, base) for p, base in NAMED_PAIRS if p in table and base in table]
+    base, variant = stats.BASELINE, stats.VARIANT_BASELINE
+    pairs = [(p, base) for p in planners if p != base and base in table]
+    pairs += [(p, variant) for p in planners
+              if p.startswith(f"{variant}-") and variant in table]
+    pairs += [(p, b) for p, b in stats.NAMED_PAIRS if p in table and b in table]
     for p, base in pairs:
         for m in POOLED_METRICS:
             d = _diff(p, base, m, table)
