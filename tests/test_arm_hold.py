@@ -43,16 +43,42 @@ def test_holding_a_finished_profile_changes_nothing() -> None:
     assert m.arrived(1.0) and m.end == pytest.approx(0.5)
 
 
+def _way(now: np.ndarray, shift: np.ndarray, n: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """An arm polyline moving from ``now`` by ``shift`` in ``n`` equal steps of 0.1 s: its
+    poses (n, 3, 2) and their times (n,)."""
+    f = np.arange(1, n + 1) / n
+    return now[None] + f[:, None, None] * shift, 0.1 * np.arange(1, n + 1)
+
+
+NOW = np.array([[0.0, 0.0], [0.3, 0.0], [0.6, 0.0]])
+
+
 def test_an_arm_swings_into_a_person_only_coming_nearer_inside_the_separation() -> None:
-    now = np.array([[0.0, 0.0], [0.3, 0.0], [0.6, 0.0]])
-    towards = now + [0.0, 0.2]
-    away = now - [0.0, 0.2]
-    person = np.array([[0.6, 0.8, 0.0, 0.0]])
-    assert swings_into(now, towards, person, 0.7)        # 0.8 -> 0.6 m, inside 0.7
-    assert not swings_into(now, away, person, 0.7)       # moving away
-    assert not swings_into(now, towards, person, 0.5)    # nearer, but still outside
-    assert not swings_into(now, now, person, 0.9)        # standing still inside
-    assert not swings_into(now, towards, np.zeros((0, 4)), 0.7)
+    standing = np.array([[0.6, 0.8, 0.0, 0.0]])
+    towards, t = _way(NOW, np.array([0.0, 0.2]))
+    away, _ = _way(NOW, np.array([0.0, -0.2]))
+    assert swings_into(NOW, towards, t, standing, 0.7, 0.0)      # 0.8 -> 0.6 m, inside 0.7
+    assert not swings_into(NOW, away, t, standing, 0.7, 0.0)     # moving away
+    assert not swings_into(NOW, towards, t, standing, 0.5, 0.0)  # nearer, but still outside
+    assert not swings_into(NOW, towards, t, standing, 0.7, 0.25)  # within the tolerance
+    assert not swings_into(NOW, towards, t, np.zeros((0, 4)), 0.7, 0.0)
+
+
+def test_an_arm_that_dips_towards_a_person_on_its_way_off_them_holds() -> None:
+    """The closest approach over the whole way counts, not where it ends."""
+    dip = np.array([NOW + [0.0, 0.15], NOW + [0.0, 0.1], NOW, NOW - [0.0, 0.3]])
+    t = 0.1 * np.arange(1, 5)
+    assert swings_into(NOW, dip, t, np.array([[0.6, 0.8, 0.0, 0.0]]), 0.7, 0.0)
+
+
+def test_an_arm_comes_away_from_a_person_walking_into_it() -> None:
+    """A person walking at the arm from above at 1 m/s reaches the held arm; the arm coming
+    away (down, 0.4 m in 0.4 s) keeps farther from them, so it moves."""
+    walking_in = np.array([[0.6, 0.8, 0.0, -1.5]])
+    down, t = _way(NOW, np.array([0.0, -0.4]))
+    assert not swings_into(NOW, down, t, walking_in, 0.7, 0.0)
+    up, _ = _way(NOW, np.array([0.0, 0.2]))
+    assert swings_into(NOW, up, t, walking_in, 0.7, 0.0)
 
 
 def _lowering(person_at, leaves_after: int | None = None):
@@ -108,3 +134,12 @@ def test_a_hand_coming_down_from_a_pointing_does_not_touch_a_group_member() -> N
     config = DEFAULT_CONFIG.with_overrides({"group.size": 5})
     result = run_trial(load_scene("scene2"), "mcts-adaptive", 28, config=config)
     assert result.summary.collisions["robot_into_member"] == 0
+
+
+@pytest.mark.physics
+def test_an_arm_comes_down_before_a_visitor_crossing_its_way_walks_into_it() -> None:
+    """The closed loop in which an arm held up after a pointing stopped (scene1, mcts, the
+    model visitor, seed 45) was walked into by the visitor crossing the robot's front: with
+    the arm's whole way down weighed against holding it, it comes down instead."""
+    result = run_trial(load_scene("scene1"), "mcts", 45, visitor="model")
+    assert result.summary.collisions["robot_human"] == 0

@@ -4,22 +4,22 @@ The separation monitor (guide_sim.sim.plants.separation) keeps people off a rais
 segments as far as the *base* carries the arm; the arm's own motion (raising, re-aiming,
 beckoning, coming down to rest, and the base turning under it) it does not see. A minimum-jerk
 profile in joint space does not keep to the vertical plane through the aim either: an arm
-lowered from a pointing swings sideways on its way down (a hand came down onto a group
-member walking past in generated and shipped halls). So, as speed and separation monitoring
-asks of every moving part of a robot (ISO/TS 15066:2016, 5.5.4: the robot keeps the
-protective separation or stops; a protective stop holds the part where it is, ISO
-10218-1:2011, 5.5.3), every control period in which an arm moves and a person is within its
-reach, :class:`ArmHold` poses the arm where its motion would carry it after the monitor's
-reaction time T_r (the profile's command then, the base turned at its commanded yaw rate;
-forward kinematics on a scratch copy of the state) and *holds* the motion (the profile's
-clock stopped, the base's turn too) when that brings a segment (shoulder to elbow, elbow to
-fingertip) nearer to a person who is inside the arm's protective separation (the monitor's
-``gap_arm``: the body discs with the arm's thickness, C, Z_d, Z_r and the person's approach
-over T_r). A motion that carries the arm away from everybody goes on, so an arm held up beside
-a person comes down once its path leads away from them or they have walked on. A person who
-walks into a held arm does so on their own: the contact is theirs (``*_into_robot``). The
-MuJoCo plant holds its arms so; the kinematic plant's ideal arm is posed at once and sweeps
-nothing.
+lowered from a pointing swings sideways on its way down (a hand came down onto a group member
+walking past). So, as speed and separation monitoring asks of every moving part of a robot
+(ISO/TS 15066:2016, 5.5.4: the robot keeps the protective separation or stops; a protective
+stop holds the part where it is, ISO 10218-1:2011, 5.5.3), every control period in which an
+arm moves and a person is within its reach, :class:`ArmHold` poses the arm along the rest of
+its motion (its profile's commands to the motion's end, at least the monitor's reaction time
+T_r ahead, the base turning at its commanded yaw rate; forward kinematics on a scratch copy of
+the state) and *holds* the motion (the profile's clock stopped, the base's turn too) when the
+moving arm would come nearer to a person than the held arm would, with the person walking on
+at their velocity, and inside the arm's protective separation (the monitor's ``gap_arm``: the
+body discs with the arm's thickness, C, Z_d, Z_r and the person's approach over T_r). So an
+arm that sweeps towards a person stops, and an arm comes down when a person walks towards
+where it is (holding it up there would have them walk into it, as a visitor crossing the
+robot's front did). A person who walks into a held arm does so on their own (a
+``*_into_robot`` contact). The MuJoCo plant holds its arms so; the kinematic plant's ideal arm
+is posed at once and sweeps nothing.
 """
 
 from __future__ import annotations
@@ -30,8 +30,17 @@ import mujoco
 import numba
 import numpy as np
 
+from guide_sim.common.rotations import wrap_angle
+from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.names import SIDES, Side
 from guide_sim.sim.robot import RobotHandle
+
+SAMPLE = 0.06
+"""Spacing [s] of the poses of a motion's way ahead (three control periods: a 0.6 s gesture
+is posed ten times)."""
+MAX_HORIZON = 1.2
+"""The farthest [s] a motion is posed ahead (twice a gesture's duration: what a person's
+constant velocity still predicts)."""
 
 
 @numba.njit(cache=True)
@@ -51,14 +60,22 @@ def _nearest(points: np.ndarray, px: float, py: float) -> float:
 
 
 @numba.njit(cache=True)
-def swings_into(now: np.ndarray, then: np.ndarray, people: np.ndarray, need: float) -> bool:
-    """Whether the arm's polyline moving from ``now`` to ``then`` (k, 2 each: shoulder,
-    elbow, fingertip) [m] comes nearer to a person (rows x, y, ... of ``people``) who is, or
-    would be, within ``need`` [m] of it."""
+def swings_into(held: np.ndarray, moving: np.ndarray, times: np.ndarray, people: np.ndarray,
+                need: float, tolerance: float) -> bool:
+    """Whether an arm moving along ``moving`` (m, k, 2: its polyline, shoulder to fingertip,
+    at each of ``times`` (m,) [s] ahead) comes nearer to a person (rows x, y, vx, vy of
+    ``people``, each walking on at its velocity) than the arm held as ``held`` (k, 2) would
+    over the same time, by more than ``tolerance`` [m], and within ``need`` [m] of them: an
+    arm that sweeps towards a person stops, an arm that comes away from a person walking into
+    it goes on."""
     for j in range(people.shape[0]):
-        px, py = people[j, 0], people[j, 1]
-        after = _nearest(then, px, py)
-        if after < need and after < _nearest(now, px, py) - 1e-9:
+        closest_held, closest_moving = math.inf, math.inf
+        for i in range(times.shape[0]):
+            px = people[j, 0] + people[j, 2] * times[i]
+            py = people[j, 1] + people[j, 3] * times[i]
+            closest_held = min(closest_held, _nearest(held, px, py))
+            closest_moving = min(closest_moving, _nearest(moving[i], px, py))
+        if closest_moving < need and closest_moving < closest_held - tolerance:
             return True
     return False
 
@@ -70,15 +87,17 @@ class ArmHold:
         model: The plant's model (a scratch MjData of it poses the arm ahead).
         robot: The robot's handles.
         need: The arm's protective separation [m] (segment to person centre).
-        lookahead: T_r [s]: how far ahead the motion is posed.
+        lookahead: T_r [s]: the shortest horizon the motion is posed over.
         reach: Base centre to fingertip at full stretch [m], with ``need``: people farther
             from the base than both are not checked.
+        tolerance: How much nearer [m] than the held arm the moving one may come (Z_r, the
+            robot's own position uncertainty: less is no measurable approach).
     """
 
     def __init__(self, model: mujoco.MjModel, robot: RobotHandle, *, need: float,
-                 lookahead: float, reach: float) -> None:
+                 lookahead: float, reach: float, tolerance: float) -> None:
         self.model, self.robot = model, robot
-        self.need, self.lookahead = need, lookahead
+        self.need, self.lookahead, self.tolerance = need, lookahead, tolerance
         self._range = reach + need
         self._scratch = mujoco.MjData(model)
         self._yaw_adr = int(robot.base_qpos_adr[2])
@@ -99,17 +118,27 @@ class ArmHold:
         anchors = data.xanchor[self._joints[side], :2]
         return np.vstack([anchors, data.site_xpos[self._hand[side], :2][None]])
 
-    def swings_into_people(self, data: mujoco.MjData, side: Side, arm_goal: np.ndarray,
-                           yaw_rate: float, people: np.ndarray) -> bool:
-        """Whether ``side``'s arm, its joints at ``arm_goal`` (6,) [rad] (its command T_r
-        ahead) and the base turned at ``yaw_rate`` [rad/s] over T_r, comes nearer to a person
-        inside its protective separation (``people`` rows x, y, ...)."""
-        scratch = self._scratch
+    def swings_into_people(self, data: mujoco.MjData, side: Side, profile: MinimumJerk,
+                           yaw_rate: float, yaw_error: float, people: np.ndarray) -> bool:
+        """Whether ``side``'s arm, going on along ``profile`` (its servo targets) to the end
+        of its motion (at least T_r; sampled every ``SAMPLE`` s) with the base turning at
+        ``yaw_rate`` [rad/s] (by at most ``yaw_error`` [rad]), comes nearer to a person
+        (``people`` rows x, y, vx, vy) inside its protective separation than if it held
+        (:func:`swings_into`)."""
+        scratch, t = self._scratch, float(data.time)
         scratch.qpos[:] = data.qpos
         mujoco.mj_kinematics(self.model, scratch)  # now (data's own is a physics step old)
-        now = self._polyline(scratch, side)
-        scratch.qpos[self.robot.arm_qpos_adr(side)] = arm_goal
-        scratch.qpos[self._yaw_adr] += yaw_rate * self.lookahead
-        mujoco.mj_kinematics(self.model, scratch)
-        return bool(swings_into(now, self._polyline(scratch, side),
-                                np.ascontiguousarray(people), self.need))
+        held = self._polyline(scratch, side)
+        horizon = min(max(profile.end - t, self.lookahead), MAX_HORIZON)
+        times = np.arange(1, math.ceil(horizon / SAMPLE - 1e-9) + 1) * SAMPLE
+        times[-1] = horizon
+        adr, yaw0 = self.robot.arm_qpos_adr(side), float(data.qpos[self._yaw_adr])
+        turn = abs(wrap_angle(yaw_error))
+        moving = np.empty((len(times), 3, 2))
+        for i, tau in enumerate(times.tolist()):
+            scratch.qpos[adr] = profile.command(t + tau)
+            scratch.qpos[self._yaw_adr] = yaw0 + max(-turn, min(turn, yaw_rate * tau))
+            mujoco.mj_kinematics(self.model, scratch)
+            moving[i] = self._polyline(scratch, side)
+        return bool(swings_into(held, moving, times, np.ascontiguousarray(people), self.need,
+                                self.tolerance))

@@ -137,7 +137,8 @@ class MujocoPlant(GesturingArm):
         visitor_tracking.yield_to)."""
         self._visitor_lag = self.visitor.servo_lag(model)
         self._arm_hold = ArmHold(model, self.robot, need=self.separation.gap_arm,
-                                 lookahead=self.separation.reaction, reach=self._arm_reach())
+                                 lookahead=self.separation.reaction, reach=self._arm_reach(),
+                                 tolerance=separation.robot_uncertainty)
         """The arms' protective stop (guide_sim.sim.plants.arm_hold)."""
 
     def reset(self, *, home: bool = True) -> None:
@@ -336,7 +337,8 @@ class MujocoPlant(GesturingArm):
         self._aim_head()
         if self._gesture is not None:
             self._gesture.tick(self, self._gesture_side)
-        held = self._hold_arms(rx, ry, yaw_rate, people) if arms_out else None
+        held = (self._hold_arms(rx, ry, yaw_rate, self._yaw_goal - yaw, people) if arms_out
+                else None)
         r.set_base_velocity(d, vx, vy, 0.0 if held else yaw_rate)
         self.visitor.set_velocity(d, *self.tracker.yielding_velocity_xy(
             float(d.time), hx, hy, wx_now, wy_now, rx, ry, self._yield_reach,
@@ -394,9 +396,10 @@ class MujocoPlant(GesturingArm):
             self._head_motion.reaim(np.array(g, dtype=float), self.data.time,
                                     self.solver.params.reaim_speed)
 
-    def _hold_arms(self, rx: float, ry: float, yaw_rate: float, people: np.ndarray
-                   ) -> dict[Side, np.ndarray] | None:
-        """The arms whose motion (their profile, the base's turn at ``yaw_rate``) is held
+    def _hold_arms(self, rx: float, ry: float, yaw_rate: float, yaw_error: float,
+                   people: np.ndarray) -> dict[Side, np.ndarray] | None:
+        """The arms whose motion (their profile, the base's turn at ``yaw_rate`` through
+        ``yaw_error``) is held
         over the next control period, each with the command it holds (guide_sim.sim.plants.
         arm_hold), or None: no arm is."""
         guard = self._arm_hold
@@ -409,8 +412,7 @@ class MujocoPlant(GesturingArm):
             moving = motion.moving(t + dt, dt)
             if not (moving or (side == self._gesture_side and yaw_rate != 0.0)):
                 continue  # at rest and staying so: within the base's disc
-            if guard.swings_into_people(d, side, motion.command(t + guard.lookahead),
-                                        yaw_rate, people):
+            if guard.swings_into_people(d, side, motion, yaw_rate, yaw_error, people):
                 held[side] = motion.hold(t, self.control_dt)
         if held:
             guard.holds += 1
