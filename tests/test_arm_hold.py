@@ -143,3 +143,12 @@ def test_an_arm_comes_down_before_a_visitor_crossing_its_way_walks_into_it() -> 
     the arm's whole way down weighed against holding it, it comes down instead."""
     result = run_trial(load_scene("scene1"), "mcts", 45, visitor="model")
     assert result.summary.collisions["robot_human"] == 0
+
+
+@pytest.mark.physics
+def test_a_pointing_arm_carried_across_a_passer_by_comes_down() -> None:
+    """The closed loop in which the turning base carried a pointing arm, whose aim was clear,
+    through the visitor's way (scene2, mcts-adaptive, the model visitor, seed 7: eight
+    contacts): the arm as posed counts in the executor's check, so it comes down."""
+    result = run_trial(load_scene("scene2"), "mcts-adaptive", 7, visitor="model")
+    assert result.summary.collisions["robot_human"] == 0

@@ -494,3 +494,18 @@ def test_a_raised_arm_is_kept_off_a_person(scene1) -> None:
     gap = min(tips)
     assert gap >= plant.separation.gap_arm - 0.02, gap
     assert plant.separation.protective_stops >= 1
+
+
+def test_an_arm_posed_across_a_persons_way_is_not_clear() -> None:
+    """The arm as it is posed now counts as well as its line to the aim: a pointing arm the
+    turning base still carries across a passer-by's way stops (scene2, mcts-adaptive, the
+    model visitor, seed 7: the visitor walked through an arm whose aim was clear, eight
+    contacts)."""
+    shoulder, aim = np.array([0.0, 0.2]), np.array([2.0, 2.2])  # aim to the north-east
+    across = np.array([[0.0, 0.2], [0.3, -0.1], [0.6, -0.4]])    # the arm still south-east
+    walker = np.array([[0.5, -0.7, 0.0, 0.0]])
+    assert arm_clear(shoulder, 0.85, aim, walker, 0.35)
+    assert not arm_clear(shoulder, 0.85, aim, walker, 0.35, posed=across)
+    walking_in = np.array([[0.5, -1.3, 0.0, 1.5]])  # 0.9 m off, 1.5 m/s towards it
+    assert arm_clear(shoulder, 0.85, aim, walking_in, 0.35, posed=across)
+    assert not arm_clear(shoulder, 0.85, aim, walking_in, 0.35, lead_time=0.62, posed=across)

@@ -177,10 +177,10 @@ class ExecutionContext:
 
     def arm_clear_of_people(self, plant: Plant, side: Side, aim_xyz: np.ndarray) -> bool:
         """Whether ``side``'s arm, stretched from its shoulder as posed now towards
-        ``aim_xyz``, passes every person's body (the visitor's, each bystander's) by
-        ``separation.arm_margin``, also when the person and the base keep closing on each
-        other (at their speeds over the last control period) while it comes down
-        (guide_sim.sim.plants.separation.arm_clear)."""
+        ``aim_xyz`` and as it is posed now, passes every person's body (the visitor's, each
+        bystander's) by ``separation.arm_margin``, also when the person and the base keep
+        closing on each other (at their speeds over the last control period) while it comes
+        down (guide_sim.sim.plants.separation.arm_clear)."""
         arm = next(a for a in plant.posed_bodies().arms if a.side == side)
         length = float(np.linalg.norm(arm.elbow_xyz - arm.shoulder_xyz)
                        + np.linalg.norm(arm.fingertip_xyz - arm.elbow_xyz))
@@ -189,9 +189,10 @@ class ExecutionContext:
         if self._people is not None and self._people[0].shape == now.shape and self._dt > 0:
             v = (self._people[0] - self._people[1]) / self._dt
         v = v - self.velocity[None]  # relative to the base: the arm moves with it
+        posed = np.array([arm.shoulder_xyz[:2], arm.elbow_xyz[:2], arm.fingertip_xyz[:2]])
         return arm_clear(arm.shoulder_xyz[:2], length, np.asarray(aim_xyz, float)[:2],
                          np.c_[now, v], self.layout.human_radius + self.separation.arm_margin,
-                         self.arm_lead_time)
+                         self.arm_lead_time, posed)
 
     def gesture_target(self, point_at_xy: np.ndarray) -> np.ndarray:
         """World point (3,) [m] a gesture aims at: the board's panel when pointing at the

@@ -47,6 +47,7 @@ hold a gesture otherwise.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numba
@@ -332,27 +333,35 @@ def raised_arms(bodies: PosedBodies, robot_radius: float) -> np.ndarray:
 
 
 def arm_clear(shoulder_xy: np.ndarray, length: float, aim_xy: np.ndarray,
-              people: np.ndarray, need: float, lead_time: float = 0.0) -> bool:
+              people: np.ndarray, need: float, lead_time: float = 0.0,
+              posed: np.ndarray | None = None) -> bool:
     """Whether an arm of ``length`` [m] stretched from its shoulder (planar position [m])
     towards ``aim_xy`` passes at least ``need`` [m] from every person's centre (rows x, y, vx,
     vy of ``people``, or x, y alone), with each person's approach towards the arm over
     ``lead_time`` [s] added (an arm that stops comes down in a gesture's duration: the
     person must not reach it meanwhile). The floor projection of the arm's sweep from hanging
     down to its aim is the segment (the arm swings in the vertical plane through the aim; its
-    full length is the farthest it reaches)."""
+    full length is the farthest it reaches). ``posed`` (k, 2), the arm's polyline on the floor
+    as it is now (shoulder, elbow, fingertip), is held to the same: an arm still on its way to
+    the aim, or carried round by the turning base, must not be where a person walks either."""
     sx, sy = float(shoulder_xy[0]), float(shoulder_xy[1])
     dx, dy = float(aim_xy[0]) - sx, float(aim_xy[1]) - sy
     d = math.hypot(dx, dy)
     ex, ey = (sx + dx / d * length, sy + dy / d * length) if d > 1e-9 else (sx, sy)
+    segments = [(sx, sy, ex, ey)]
+    if posed is not None:
+        pts = np.asarray(posed, float).reshape(-1, 2).tolist()
+        segments += [(*a, *b) for a, b in itertools.pairwise(pts)]
     rows = np.asarray(people, float)
     rows = rows.reshape(len(rows), -1) if rows.size else np.zeros((0, 2))
     for row in rows.tolist():
         px, py = row[0], row[1]
-        gap = _segment_distance(px, py, sx, sy, ex, ey)
-        if len(row) >= 4 and gap > 1e-9 and lead_time > 0.0:
-            cx, cy = _closest(px, py, sx, sy, ex, ey)
-            approach = (row[2] * (cx - px) + row[3] * (cy - py)) / gap
-            gap -= max(approach, 0.0) * lead_time
-        if gap < need:
-            return False
+        for ax, ay, bx, by in segments:
+            gap = _segment_distance(px, py, ax, ay, bx, by)
+            if len(row) >= 4 and gap > 1e-9 and lead_time > 0.0:
+                cx, cy = _closest(px, py, ax, ay, bx, by)
+                approach = (row[2] * (cx - px) + row[3] * (cy - py)) / gap
+                gap -= max(approach, 0.0) * lead_time
+            if gap < need:
+                return False
     return True
