@@ -152,3 +152,14 @@ def test_a_pointing_arm_carried_across_a_passer_by_comes_down() -> None:
     contacts): the arm as posed counts in the executor's check, so it comes down."""
     result = run_trial(load_scene("scene2"), "mcts-adaptive", 7, visitor="model")
     assert result.summary.collisions["robot_human"] == 0
+
+
+@pytest.mark.physics
+def test_the_base_stops_turning_a_raised_arm_into_a_follower() -> None:
+    """The closed loop in which the base, turning to a new heading while the arm came down
+    from a pointing, carried the arm into the follower walking up (scene2, mcts-beckoning,
+    the follower, seed 42: 15 contacts, 6 counted against the robot): the turn waits while
+    it would, and the arm comes down."""
+    pytest.importorskip("navground")
+    result = run_trial(load_scene("scene2"), "mcts-beckoning", 42, visitor="sfm")
+    assert result.summary.collisions["robot_human"] == 0

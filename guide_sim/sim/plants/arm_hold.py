@@ -8,18 +8,20 @@ lowered from a pointing swings sideways on its way down (a hand came down onto a
 walking past). So, as speed and separation monitoring asks of every moving part of a robot
 (ISO/TS 15066:2016, 5.5.4: the robot keeps the protective separation or stops; a protective
 stop holds the part where it is, ISO 10218-1:2011, 5.5.3), every control period in which an
-arm moves and a person is within its reach, :class:`ArmHold` poses the arm along the rest of
-its motion (its profile's commands to the motion's end, at least the monitor's reaction time
-T_r ahead, the base turning at its commanded yaw rate; forward kinematics on a scratch copy of
-the state) and *holds* the motion (the profile's clock stopped, the base's turn too) when the
-moving arm would come nearer to a person than the held arm would, with the person walking on
-at their velocity, and inside the arm's protective separation (the monitor's ``gap_arm``: the
-body discs with the arm's thickness, C, Z_d, Z_r and the person's approach over T_r). So an
-arm that sweeps towards a person stops, and an arm comes down when a person walks towards
-where it is (holding it up there would have them walk into it, as a visitor crossing the
-robot's front did). A person who walks into a held arm does so on their own (a
-``*_into_robot`` contact). The MuJoCo plant holds its arms so; the kinematic plant's ideal arm
-is posed at once and sweeps nothing.
+arm moves (or the base turns under a raised arm) and a person is within its reach,
+:class:`ArmHold` poses the arm along the rest of its motion (its profile's commands to the
+motion's end, at least the monitor's reaction time T_r ahead, the base turning at its
+commanded yaw rate; forward kinematics on a scratch copy of the state) and stops what would
+bring the arm nearer to a person than the held arm would be, with the person walking on at
+their velocity, and inside the arm's protective separation (the monitor's ``gap_arm``: the
+body discs with the arm's thickness, C, Z_d, Z_r and the person's approach over T_r): first
+the base's turn (which carries a raised arm round at up to 1.35 m/s at the hand), then, if the
+arm's own motion still would, the arm (its profile's clock stopped). So an arm that sweeps
+towards a person stops, and an arm comes down when a person walks towards where it is
+(holding it up there would have them walk into it, as a visitor crossing the robot's front
+did). A person who walks into a held arm does so on their own (a ``*_into_robot`` contact).
+The MuJoCo plant holds its arms so; the kinematic plant's ideal arm is posed at once and sweeps
+nothing.
 """
 
 from __future__ import annotations
@@ -81,7 +83,8 @@ def swings_into(held: np.ndarray, moving: np.ndarray, times: np.ndarray, people:
 
 
 class ArmHold:
-    """Decides, per control period, whether an arm's motion is held (the module's rule).
+    """Decides, per control period, whether the base's turn and an arm's motion are held
+    (the module's rule).
 
     Args:
         model: The plant's model (a scratch MjData of it poses the arm ahead).
@@ -105,6 +108,30 @@ class ArmHold:
         self._hand = {s: robot.hand_site_id(s) for s in SIDES}
         self.holds = 0
         """Control periods in which an arm was held."""
+
+    def decide(self, data: mujoco.MjData, motions: dict[Side, MinimumJerk],
+               gesturing: Side | None, yaw_rate: float, yaw_error: float,
+               people: np.ndarray, period: float) -> tuple[dict[Side, np.ndarray] | None, float]:
+        """The next control period's arm holds and the base's turn: the arms in motion (the
+        ``gesturing`` one too while the base turns at ``yaw_rate`` [rad/s], by ``yaw_error``
+        [rad] at most) that would swing into a person (:meth:`swings_into_people`). The
+        base's turn stops first (it sweeps a raised arm round fastest); an arm still
+        swinging into somebody without it holds (its profile's clock stopped for
+        ``period`` [s]). Returns each held arm with the command it holds (None: none) and the
+        yaw rate to command."""
+        t = float(data.time)
+        step = float(self.model.opt.timestep)
+        sides = [s for s, m in motions.items()
+                 if m.moving(t + step, step) or (s == gesturing and yaw_rate != 0.0)]
+        if yaw_rate != 0.0 and any(self.swings_into_people(data, s, motions[s], yaw_rate,
+                                                           yaw_error, people) for s in sides):
+            yaw_rate = 0.0
+        held = {s: motions[s].hold(t, period) for s in sides
+                if motions[s].moving(t + step, step)
+                and self.swings_into_people(data, s, motions[s], yaw_rate, yaw_error, people)}
+        if held:
+            self.holds += 1
+        return held or None, yaw_rate
 
     def near(self, x: float, y: float, people: np.ndarray) -> bool:
         """Whether a person is within the arm's reach of the base centre (x, y) (cheap: the

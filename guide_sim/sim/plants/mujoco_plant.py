@@ -337,9 +337,12 @@ class MujocoPlant(GesturingArm):
         self._aim_head()
         if self._gesture is not None:
             self._gesture.tick(self, self._gesture_side)
-        held = (self._hold_arms(rx, ry, yaw_rate, self._yaw_goal - yaw, people) if arms_out
-                else None)
-        r.set_base_velocity(d, vx, vy, 0.0 if held else yaw_rate)
+        held = None
+        if arms_out and self._arm_hold.near(rx, ry, people):  # the arms' protective stop
+            held, yaw_rate = self._arm_hold.decide(
+                d, self._arm_motion, self._gesture_side, yaw_rate, self._yaw_goal - yaw,
+                people, self.control_dt)
+        r.set_base_velocity(d, vx, vy, yaw_rate)
         self.visitor.set_velocity(d, *self.tracker.yielding_velocity_xy(
             float(d.time), hx, hy, wx_now, wy_now, rx, ry, self._yield_reach,
             self._visitor_lag, self.visitor_body.yield_braking), yaw=h_yaw)
@@ -395,28 +398,6 @@ class MujocoPlant(GesturingArm):
         if (e0 > band or e1 > band) and e0 == e0 and e1 == e1:  # as np.max: NaN is no move
             self._head_motion.reaim(np.array(g, dtype=float), self.data.time,
                                     self.solver.params.reaim_speed)
-
-    def _hold_arms(self, rx: float, ry: float, yaw_rate: float, yaw_error: float,
-                   people: np.ndarray) -> dict[Side, np.ndarray] | None:
-        """The arms whose motion (their profile, the base's turn at ``yaw_rate`` through
-        ``yaw_error``) is held
-        over the next control period, each with the command it holds (guide_sim.sim.plants.
-        arm_hold), or None: no arm is."""
-        guard = self._arm_hold
-        if not guard.near(rx, ry, people):
-            return None
-        d, dt = self.data, self._timestep
-        t = float(d.time)
-        held: dict[Side, np.ndarray] = {}
-        for side, motion in self._arm_motion.items():
-            moving = motion.moving(t + dt, dt)
-            if not (moving or (side == self._gesture_side and yaw_rate != 0.0)):
-                continue  # at rest and staying so: within the base's disc
-            if guard.swings_into_people(d, side, motion, yaw_rate, yaw_error, people):
-                held[side] = motion.hold(t, self.control_dt)
-        if held:
-            guard.holds += 1
-        return held or None
 
     def _servo_commands(self, held: dict[Side, np.ndarray] | None = None
                         ) -> list[tuple[np.ndarray, np.ndarray]]:
