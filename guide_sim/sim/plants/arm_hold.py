@@ -123,8 +123,10 @@ class ArmHold:
         step = float(self.model.opt.timestep)
         sides = [s for s, m in motions.items()
                  if m.moving(t + step, step) or (s == gesturing and yaw_rate != 0.0)]
-        if yaw_rate != 0.0 and any(self.swings_into_people(data, s, motions[s], yaw_rate,
-                                                           yaw_error, people) for s in sides):
+        if yaw_rate != 0.0:
+            if not any(self.swings_into_people(data, s, motions[s], yaw_rate, yaw_error,
+                                               people) for s in sides):
+                return None, yaw_rate  # turning, no arm swings into anybody
             yaw_rate = 0.0
         held = {s: motions[s].hold(t, period) for s in sides
                 if motions[s].moving(t + step, step)
@@ -139,11 +141,12 @@ class ArmHold:
         reach = self._range
         return any(math.hypot(row[0] - x, row[1] - y) < reach for row in people.tolist())
 
-    def _polyline(self, data: mujoco.MjData, side: Side) -> np.ndarray:
-        """(3, 2) the arm's shoulder, elbow and fingertip on the floor [m] as ``data`` poses
-        it."""
-        anchors = data.xanchor[self._joints[side], :2]
-        return np.vstack([anchors, data.site_xpos[self._hand[side], :2][None]])
+    def _polyline(self, data: mujoco.MjData, side: Side, out: np.ndarray) -> np.ndarray:
+        """``out`` (3, 2) filled with the arm's shoulder, elbow and fingertip on the floor [m]
+        as ``data`` poses it."""
+        out[:2] = data.xanchor[self._joints[side], :2]
+        out[2] = data.site_xpos[self._hand[side], :2]
+        return out
 
     def swings_into_people(self, data: mujoco.MjData, side: Side, profile: MinimumJerk,
                            yaw_rate: float, yaw_error: float, people: np.ndarray) -> bool:
@@ -155,7 +158,7 @@ class ArmHold:
         scratch, t = self._scratch, float(data.time)
         scratch.qpos[:] = data.qpos
         mujoco.mj_kinematics(self.model, scratch)  # now (data's own is a physics step old)
-        held = self._polyline(scratch, side)
+        held = self._polyline(scratch, side, np.empty((3, 2)))
         horizon = min(max(profile.end - t, self.lookahead), MAX_HORIZON)
         times = np.arange(1, math.ceil(horizon / SAMPLE - 1e-9) + 1) * SAMPLE
         times[-1] = horizon
@@ -166,6 +169,6 @@ class ArmHold:
             scratch.qpos[adr] = profile.command(t + tau)
             scratch.qpos[self._yaw_adr] = yaw0 + max(-turn, min(turn, yaw_rate * tau))
             mujoco.mj_kinematics(self.model, scratch)
-            moving[i] = self._polyline(scratch, side)
+            self._polyline(scratch, side, moving[i])
         return bool(swings_into(held, moving, times, np.ascontiguousarray(people), self.need,
                                 self.tolerance))
