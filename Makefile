@@ -15,11 +15,12 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 # make test: the lint below, then every test. make test-fast: the lint, then the tests that
 # neither step MuJoCo closed loops (marker physics) nor start processes (marker processes).
+# Both spread the tests over every core (pytest-xdist); `pytest` alone runs them in one.
 test: lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto
 
 test-fast: lint
-	$(BIN)/python -m pytest -m "not physics and not processes"
+	$(BIN)/python -m pytest -n auto -m "not physics and not processes"
 
 demo: $(STAMP)
 	mkdir -p runs
