@@ -1264,6 +1264,11 @@ def test_trials_go_out_longest_first_and_each_kind_seed_by_seed(tmp_path: Path) 
     cheap = dataclasses.replace(tasks[0], config=DEFAULT_CONFIG.with_overrides(
         ["planner.iterations=30"]))
     assert estimated_cost(cheap, scene) < physics["mcts"]
+    group = dataclasses.replace(tasks[0], config=DEFAULT_CONFIG.with_overrides(
+        ["group.size=5"]))
+    assert estimated_cost(group, scene) > physics["mcts"]  # five visitors: longer
+    adaptive = dataclasses.replace(tasks[0], planner="mcts-adaptive")
+    assert estimated_cost(adaptive, scene) == physics["mcts"]  # the measured share, not a plug-in's
 
 
 @pytest.mark.parametrize("kinematic", [True, pytest.param(False, marks=pytest.mark.physics)])

@@ -21,16 +21,23 @@ from guide_sim.study.worker import TrialTask
 KINEMATIC_PLANT = 0.06
 """The kinematic plant's cost per simulated second, relative to physics' 1 (APF in scene1:
 0.05 s for 72 s simulated kinematically against 0.21 s for 16 s in physics)."""
-SEARCH = {"apf": 0.0, "mcts-leading": 0.28, "mcts": 0.63, "mcts-beckoning": 0.63}
+SEARCH = {"apf": 0.0, "mcts-leading": 0.28, "mcts": 0.63, "mcts-beckoning": 0.63,
+          "mcts-adaptive": 0.63}
 """A guide's own decisions per simulated second at the default search budget, relative to
 physics' 1 (MCTS in scene1: 0.13 s kinematic for 16 s simulated; the leading-only search
-costs 0.45 of the full one in docs/results). An MCTS guide's share scales with
-``planner.iterations`` / :data:`DEFAULT_ITERATIONS`."""
+costs 0.45 of the full one in docs/results; mcts-adaptive's physics trials cost what mcts's
+do per simulated second, 0.0229 s against 0.0231 s, medians of the model visitor's study at
+0fa5def). An MCTS guide's share scales with ``planner.iterations`` /
+:data:`DEFAULT_ITERATIONS`."""
 PLUGIN_SEARCH = 1.0
 """A plug-in guide's unknown cost: as much as physics, so that it starts early (a plug-in
 that fails then fails before the other trials have run)."""
 DEFAULT_ITERATIONS = 300
 """The search budget the :data:`SEARCH` shares were measured at (the paper's)."""
+MEMBER = 0.3
+"""Each member of a group beyond the guided visitor, as a share of the trial's cost per
+simulated second (docs/results/groups at 0fa5def: a group of five costs 2.0x a lone visitor
+with apf, 2.3x with mcts-adaptive, medians per simulated second)."""
 BYSTANDER = 0.15
 """Each bystander's walk per simulated second, relative to physics' 1 (APF with 0 and 8
 bystanders in docs/results/bystanders)."""
@@ -39,14 +46,15 @@ bystanders in docs/results/bystanders)."""
 def estimated_cost(task: TrialTask, scene: Scene) -> float:
     """How long ``task`` will take, relative to other trials (for the order only): the
     scene's time limit times the plant's, the guide's and the bystanders' cost per simulated
-    second."""
+    second, and the group's members."""
     plant = KINEMATIC_PLANT if task.kinematic else 1.0
     search = SEARCH.get(task.planner, PLUGIN_SEARCH)
     if task.planner.startswith("mcts"):
         search *= task.config.planner.iterations / DEFAULT_ITERATIONS
     count = task.config.bystanders.count
     bystanders = BYSTANDER * (scene.bystanders if count < 0 else count)
-    return scene.task.time_limit * (plant + search + bystanders)
+    members = 1.0 + MEMBER * (task.config.group.size - 1)
+    return scene.task.time_limit * (plant + search + bystanders) * members
 
 
 def longest_first(tasks: list[TrialTask], scenes: dict[str, Scene]) -> list[TrialTask]:
