@@ -77,7 +77,7 @@ class VisitorModelParams(Checked):
             robot drives to its spot, then raises the arm): 0.4 s, the median
             ``gesture_onset_s`` (mean per trial) of the physics MCTS trials of
             docs/results when it was set (0.37 s with the model visitor, 0.42 s with the
-            follower, 150 trials each; at 0fa5def 0.41 s over both, 0.37 s and 0.46 s;
+            follower, 150 trials each; at 91d0f9d 0.41 s over both, 0.37 s and 0.46 s;
             beckoning's wave takes 0.60-0.62 s there, pointing is the behavior both searching
             guides share). A pointing step of T = 1 s is then readable for 0.6 of it.
     """

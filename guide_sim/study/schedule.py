@@ -27,7 +27,7 @@ SEARCH = {"apf": 0.0, "mcts-leading": 0.28, "mcts": 0.63, "mcts-beckoning": 0.63
 physics' 1 (MCTS in scene1: 0.13 s kinematic for 16 s simulated; the leading-only search
 costs 0.45 of the full one in docs/results; mcts-adaptive's physics trials cost what mcts's
 do per simulated second, 0.0229 s against 0.0231 s, medians of the model visitor's study at
-0fa5def). An MCTS guide's share scales with ``planner.iterations`` /
+91d0f9d). An MCTS guide's share scales with ``planner.iterations`` /
 :data:`DEFAULT_ITERATIONS`."""
 PLUGIN_SEARCH = 1.0
 """A plug-in guide's unknown cost: as much as physics, so that it starts early (a plug-in
@@ -36,7 +36,7 @@ DEFAULT_ITERATIONS = 300
 """The search budget the :data:`SEARCH` shares were measured at (the paper's)."""
 MEMBER = 0.3
 """Each member of a group beyond the guided visitor, as a share of the trial's cost per
-simulated second (docs/results/groups at 0fa5def: a group of five costs 2.0x a lone visitor
+simulated second (docs/results/groups at 91d0f9d: a group of five costs 2.0x a lone visitor
 with apf, 2.3x with mcts-adaptive, medians per simulated second)."""
 BYSTANDER = 0.15
 """Each bystander's walk per simulated second, relative to physics' 1 (APF with 0 and 8
