@@ -102,3 +102,29 @@ def test_cell_index_is_to_cell(scenes):
         warnings.simplefilter("ignore", RuntimeWarning)  # numpy's cast of NaN and inf
         cells = layout.to_cell(pts)
     assert [layout.cell_index(x, y) for x, y in pts.tolist()] == cells.tolist()
+
+
+def _closest_reference(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The closest points of segments a-b to points p, (n, 2) each: numpy's form."""
+    d = b - a
+    length2 = (d * d).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(length2 > 0.0, ((p - a) * d).sum(axis=1) / length2, 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    return a + s[:, None] * d
+
+
+def test_closest_on_segment_is_the_projection_clipped_to_the_segment():
+    rng = np.random.default_rng(3)
+    p, a, b = (rng.normal(size=(2000, 2)) * 2.0 for _ in range(3))
+    b[:50] = a[:50]  # segments that are points
+    ref = _closest_reference(p, a, b)
+    got = np.array([planar.closest_on_segment(*p[i], *a[i], *b[i]) for i in range(len(p))])
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(got[:50], a[:50])
+    dist = np.array([planar.segment_distance(*p[i], *a[i], *b[i]) for i in range(len(p))])
+    np.testing.assert_allclose(dist, np.hypot(*(p - ref).T), rtol=0, atol=1e-12)
+    # Nothing on the segment is nearer than the closest point.
+    t = np.linspace(0.0, 1.0, 101)
+    along = a[:, None] + t[None, :, None] * (b - a)[:, None]
+    assert (np.linalg.norm(along - p[:, None], axis=2).min(axis=1) >= dist - 1e-12).all()

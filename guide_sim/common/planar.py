@@ -11,6 +11,10 @@ Python 3.11 has no ``math.fma``, so :func:`norm`, :func:`dot` and :func:`hypot` 
 numba-compiled: LLVM's ``fma`` intrinsic (rounded once, on any CPU) and libm's ``hypot``,
 compiled (or loaded from numba's cache) at import. tests/test_planar.py holds them to an exactly
 rounded fused multiply-add, and to numpy where numpy's BLAS fuses.
+
+:func:`closest_on_segment` is the one point-to-segment kernel of the per-tick safety code (the
+separation monitor's arm segments, the arm's clearance of people and its protective stop): a
+numba function that compiled callers inline, and that Python calls too.
 """
 
 from __future__ import annotations
@@ -53,6 +57,25 @@ def dot(ax: float, ay: float, bx: float, by: float) -> float:
 def hypot(x: float, y: float) -> float:
     """``np.hypot(x, y)`` (the C library's)."""
     return math.hypot(x, y)
+
+
+@numba.njit(cache=True, inline="always")
+def closest_on_segment(px: float, py: float, ax: float, ay: float, bx: float,
+                       by: float) -> tuple[float, float]:  # pragma: no cover
+    """The point of the segment a-b closest to (px, py) (a when the segment is a point)."""
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    s = 0.0 if length2 <= 0.0 else ((px - ax) * dx + (py - ay) * dy) / length2
+    s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+    return ax + s * dx, ay + s * dy
+
+
+@numba.njit(cache=True, inline="always")
+def segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
+                     by: float) -> float:  # pragma: no cover
+    """Distance [m] of the point (px, py) from the segment a-b (libm's ``hypot``)."""
+    cx, cy = closest_on_segment(px, py, ax, ay, bx, by)
+    return math.hypot(px - cx, py - cy)
 
 
 def clip(x: float, lo: float, hi: float) -> float:

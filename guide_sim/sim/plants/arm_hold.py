@@ -32,6 +32,7 @@ import mujoco
 import numba
 import numpy as np
 
+from guide_sim.common.planar import segment_distance
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.sim.motion import MinimumJerk
 from guide_sim.sim.names import SIDES, Side
@@ -50,12 +51,8 @@ def _nearest(points: np.ndarray, px: float, py: float) -> float:
     """Distance [m] of (px, py) from the polyline ``points`` (k, 2)."""
     best = math.inf
     for i in range(points.shape[0] - 1):
-        ax, ay = points[i, 0], points[i, 1]
-        dx, dy = points[i + 1, 0] - ax, points[i + 1, 1] - ay
-        length2 = dx * dx + dy * dy
-        s = 0.0 if length2 <= 0.0 else ((px - ax) * dx + (py - ay) * dy) / length2
-        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-        d = math.hypot(px - ax - s * dx, py - ay - s * dy)
+        d = segment_distance(px, py, points[i, 0], points[i, 1], points[i + 1, 0],
+                             points[i + 1, 1])
         if d < best:
             best = d
     return best

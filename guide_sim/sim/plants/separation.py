@@ -53,6 +53,7 @@ import math
 import numba
 import numpy as np
 
+from guide_sim.common.planar import closest_on_segment
 from guide_sim.perception.bodies import PosedBodies
 from guide_sim.sim.params import DEFAULT_SEPARATION, SeparationParams
 from guide_sim.sim.plants.base_guard import (
@@ -85,12 +86,9 @@ def _person_limits(x: float, y: float, vx: float, vy: float, vx_now: float, vy_n
         px, py = people[j, 0], people[j, 1]
         cx, cy, gap0 = x, y, gap_base
         if a >= 0:
-            ax, ay = segments[a, 0], segments[a, 1]
-            sx, sy = segments[a, 2] - ax, segments[a, 3] - ay
-            length2 = sx * sx + sy * sy
-            f = 0.0 if length2 <= 0.0 else ((px - ax) * sx + (py - ay) * sy) / length2
-            f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
-            cx, cy, gap0 = ax + f * sx, ay + f * sy, gap_arm
+            cx, cy = closest_on_segment(px, py, segments[a, 0], segments[a, 1],
+                                        segments[a, 2], segments[a, 3])
+            gap0 = gap_arm
         dx, dy = px - cx, py - cy
         d = math.sqrt(dx * dx + dy * dy)
         if d < 1e-9:
@@ -298,21 +296,25 @@ class SeparationMonitor:
                         self.reaction, self.braking, self.top_speed, walls)
 
 
-def _closest(px: float, py: float, ax: float, ay: float, bx: float,
-             by: float) -> tuple[float, float]:
-    """The point of the segment a-b closest to (px, py)."""
-    dx, dy = bx - ax, by - ay
-    length2 = dx * dx + dy * dy
-    s = 0.0 if length2 <= 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy)
-                                               / length2))
-    return ax + s * dx, ay + s * dy
-
-
-def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
-                      by: float) -> float:
-    """Distance [m] of the point (px, py) from the segment a-b."""
-    cx, cy = _closest(px, py, ax, ay, bx, by)
-    return math.hypot(px - cx, py - cy)
+@numba.njit(cache=True)
+def _segments_clear(people: np.ndarray, segments: np.ndarray, need: float,
+                    lead_time: float) -> bool:
+    """Whether every person (rows x, y[, vx, vy] of ``people``) is at least ``need`` [m] from
+    every segment (rows x0, y0, x1, y1 of ``segments``), each person's approach towards the
+    segment over ``lead_time`` [s] taken off (rows with a velocity only)."""
+    moving = people.shape[1] >= 4 and lead_time > 0.0
+    for j in range(people.shape[0]):
+        px, py = people[j, 0], people[j, 1]
+        for a in range(segments.shape[0]):
+            cx, cy = closest_on_segment(px, py, segments[a, 0], segments[a, 1],
+                                        segments[a, 2], segments[a, 3])
+            gap = math.hypot(px - cx, py - cy)
+            if moving and gap > 1e-9:
+                approach = (people[j, 2] * (cx - px) + people[j, 3] * (cy - py)) / gap
+                gap -= (approach if approach > 0.0 else 0.0) * lead_time
+            if gap < need:
+                return False
+    return True
 
 
 def raised_arms(bodies: PosedBodies, robot_radius: float) -> np.ndarray:
@@ -354,14 +356,5 @@ def arm_clear(shoulder_xy: np.ndarray, length: float, aim_xy: np.ndarray,
         segments += [(*a, *b) for a, b in itertools.pairwise(pts)]
     rows = np.asarray(people, float)
     rows = rows.reshape(len(rows), -1) if rows.size else np.zeros((0, 2))
-    for row in rows.tolist():
-        px, py = row[0], row[1]
-        for ax, ay, bx, by in segments:
-            gap = _segment_distance(px, py, ax, ay, bx, by)
-            if len(row) >= 4 and gap > 1e-9 and lead_time > 0.0:
-                cx, cy = _closest(px, py, ax, ay, bx, by)
-                approach = (row[2] * (cx - px) + row[3] * (cy - py)) / gap
-                gap -= max(approach, 0.0) * lead_time
-            if gap < need:
-                return False
-    return True
+    return bool(_segments_clear(np.ascontiguousarray(rows), np.array(segments, float),
+                                float(need), float(lead_time)))
