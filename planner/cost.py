@@ -117,6 +117,11 @@ def step_cost(
     return p.w_d * d / p.k_d + p.w_t * late + p.w_aff * p.C_0 * in_avoid
 
 
+ROBOT_PATH_REACH = 0.6
+"""How far [m] a base that stands outside the passable cells looks for the nearest one to set
+out from (three cells of 0.2 m: out of an obstacle's margin, or round a person's disc)."""
+
+
 class GuidingMap:
     """Per-layout fields the guides share: shortest paths avoiding obstacles and avoid areas.
 
@@ -135,6 +140,7 @@ class GuidingMap:
         near = (layout.avoid_distance > 0) & (layout.avoid_distance < self.params.avoid_margin)
         p = self.params
         weight = np.where(layout.avoid, p.avoid_weight, np.where(near, p.near_avoid_weight, 1.0))
+        self._weight = weight
         self._human_graph = grid_graph(layout, layout.free_human, weight)
         self._robot_graph = grid_graph(layout, layout.free_robot, weight)
         self._clear_human = layout.free_human & ~layout.avoid
@@ -162,6 +168,26 @@ class GuidingMap:
                                               self.layout.free_robot & ~self.layout.avoid)
         field = distance_field(self.layout, self._robot_graph, goal_xy)
         return field.path_from(robot_xy, goal_xy, self.layout.free_robot)
+
+    def robot_path_within(self, robot_xy: np.ndarray, goal_xy: np.ndarray, passable: np.ndarray,
+                          *, reach: float = ROBOT_PATH_REACH) -> np.ndarray | None:
+        """Smoothed robot waypoints (n, 2) [m] from ``robot_xy`` to ``goal_xy`` over the
+        ``passable`` cells (layout-shaped), None where the goal is not reachable over them. A
+        start outside them (the base pushed into an obstacle's margin, or next to a person)
+        sets out from the passable cell within ``reach`` [m] with the shortest way on."""
+        layout = self.layout
+        field = distance_field(layout, grid_graph(layout, passable, self._weight), goal_xy)
+        start = np.asarray(robot_xy, float)
+        cell = int(layout.to_cell(start))
+        if np.isfinite(field.dist[cell]):
+            return field.path_from(start, goal_xy, passable)
+        centers = layout.flat_centers()
+        away = np.linalg.norm(centers - start, axis=1)
+        way = np.where(away <= reach, away + field.dist, np.inf)
+        best = int(np.argmin(way))
+        if not np.isfinite(way[best]):
+            return None
+        return np.vstack([start[None], field.path_from(centers[best], goal_xy, passable)])
 
     @cached_property
     def lookahead_cells(self) -> np.ndarray:

@@ -29,6 +29,7 @@ guide chose.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from guide_sim.common.planar import segment_distance
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.config.trial_config import ExecutionParams, TrialConfig
 from guide_sim.scene import Scene
@@ -95,6 +97,36 @@ class Execution:
     arm: bool = False
 
 
+def passes_clear(start_xy: np.ndarray, path: np.ndarray, people: np.ndarray,
+                 keep: float) -> bool:
+    """Whether the base going from ``start_xy`` along ``path`` (n, 2) keeps at least ``keep``
+    [m] from every person of ``people`` (n, 2), or no less than it is from them now."""
+    pts = np.vstack([np.asarray(start_xy, float)[None], path])
+    for px, py in people.tolist():
+        need = min(keep, math.hypot(px - pts[0, 0], py - pts[0, 1]) - 1e-6)
+        for (ax, ay), (bx, by) in itertools.pairwise(pts.tolist()):
+            if segment_distance(px, py, ax, ay, bx, by) < need:
+                return False
+    return True
+
+
+def round_people(guiding: GuidingMap, start_xy: np.ndarray, target_xy: np.ndarray,
+                 people: np.ndarray, keep: float) -> np.ndarray | None:
+    """The robot's path (n, 2) from ``start_xy`` to ``target_xy`` over the free cells at
+    least ``keep`` [m] from every person of ``people`` (n, 2) (the separation monitor's
+    protective distance: a base that drives at a person stops there), None where there is
+    none (the target itself too near a person, or the way closed)."""
+    layout = guiding.layout
+    centers = layout.flat_centers()
+    near = np.zeros(len(centers), bool)
+    for p in people:
+        near |= np.linalg.norm(centers - p, axis=1) < keep
+    passable = layout.free_robot & ~near.reshape(layout.free_robot.shape)
+    if not layout.lookup(passable, np.asarray(target_xy, float)):
+        return None
+    return guiding.robot_path_within(start_xy, target_xy, passable)
+
+
 class ExecutionContext:
     """What every executor of a trial shares: the layout, the target path's map, the
     destination board's panel, the arm's room, the base's measured velocity."""
@@ -145,22 +177,38 @@ class ExecutionContext:
         """Where the base would stop braking now, from its velocity over the last period."""
         return stop_point(robot_xy, self.velocity, self.braking)
 
-    def base_waypoints(self, robot_xy: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
-        """A collision-free base path (n, 2) to the target (straight when clear)."""
+    def base_waypoints(self, robot_xy: np.ndarray, target_xy: np.ndarray,
+                       people_xy: np.ndarray | None = None, keep: float = 0.0) -> np.ndarray:
+        """A collision-free base path (n, 2) to the target (straight when clear). With
+        ``people_xy`` (n, 2): where that path would take the base nearer to a person than
+        ``keep`` [m] (and than it is now), or the base stands outside the free cells (pushed
+        into an obstacle's margin, where the path would be the straight line into it), the
+        path goes round every person by ``keep`` instead, if there is such a way
+        (:func:`round_people`)."""
         layout = self.layout
         target = np.asarray(target_xy, float)
         if not layout.lookup(layout.free_robot, target):
             return np.zeros((0, 2))  # never drive into an obstacle: hold position
-        if layout.segment_clear(robot_xy, target, layout.free_robot):
-            return target[None]
-        return self.guiding.robot_path(robot_xy, target)[1:]
+        start = np.asarray(robot_xy, float)
+        if layout.segment_clear(start, target, layout.free_robot):
+            path = target[None]
+        else:
+            path = self.guiding.robot_path(start, target)[1:]
+        if people_xy is None or not len(people_xy) or keep <= 0.0:
+            return path
+        people = np.asarray(people_xy, float).reshape(-1, 2)
+        if layout.lookup(layout.free_robot, start) and passes_clear(start, path, people, keep):
+            return path
+        around = round_people(self.guiding, start, target, people, keep)
+        return path if around is None else around[1:]
 
     def drive_to_gesture_spot(self, plant: Plant, cmd: Command) -> tuple[np.ndarray, bool]:
         """Drive towards this step's spot, as far as the behavior's speed allows in a step, at
         the gesture drive speed (the base then stops for the gesture); return that spot and
         whether the arm has room along the way and where the base would stop now."""
         robot_xy = plant.robot_xy()
-        waypoints = self.base_waypoints(robot_xy, cmd.target_xy)
+        waypoints = self.base_waypoints(robot_xy, cmd.target_xy, self.people_xy(plant),
+                                        plant.separation.gap0)
         reach = truncate(np.vstack([robot_xy[None], waypoints]),
                          cmd.behavior.speed * self.period)[1:]
         plant.drive(reach, self.params.gesture_drive_speed)
@@ -221,8 +269,9 @@ class DriveExecutor:
         self.context = context
 
     def start(self, plant: Plant, cmd: Command) -> Execution:
-        plant.drive(self.context.base_waypoints(plant.robot_xy(), cmd.target_xy),
-                    cmd.behavior.speed)
+        ctx = self.context
+        plant.drive(ctx.base_waypoints(plant.robot_xy(), cmd.target_xy, ctx.people_xy(plant),
+                                       plant.separation.gap0), cmd.behavior.speed)
         plant.rest_arms()
         plant.look_at(None)
         return Execution()
