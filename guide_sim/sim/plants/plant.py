@@ -20,6 +20,7 @@ from guide_sim.sim.params import BaseParams
 if TYPE_CHECKING:  # a Literal, for annotations only: names.py loads MuJoCo
     from guide_sim.sim.arm.arm_motion import ArmMotion
     from guide_sim.sim.names import Side
+    from guide_sim.sim.plants.separation import SeparationMonitor
 
 
 class Plant(Protocol):
@@ -27,6 +28,9 @@ class Plant(Protocol):
 
     control_dt: float
     sim_time: float
+    separation: SeparationMonitor
+    """The speed and separation monitor between every command and the servos (its ``gap0``,
+    the protective distance the executors' base paths keep from people)."""
     unusable: str | None
     """Why no trial can be run on this plant (a robot servo unstable at the physics step), or
     None: a trial on an unusable plant is invalid with this reason and runs no step."""
