@@ -101,3 +101,17 @@ def test_the_guide_pinched_between_its_follower_and_a_corner_arrives() -> None:
     assert s.longest_standstill_s < 20.0
     assert s.success
     assert s.collisions["robot_into_visitor"] == 0
+
+
+def test_a_base_ringed_by_people_keeps_the_plain_path(context) -> None:
+    """No passable cell within reach of the start (people all round it): no way round, the
+    plain path stands (the monitor still keeps the base off them)."""
+    start = _open_spot(context)
+    target = start + [2.0, 0.0]
+    angles = np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)
+    ring = start + 0.7 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    assert context.guiding.robot_path_within(
+        start, target, context.layout.free_robot & (context.layout.clearance < 0)) is None
+    assert round_people(context.guiding, start, target, ring, KEEP) is None
+    np.testing.assert_array_equal(context.base_waypoints(start, target, ring, KEEP),
+                                  context.base_waypoints(start, target))
