@@ -29,7 +29,6 @@ guide chose.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,7 +37,6 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from guide_sim.common.planar import segment_distance
 from guide_sim.common.rotations import wrap_angle
 from guide_sim.config.trial_config import ExecutionParams, TrialConfig
 from guide_sim.scene import Scene
@@ -48,7 +46,7 @@ from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.sim.arm.side import target_side
 from guide_sim.sim.params import SeparationParams
 from guide_sim.sim.plants.plant import Plant, stop_point
-from guide_sim.sim.plants.separation import arm_clear
+from guide_sim.sim.plants.separation import arm_clear, segments_clear
 from planner.cost import GuidingMap
 from planner.guide import Command
 from planner.paths import resample, truncate
@@ -102,12 +100,10 @@ def passes_clear(start_xy: np.ndarray, path: np.ndarray, people: np.ndarray,
     """Whether the base going from ``start_xy`` along ``path`` (n, 2) keeps at least ``keep``
     [m] from every person of ``people`` (n, 2), or no less than it is from them now."""
     pts = np.vstack([np.asarray(start_xy, float)[None], path])
-    for px, py in people.tolist():
-        need = min(keep, math.hypot(px - pts[0, 0], py - pts[0, 1]) - 1e-6)
-        for (ax, ay), (bx, by) in itertools.pairwise(pts.tolist()):
-            if segment_distance(px, py, ax, ay, bx, by) < need:
-                return False
-    return True
+    now = np.hypot(people[:, 0] - pts[0, 0], people[:, 1] - pts[0, 1])
+    legs = np.ascontiguousarray(np.hstack([pts[:-1], pts[1:]]))
+    return bool(segments_clear(np.ascontiguousarray(people, float), legs,
+                               np.minimum(keep, now - 1e-6), 0.0))
 
 
 def round_people(guiding: GuidingMap, start_xy: np.ndarray, target_xy: np.ndarray,

@@ -297,11 +297,13 @@ class SeparationMonitor:
 
 
 @numba.njit(cache=True)
-def _segments_clear(people: np.ndarray, segments: np.ndarray, need: float,
-                    lead_time: float) -> bool:
-    """Whether every person (rows x, y[, vx, vy] of ``people``) is at least ``need`` [m] from
-    every segment (rows x0, y0, x1, y1 of ``segments``), each person's approach towards the
-    segment over ``lead_time`` [s] taken off (rows with a velocity only)."""
+def segments_clear(people: np.ndarray, segments: np.ndarray, need: np.ndarray,
+                   lead_time: float) -> bool:
+    """Whether every person j (rows x, y[, vx, vy] of ``people``) is at least ``need[j]`` [m]
+    from every segment (rows x0, y0, x1, y1 of ``segments``), each person's approach towards
+    the segment over ``lead_time`` [s] taken off (rows with a velocity only): the arm's
+    clearance (:func:`arm_clear`) and the base's path past people
+    (guide_sim.trial.execution.passes_clear)."""
     moving = people.shape[1] >= 4 and lead_time > 0.0
     for j in range(people.shape[0]):
         px, py = people[j, 0], people[j, 1]
@@ -312,7 +314,7 @@ def _segments_clear(people: np.ndarray, segments: np.ndarray, need: float,
             if moving and gap > 1e-9:
                 approach = (people[j, 2] * (cx - px) + people[j, 3] * (cy - py)) / gap
                 gap -= (approach if approach > 0.0 else 0.0) * lead_time
-            if gap < need:
+            if gap < need[j]:
                 return False
     return True
 
@@ -356,5 +358,5 @@ def arm_clear(shoulder_xy: np.ndarray, length: float, aim_xy: np.ndarray,
         segments += [(*a, *b) for a, b in itertools.pairwise(pts)]
     rows = np.asarray(people, float)
     rows = rows.reshape(len(rows), -1) if rows.size else np.zeros((0, 2))
-    return bool(_segments_clear(np.ascontiguousarray(rows), np.array(segments, float),
-                                float(need), float(lead_time)))
+    return bool(segments_clear(np.ascontiguousarray(rows), np.array(segments, float),
+                               np.full(len(rows), float(need)), float(lead_time)))
