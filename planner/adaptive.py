@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import adaptive_rollouts, group_search
-from planner.behaviors import DRIVE_THEN_GESTURE
+from planner.behaviors import KINDS
 from planner.cost import TargetPath
 from planner.group import GroupState, focus, group_state
 from planner.guide import Command, Observation
@@ -194,10 +194,13 @@ class AdaptivePlanner(WidenedMCTSPlanner):
         """``pairs`` with each delay as its share of the step (the kernels' form)."""
         self.weights = np.full(len(self.pairs), 1.0 / len(self.pairs))
         self.shown = False
-        self.gestures = np.array([b.kind != "drive" for b in self.behaviors])
-        self.shows = np.array([b.kind == DRIVE_THEN_GESTURE for b in self.behaviors])
-        """Whether each behavior shows the visitor a way (pointing): a follower that sees it
-        walks there as the walker does (a beckoning robot calls it to follow)."""
+        kinds = [KINDS[b.kind] for b in self.behaviors]
+        self.gestures = np.array([k.gestures for k in kinds])
+        """Whether each behavior raises an arm and speaks (its kind's ``gestures``)."""
+        self.shows = np.array([k.shows_way for k in kinds])
+        """Whether each behavior shows the visitor a way (its kind's ``shows_way``: pointing): a
+        follower that sees it walks there as the walker does (a beckoning robot calls it to
+        follow)."""
         readable = min(max(1.0 - vm.gesture_onset / self.t_step, 0.0), 1.0)
         self.sense = np.array([math.cos(vm.field_of_view / 2.0), vm.earshot, readable,
                                fol.gap, fol.gain, fol.max_speed * self.t_step, fol.spread,

@@ -6,11 +6,16 @@ xi, the sample arc's radius, the base's speed, the room it needs) and the name o
 execution kind: how the robot carries it out, ``drive`` (the base drives to the commanded
 spot), ``drive-then-gesture`` (it drives there, stops, points, looks at the visitor and
 speaks) or ``drive-then-beckon`` (it stops, turns to the visitor, waves it over and calls).
-Each kind has one executor in the trial layer (guide_sim/trial/kinds.py) and the visitors'
-reactions to it in guide_sim/visitors/reactions.py. This file lists the built-in kinds
-(:data:`KINDS`) and behaviors (:data:`BEHAVIORS`); a trial configuration's behavior set
-(configuration keys ``behaviors.<name>.*``) is the built-in behaviors unless it is given
-others, so what has been registered at run time never changes a configuration's digest.
+
+An :class:`ExecutionKind` declares a kind once, whole: its executor in the trial layer (an
+entry point, ``package.module:Class``, which the trial layer imports: this package never
+does), the visitors' reactions to it (the name of a set in
+guide_sim/visitors/reactions.py, so a kind that reacts as another names that set) and what
+the planner's own visitor model reads of it (whether it raises an arm, whether its gesture
+shows the way). This file lists the built-in kinds (:data:`KINDS`) and behaviors
+(:data:`BEHAVIORS`); a trial configuration's behavior set (configuration keys
+``behaviors.<name>.*``) is the built-in behaviors unless it is given others, so what has been
+registered at run time never changes a configuration's digest.
 """
 
 from __future__ import annotations
@@ -30,13 +35,42 @@ BECKON = "drive-then-beckon"
 """Execution kind: drive to the spot (no further than a step at the behavior's speed), stop,
 turn to the visitor, beckon with the arm on its side, look at it and call it over."""
 
-KINDS: Registry[str] = Registry("execution kind", {
-    DRIVE: DRIVE,
-    DRIVE_THEN_GESTURE: DRIVE_THEN_GESTURE,
-    BECKON: BECKON,
+@dataclass(frozen=True)
+class ExecutionKind:
+    """How the robot carries out behaviors of one kind, declared once.
+
+    Attributes:
+        name: The kind's name (a behavior's ``kind``).
+        executor: Its executor, ``package.module:Class`` (a class with ``cls(context)``,
+            ``start(plant, cmd) -> Execution`` and ``tick(plant)``: guide_sim.trial.execution),
+            imported by the trial layer when a trial first executes the kind.
+        reactions: The visitors' reactions to it: the name of a set of
+            guide_sim.visitors.reactions.REACTIONS (a name without a set: seen while the
+            robot is, leading the independent visitor nowhere).
+        gestures: Whether it raises an arm and speaks (the adaptive planner's model: the
+            gesture is readable only once the arm is up, and it is heard within earshot).
+        shows_way: Whether a gesture of it that the visitor perceives shows it the way (a
+            follower then walks that way as the paper's walker does; another gesture calls it
+            to follow).
+    """
+
+    name: str
+    executor: str
+    reactions: str
+    gestures: bool = False
+    shows_way: bool = False
+
+
+KINDS: Registry[ExecutionKind] = Registry("execution kind", {
+    DRIVE: ExecutionKind(DRIVE, "guide_sim.trial.execution:DriveExecutor", reactions="led"),
+    DRIVE_THEN_GESTURE: ExecutionKind(
+        DRIVE_THEN_GESTURE, "guide_sim.trial.execution:DriveThenGestureExecutor",
+        reactions="shown", gestures=True, shows_way=True),
+    BECKON: ExecutionKind(BECKON, "guide_sim.trial.beckoning:BeckoningExecutor",
+                          reactions="called-over", gestures=True),
 })
-"""The execution kinds a behavior may name (each has an executor in the trial layer); a new
-kind is registered with its executor (``KINDS.register(kind, kind)``)."""
+"""The execution kinds a behavior may name; a new kind is its line here (or
+``KINDS.register(name, ExecutionKind(...))`` at run time) and its executor's file."""
 
 
 def execution_kinds() -> frozenset[str]:

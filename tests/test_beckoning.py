@@ -27,7 +27,7 @@ from guide_sim.trial.loop import ClosedLoop, make_plant, run_trial, trial_scene
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.pedestrian import FOLLOWING
-from guide_sim.visitors.reactions import REACTIONS, call_quality, called_over
+from guide_sim.visitors.reactions import call_quality, called_over, reactions_of
 from planner.behaviors import BECKON, BECKONING
 from planner.guide import Command
 
@@ -144,7 +144,7 @@ def test_without_room_for_the_arm_it_still_calls_and_beckons(scene1, robot_xy, w
 
 
 def test_the_model_visitor_counts_a_call_seen_or_heard():
-    assert REACTIONS[BECKON].quality is call_quality
+    assert reactions_of(BECKON).quality is call_quality
     p = DEFAULT_CONFIG.perception
 
     def percept(seen: bool, heard: str | None) -> Percept:
@@ -157,7 +157,7 @@ def test_the_model_visitor_counts_a_call_seen_or_heard():
 
 def test_the_independent_visitor_called_over_follows_the_robot_to_the_named_board(scene1):
     pytest.importorskip("navground")
-    assert REACTIONS[BECKON].independent is called_over
+    assert reactions_of(BECKON).independent is called_over
     config = TrialConfig()
     start = np.array(scene1.task.human_start)
     robot = start + [2.5, 0.0]

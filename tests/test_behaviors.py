@@ -1,21 +1,32 @@
 """Behaviors as named kinds: a registered behavior that only changes numbers runs with no other
-code; a new kind needs only its executor; the visitors take a behavior's numbers from the
-configuration and react to its kind; a registration never changes a configuration's digest."""
+code; a new kind needs only its executor and its declaration; the visitors take a behavior's
+numbers from the configuration and react to its kind; a registration never changes a
+configuration's digest."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from guide_sim.common.errors import GuideSimError
 from guide_sim.config.trial_config import DEFAULT_CONFIG, TrialConfig
 from guide_sim.perception.bodies import ideal_bodies
+from guide_sim.sim.arm.point_at import PointAt
 from guide_sim.trial import execution
-from guide_sim.trial.kinds import EXECUTORS
+from guide_sim.trial.kinds import executor_of
 from guide_sim.trial.loop import ClosedLoop, run_trial
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.base import RobotCue
-from guide_sim.visitors.reactions import REACTIONS
-from planner.behaviors import BEHAVIORS, KINDS, LEADING, POINTING, Behavior, BehaviorSet
+from guide_sim.visitors.reactions import REACTIONS, reactions_of
+from planner.behaviors import (
+    BEHAVIORS,
+    KINDS,
+    LEADING,
+    POINTING,
+    Behavior,
+    BehaviorSet,
+    ExecutionKind,
+)
 from planner.guide import Command
 from planner.mcts_guide import MCTSPlanner
 
@@ -29,40 +40,106 @@ def hurrying():
     BEHAVIORS.unregister(b.name)
 
 
+STARTED: list[str] = []
+"""The behaviors WaitExecutor started, in order (cleared by the fixture)."""
+
+
+class WaitExecutor:
+    """A new way of moving (kind ``wait``): it holds the base where it is and says the
+    command's utterance."""
+
+    def __init__(self, context: execution.ExecutionContext) -> None:
+        self.context = context
+
+    def start(self, plant, cmd: Command) -> execution.Execution:
+        STARTED.append(cmd.behavior.name)
+        plant.drive(np.zeros((0, 2)), 0.0)
+        plant.rest_arms()
+        plant.look_at(None)
+        return execution.Execution(cmd.utterance, None, gesturing=False)
+
+    def tick(self, plant) -> None:
+        plant.face(None)
+
+
+class StandAndPointExecutor:
+    """A kind built from an existing motion (kind ``stand-and-point``): the base stops where
+    it stands, points at the command's target with the left arm (PointAt, pointing's motion)
+    and says the command's utterance."""
+
+    def __init__(self, context: execution.ExecutionContext) -> None:
+        self.context = context
+
+    def start(self, plant, cmd: Command) -> execution.Execution:
+        plant.drive(np.zeros((0, 2)), 0.0)
+        aim = self.context.gesture_target(cmd.point_at_xy)
+        plant.gesture("left", PointAt(aim))
+        return execution.Execution(cmd.utterance, aim, gesturing=True, arm=True)
+
+    def tick(self, plant) -> None:
+        plant.face(None)
+
+
 @pytest.fixture
 def waiting_kind():
-    """A new way of moving: an executor registered under a new kind (it holds the base where
-    it is and says the command's utterance)."""
-    started: list[str] = []
-
-    class WaitExecutor:
-        def __init__(self, context: execution.ExecutionContext) -> None:
-            self.context = context
-
-        def start(self, plant, cmd: Command) -> execution.Execution:
-            started.append(cmd.behavior.name)
-            plant.drive(np.zeros((0, 2)), 0.0)
-            plant.rest_arms()
-            plant.look_at(None)
-            return execution.Execution(cmd.utterance, None, gesturing=False)
-
-        def tick(self, plant) -> None:
-            plant.face(None)
-
-    KINDS.register("wait", "wait")
-    EXECUTORS.register("wait", WaitExecutor)
+    """A new kind declared whole (its executor by entry point; a set of reactions that is not
+    listed: a waiting robot is seen, and leads nobody) and a behavior of it."""
+    STARTED.clear()
+    KINDS.register("wait", ExecutionKind("wait", "tests.test_behaviors:WaitExecutor",
+                                         reactions="none"))
     b = BEHAVIORS.register("waiting", Behavior("waiting", legibility_gain=1.5,
                                                sample_radius=1.5, speed=0.3, kind="wait"))
-    yield b, started
+    yield b, STARTED
     BEHAVIORS.unregister(b.name)
-    EXECUTORS.unregister("wait")
     KINDS.unregister("wait")
 
 
 def test_the_shipped_kinds_each_have_an_executor_and_the_visitors_reactions():
-    assert set(EXECUTORS) == set(KINDS) == set(REACTIONS)
+    for name in KINDS.builtin():
+        kind = KINDS[name]
+        assert kind.name == name and callable(executor_of(name))
+        assert kind.reactions in REACTIONS
+        assert reactions_of(name) is REACTIONS[kind.reactions]
+    assert set(REACTIONS) == {KINDS[n].reactions for n in KINDS.builtin()}
     assert (LEADING.kind, POINTING.kind) == ("drive", "drive-then-gesture")
     assert TrialConfig().behaviors["beckoning"].kind == "drive-then-beckon"
+    assert [(KINDS[n].gestures, KINDS[n].shows_way) for n in KINDS.builtin()] == [
+        (False, False), (True, True), (True, False)]
+
+
+def test_a_kind_built_from_an_existing_motion_is_its_executor_and_its_declaration(scene1):
+    """The executor (this module's StandAndPointExecutor) and the kind's declaration, which
+    names pointing's reactions and what the planner reads of it: nothing else."""
+    KINDS.register("stand-and-point", ExecutionKind(
+        "stand-and-point", "tests.test_behaviors:StandAndPointExecutor", reactions="shown",
+        gestures=True, shows_way=True))
+    showing = Behavior("showing", legibility_gain=4.0, sample_radius=2.2, speed=0.6,
+                       kind="stand-and-point", clearance=1.0)
+    BEHAVIORS.register("showing", showing)
+    try:
+        config = TrialConfig(behaviors=BehaviorSet.registered())
+        loop, cues = _run(scene1, config, _Always(showing), steps=2)
+        assert loop.plant.gesturing_arm == "left"
+        assert np.allclose(loop.plant.robot_xy(), scene1.task.robot_start)  # it stood
+        assert all(c.aim_xyz is not None for c in cues)
+        assert loop.speech.said and loop.speech.said[0][1] == "This way please."
+        assert reactions_of("stand-and-point") is REACTIONS["shown"]
+    finally:
+        BEHAVIORS.unregister("showing")
+        KINDS.unregister("stand-and-point")
+
+
+def test_an_unknown_kind_or_an_executor_that_cannot_be_imported_is_one_line():
+    with pytest.raises(GuideSimError, match="unknown 'fly'"):
+        executor_of("fly")
+    KINDS.register("broken", ExecutionKind("broken", "tests.no_such_module:Executor",
+                                           reactions="no-such-set"))
+    try:
+        with pytest.raises(GuideSimError, match=r"tests\.no_such_module:Executor"):
+            executor_of("broken")
+        assert reactions_of("broken").independent is None  # an unlisted set: undeclared
+    finally:
+        KINDS.unregister("broken")
 
 
 def test_a_registration_never_changes_a_configurations_digest():
@@ -124,7 +201,7 @@ def _run(scene, config, guide, visitor="model", steps=3):
     return loop, cues
 
 
-def test_a_new_kind_is_its_executor_and_the_record(scene1, waiting_kind):
+def test_a_new_kind_is_its_executor_and_its_declaration(scene1, waiting_kind):
     behavior, started = waiting_kind
     config = TrialConfig(behaviors=BehaviorSet.registered())
     assert config.behaviors["waiting"].kind == "wait"

@@ -10,7 +10,6 @@ from guide_sim.common.errors import GuideSimError
 from guide_sim.env.guide_env import PLANTS
 from guide_sim.study.executors import EXECUTORS as STUDY_EXECUTORS
 from guide_sim.trial.guides import GUIDES
-from guide_sim.trial.kinds import EXECUTORS
 from guide_sim.trial.visitors import VISITORS
 from guide_sim.visitors.reactions import REACTIONS
 from planner.behaviors import BEHAVIORS, KINDS
@@ -43,7 +42,7 @@ def test_entry_points_are_resolved_by_the_loader():
 
 
 def test_every_registry_is_one_class():
-    for r in (GUIDES, VISITORS, EXECUTORS, REACTIONS, BEHAVIORS, KINDS, COMMANDS,
+    for r in (GUIDES, VISITORS, REACTIONS, BEHAVIORS, KINDS, COMMANDS,
               STUDY_EXECUTORS, PLANTS):
         assert isinstance(r, Registry)
     assert list(GUIDES) == ["mcts", "mcts-beckoning", "mcts-leading", "mcts-adaptive", "apf"]

@@ -1,10 +1,10 @@
 """How a guide's Command becomes plant commands: one executor per execution kind.
 
-A behavior names its kind (planner.behaviors); guide_sim.trial.kinds lists the executor of
-each (beckoning's, ``drive-then-beckon``, in guide_sim.trial.beckoning) and runs a trial's
-commands, each with the executor of its behavior's kind. A new way of moving is a new executor
-class listed under a new kind; nothing else branches on kinds but the visitors' reactions
-(guide_sim.visitors.reactions).
+A behavior names its kind; each kind's declaration (planner.behaviors.KINDS) names its
+executor by entry point (beckoning's, ``drive-then-beckon``, in guide_sim.trial.beckoning), and
+guide_sim.trial.kinds runs a trial's commands, each with the executor of its behavior's kind.
+A new way of moving is a new executor class and its kind's declaration; nothing else branches
+on kinds but the visitors' reactions (guide_sim.visitors.reactions, the set the kind names).
 
 ``drive`` (leading): drives to the commanded position at the behavior's speed, facing the
 direction of travel, arms at rest, silent. ``drive-then-gesture`` (pointing): drives to its

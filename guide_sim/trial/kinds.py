@@ -1,36 +1,43 @@
-"""The executor of each execution kind, listed, and a trial's commands run with them.
+"""A trial's commands run with the executor of each behavior's execution kind.
 
-:data:`EXECUTORS` lists the built-in executors, one line per kind of planner.behaviors.KINDS;
-a new kind is its executor's line here (or ``EXECUTORS.register(kind, cls)`` at run time, with
-``KINDS.register(kind, kind)``). :class:`BehaviorExecutor` runs one trial's commands, each
-with the executor of its behavior's kind.
+Each kind (planner.behaviors.KINDS) names its executor as an entry point
+(``package.module:Class``); :func:`executor_of` imports it the first time a trial executes the
+kind, so that a new kind is its executor's file and its line in planner/behaviors.py, and no
+list here grows. :class:`BehaviorExecutor` runs one trial's commands, each with the executor of
+its behavior's kind.
 """
 
 from __future__ import annotations
+
+import functools
 
 from guide_sim.common.errors import GuideSimError
 from guide_sim.config.trial_config import TrialConfig
 from guide_sim.scene import Scene
 from guide_sim.sim.plants.plant import Plant
-from guide_sim.trial.beckoning import BeckoningExecutor
-from guide_sim.trial.execution import (
-    DriveExecutor,
-    DriveThenGestureExecutor,
-    Execution,
-    ExecutionContext,
-    ExecutorFactory,
-    KindExecutor,
-)
-from planner.behaviors import BECKON, DRIVE, DRIVE_THEN_GESTURE
+from guide_sim.trial.execution import Execution, ExecutionContext, ExecutorFactory, KindExecutor
+from planner.behaviors import KINDS
 from planner.guide import Command
-from planner.registry import Registry
+from planner.registry import import_entry_point
 
-EXECUTORS: Registry[ExecutorFactory] = Registry("execution kind", {
-    DRIVE: DriveExecutor,
-    DRIVE_THEN_GESTURE: DriveThenGestureExecutor,
-    BECKON: BeckoningExecutor,
-}, error=GuideSimError)
-"""The executor of each execution kind: ``cls(context)`` executes behaviors of that kind."""
+
+@functools.cache
+def _imported(entry_point: str) -> ExecutorFactory:
+    try:
+        factory = import_entry_point(entry_point)
+    except (ImportError, AttributeError, ValueError) as e:
+        raise GuideSimError(f"executor {entry_point!r}: cannot import it ({e})") from None
+    if not callable(factory):
+        raise GuideSimError(f"executor {entry_point!r}: not a class")
+    return factory  # type: ignore[return-value]
+
+
+def executor_of(kind: str) -> ExecutorFactory:
+    """The executor class of execution kind ``kind`` (its entry point imported once); an
+    unknown kind, or an executor that cannot be imported, is one GuideSimError line."""
+    if kind not in KINDS:
+        raise GuideSimError(KINDS.refusal(kind))
+    return _imported(KINDS[kind].executor)
 
 
 class BehaviorExecutor:
@@ -45,7 +52,7 @@ class BehaviorExecutor:
     def executor(self, kind: str) -> KindExecutor:
         """The trial's executor of ``kind`` (built on first use)."""
         if kind not in self._executors:
-            self._executors[kind] = EXECUTORS[kind](self.context)
+            self._executors[kind] = executor_of(kind)(self.context)
         return self._executors[kind]
 
     def start(self, plant: Plant, cmd: Command) -> Execution:

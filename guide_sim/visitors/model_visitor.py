@@ -19,7 +19,7 @@ import numpy as np
 
 from guide_sim.perception.percept import Perceiver, Percept
 from guide_sim.visitors.base import RobotCue
-from guide_sim.visitors.reactions import REACTIONS, UNDECLARED
+from guide_sim.visitors.reactions import reactions_of
 from planner.layout import Layout
 from planner.prediction import HumanMotionPredictor, PredictionParams
 
@@ -114,8 +114,7 @@ class StochasticVisitor:
         return np.asarray(visitor_xy, float) + velocity * remaining
 
     def _quality(self, cue: RobotCue, percept: Percept) -> float:
-        return REACTIONS.get(cue.behavior.kind, UNDECLARED).quality(percept,
-                                                                    self.perceiver.params)
+        return reactions_of(cue.behavior.kind).quality(percept, self.perceiver.params)
 
     def _draw(self, cells: tuple, cue: RobotCue | None) -> np.ndarray:
         """A cell centre [m] drawn from the model, with the robot's guidance at the visitor's

@@ -43,7 +43,7 @@ from guide_sim.visitors.following import Pursuit
 from guide_sim.visitors.locomotion import HLSettings, HLWalker, Neighbour, require_navground
 from guide_sim.visitors.params import ExhibitParams, FollowerParams
 from guide_sim.visitors.population import sample_individual
-from guide_sim.visitors.reactions import REACTIONS, UNDECLARED
+from guide_sim.visitors.reactions import reactions_of
 from planner.paths import DistanceField, distance_field, grid_graph
 
 __all__ = ["ALONE", "FOLLOWING", "SEARCHING", "IndependentPedestrian",
@@ -184,7 +184,7 @@ class IndependentPedestrian:
             self.percept = percept = self.perceiver.perceive(
                 cue.bodies, heading=self._heading if self._walking else None,
                 utterance=cue.utterance, aim_xyz=cue.aim_xyz)
-            reactions = REACTIONS.get(cue.behavior.kind, UNDECLARED)
+            reactions = reactions_of(cue.behavior.kind)
             if reactions.independent is not None:
                 fresh = reactions.independent(self, xy, np.asarray(cue.position_xy, float),
                                               percept)

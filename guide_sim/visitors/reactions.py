@@ -1,20 +1,23 @@
-"""How the visitors react to a behavior of each execution kind, declared with the kind.
+"""How the visitors react to a behavior of each execution kind: the sets of reactions a kind
+names.
 
-:data:`REACTIONS` lists, for every execution kind of planner.behaviors.KINDS, what the model
-visitor (guide_sim.visitors.model_visitor) makes of it, the perceived quality q in [0, 1] that
-scales the behavior's xi, and how the independent visitor (guide_sim.visitors.pedestrian)
-reacts to it. A kind without an entry counts for the model visitor while the robot is seen
-and leads the independent one nowhere (it keeps to what it was doing). A new kind is its line
-here (or ``REACTIONS.register(kind, Reactions(...))`` at run time).
+:data:`REACTIONS` lists the sets by name; an execution kind (planner.behaviors.KINDS) names
+its set (``ExecutionKind.reactions``), and :func:`reactions_of` finds the set of a kind: what
+the model visitor (guide_sim.visitors.model_visitor) makes of it, the perceived quality q in
+[0, 1] that scales the behavior's xi, and how the independent visitor
+(guide_sim.visitors.pedestrian) reacts to it. A kind that reacts as another names that set;
+a kind whose set is not listed counts for the model visitor while the robot is seen and leads
+the independent one nowhere (it keeps to what it was doing). A new way of reacting is its line
+here (or ``REACTIONS.register(name, Reactions(...))`` at run time).
 
-- ``drive`` (leading): q = 1 while the robot is seen; the independent visitor follows a robot
-  that drives ahead.
-- ``drive-then-gesture`` (pointing): q of the seen gesture; the independent visitor goes where
-  it perceives the robot to point.
-- ``drive-then-beckon`` (beckoning): a call is seen (the robot in sight) or heard (within
-  earshot): q = 1 when it is, else 0 (a kinematic trial's ideal robot is perceived the same
-  way, exactly); the independent visitor takes the robot as its leader again
-  (``IndependentPedestrian.acquire_leader``) and the board it hears named becomes its
+- ``led`` (leading's kind, ``drive``): q = 1 while the robot is seen; the independent visitor
+  follows a robot that drives ahead.
+- ``shown`` (pointing's, ``drive-then-gesture``): q of the seen gesture; the independent
+  visitor goes where it perceives the robot to point.
+- ``called-over`` (beckoning's, ``drive-then-beckon``): a call is seen (the robot in sight)
+  or heard (within earshot): q = 1 when it is, else 0 (a kinematic trial's ideal robot is
+  perceived the same way, exactly); the independent visitor takes the robot as its leader
+  again (``IndependentPedestrian.acquire_leader``) and the board it hears named becomes its
   intended one.
 """
 
@@ -28,7 +31,7 @@ import numpy as np
 
 from guide_sim.perception.params import PerceptionParams
 from guide_sim.perception.percept import Percept, pointing_quality
-from planner.behaviors import BECKON, DRIVE, DRIVE_THEN_GESTURE
+from planner.behaviors import KINDS
 from planner.registry import Registry
 
 
@@ -114,11 +117,19 @@ class Reactions:
 
 
 UNDECLARED = Reactions()
-"""The reactions to a kind without an entry: seen while the robot is, leading nowhere."""
+"""The reactions to a kind whose set is not listed: seen while the robot is, leading
+nowhere."""
 
-REACTIONS: Registry[Reactions] = Registry("execution kind", {
-    DRIVE: Reactions(seen_quality, led),
-    DRIVE_THEN_GESTURE: Reactions(gesture_quality, shown, watched=True),
-    BECKON: Reactions(call_quality, called_over),
+REACTIONS: Registry[Reactions] = Registry("set of reactions", {
+    "led": Reactions(seen_quality, led),
+    "shown": Reactions(gesture_quality, shown, watched=True),
+    "called-over": Reactions(call_quality, called_over),
 })
-"""The visitors' reactions to each execution kind."""
+"""The visitors' sets of reactions, by the name an execution kind gives."""
+
+
+def reactions_of(kind: str) -> Reactions:
+    """The visitors' reactions to a behavior of execution kind ``kind`` (the set it names;
+    UNDECLARED for a kind not registered or a set not listed)."""
+    declared = KINDS.get(kind, None)
+    return UNDECLARED if declared is None else REACTIONS.get(declared.reactions, UNDECLARED)
