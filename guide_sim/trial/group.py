@@ -24,7 +24,7 @@ from guide_sim.sim.plants.plant import Plant
 from guide_sim.summary.group_metrics import group_metrics
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue, Visitor
-from guide_sim.visitors.group import forces_on, member_velocity, start_positions
+from guide_sim.visitors.group import force_constants, start_positions, walk_members
 from guide_sim.visitors.group_params import effective_size, speed_factor
 
 GROUP_STREAM = 0x6A0
@@ -92,13 +92,13 @@ class TrialGroup:
         """When each member's commanded target is due [s]."""
         self.factor = speed_factor(self.n, self.params)
         lay = scene.layout
-        free = lay.free_human.reshape(-1).tolist()
-        w, h = scene.hall_size
-
-        def free_at(x: float, y: float) -> bool:
-            return 0.0 < x < w and 0.0 < y < h and free[lay.cell_index(x, y)]
-
-        self._free = free_at
+        ny, nx = lay.shape
+        self._walls = (np.ascontiguousarray(lay.free_human.reshape(-1)), nx, ny,
+                       float(lay.cell), float(scene.hall_size[0]), float(scene.hall_size[1]))
+        """The free cells the members walk on, as guide_sim.visitors.group.walk_members
+        takes them."""
+        self._forces = force_constants(self.params)
+        self._force = np.zeros((self.n, 2))
         self.log: list[np.ndarray] = []
         self.arrival: list[float | None] = [None] * self.n
         self.contact_samples: list[tuple[int, int]] = []
@@ -163,7 +163,7 @@ class TrialGroup:
     # --- one control period -------------------------------------------------------------------
     def advance(self, now: float, robot_xy: np.ndarray) -> None:
         """Walk every member through the next control period: members 1.. where their bodies
-        will be, member 0's body commanded there."""
+        will be, member 0's body commanded there (guide_sim.visitors.group.walk_members)."""
         plant = self.plant
         dt = plant.control_dt
         self.xy[0] = plant.visitor_xy()
@@ -171,34 +171,11 @@ class TrialGroup:
             steer = self.members[j].steer(now, self.xy[j].copy(), robot_xy)
             if steer is not None:
                 self.targets[j], self.ends[j] = np.asarray(steer[0], float), now + steer[1]
-        pts, vel = self.xy.tolist(), self.v.tolist()
-        force = forces_on(pts, vel, self.params)
-        robot = (float(robot_xy[0]), float(robot_xy[1]))
-        factor, params, keep = self.factor, self.params, self._keep
-        for j, ((x, y), (tx, ty), end) in enumerate(zip(pts, self.targets.tolist(),
-                                                         self.ends.tolist(), strict=True)):
-            left = max(end - now, dt)
-            wanted = ((tx - x) / left * factor, (ty - y) / left * factor)
-            vel[j] = member_velocity(vel[j], wanted, force[j], pts[j], robot, keep, dt, params)
-        for j in range(1, self.n):
-            pts[j], vel[j] = self._walk(pts[j], vel[j], dt)
-        self.xy[1:], self.v[:] = pts[1:], vel
+        p = self.params
+        walk_members(self.xy, self.v, self.targets, self.ends, now, dt, self.factor,
+                     float(robot_xy[0]), float(robot_xy[1]), self._keep, *self._forces, p.tau,
+                     p.max_speed, *self._walls, self._force)
         plant.command_visitor(self.xy[0] + self.v[0] * dt, dt)
-
-    def _walk(self, xy: list[float], v: list[float], dt: float
-              ) -> tuple[list[float], list[float]]:
-        """A member's place and velocity after ``dt`` from ``xy`` at ``v``: it slides along
-        a wall it would walk into (on floats: every member, every control period)."""
-        (x, y), (vx, vy) = xy, v
-        x1, y1 = x + vx * dt, y + vy * dt
-        free = self._free
-        if free(x1, y1):
-            return [x1, y1], v
-        if free(x1, y):
-            return [x1, y], [vx, 0.0]
-        if free(x, y1):
-            return [x, y1], [0.0, vy]
-        return [x, y], [0.0, 0.0]
 
     def after(self, now: float, tick: int) -> None:
         """After the plant's period: member 0 measured, the members logged, arrivals and

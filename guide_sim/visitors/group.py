@@ -19,54 +19,64 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from guide_sim.visitors.group_params import GroupParams
+from planner.layout import grid_index
 
 
 def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams) -> np.ndarray:
     """(n, 2) [m/s^2] the group forces on each member at ``xy`` (n, 2) [m] walking at
-    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5). On plain floats: a
-    group is at most five, and this runs every control period."""
-    pts = np.asarray(xy, float).tolist()
-    vel = np.asarray(velocity, float).tolist()
-    return np.array(forces_on(pts, vel, params)).reshape(len(pts), 2)
+    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5)."""
+    pts = np.ascontiguousarray(xy, float).reshape(-1, 2)
+    out = np.zeros_like(pts)
+    _forces(pts, np.ascontiguousarray(velocity, float).reshape(-1, 2), *force_constants(params),
+            out)
+    return out
 
 
-def forces_on(pts: list[list[float]], vel: list[list[float]], params: GroupParams
-              ) -> list[list[float]]:
-    """:func:`group_forces` on lists of [x, y] (the per-tick caller's floats)."""
-    n = len(pts)
-    out = [[0.0, 0.0] for _ in range(n)]
+def force_constants(params: GroupParams) -> tuple[float, float, float, float, float]:
+    """(vision half-angle [rad], beta_1, beta_2, beta_3, d0) as the kernels take them."""
+    return (math.radians(params.vision_half_angle), params.beta_gaze, params.beta_coherence,
+            params.beta_repulsion, params.d0)
+
+
+@numba.njit(cache=True)
+def _forces(xy, vel, half, b1, b2, b3, d0, out):  # pragma: no cover
+    """:func:`group_forces` into ``out`` (n, 2), compiled (every control period)."""
+    n = xy.shape[0]
+    for i in range(n):
+        out[i, 0] = out[i, 1] = 0.0
     if n < 2:
-        return out
-    cx = sum(p[0] for p in pts) / n
-    cy = sum(p[1] for p in pts) / n
-    half = math.radians(params.vision_half_angle)
-    b1, b2, b3, d0 = params.beta_gaze, params.beta_coherence, params.beta_repulsion, params.d0
+        return
+    cx, cy = 0.0, 0.0
+    for i in range(n):
+        cx += xy[i, 0]
+        cy += xy[i, 1]
+    cx, cy = cx / n, cy / n
     reach = (n - 1) / 2.0
-    for i, ((x, y), (vx, vy)) in enumerate(zip(pts, vel, strict=True)):
-        f = out[i]
+    for i in range(n):
+        x, y, vx, vy = xy[i, 0], xy[i, 1], vel[i, 0], vel[i, 1]
         tx, ty = cx - x, cy - y
         dist = math.hypot(tx, ty)
         speed = math.hypot(vx, vy)
         if speed > 1e-6 and dist > 1e-9:
             cos = (vx * tx + vy * ty) / (speed * dist)
             alpha = max(0.0, math.acos(min(1.0, max(-1.0, cos))) - half)
-            f[0] -= b1 * alpha * vx
-            f[1] -= b1 * alpha * vy
+            out[i, 0] -= b1 * alpha * vx
+            out[i, 1] -= b1 * alpha * vy
         if dist > reach:
-            f[0] += b2 * tx / dist
-            f[1] += b2 * ty / dist
-        for k, (ox, oy) in enumerate(pts):
+            out[i, 0] += b2 * tx / dist
+            out[i, 1] += b2 * ty / dist
+        for k in range(n):
             if k == i:
                 continue
-            ax, ay = x - ox, y - oy
+            ax, ay = x - xy[k, 0], y - xy[k, 1]
             gap = math.hypot(ax, ay)
             if 1e-9 < gap < d0:
-                f[0] += b3 * ax / gap
-                f[1] += b3 * ay / gap
-    return out
+                out[i, 0] += b3 * ax / gap
+                out[i, 1] += b3 * ay / gap
 
 
 def member_velocity(v: list[float], wanted: tuple[float, float], force: list[float],
@@ -76,20 +86,70 @@ def member_velocity(v: list[float], wanted: tuple[float, float], force: list[flo
     walking velocity over tau, the group ``force`` added, at most ``max_speed``; then without
     its part towards the robot at ``robot`` if it would end the period closer than ``gap``
     [m] to the robot's centre (a visitor keeps its personal distance from the robot,
-    docs/visitors.md: the group forces never push a member in). On floats: every member,
-    every control period."""
-    vx = v[0] + dt * ((wanted[0] - v[0]) / params.tau + force[0])
-    vy = v[1] + dt * ((wanted[1] - v[1]) / params.tau + force[1])
+    docs/visitors.md: the group forces never push a member in)."""
+    vx, vy = _velocity(v[0], v[1], wanted[0], wanted[1], force[0], force[1], xy[0], xy[1],
+                       robot[0], robot[1], gap, dt, params.tau, params.max_speed)
+    return [vx, vy]
+
+
+@numba.njit(cache=True, inline="always")
+def _velocity(vx, vy, wx, wy, fx, fy, x, y, rx, ry, gap, dt, tau, max_speed
+              ):  # pragma: no cover
+    """:func:`member_velocity` on floats, compiled."""
+    vx = vx + dt * ((wx - vx) / tau + fx)
+    vy = vy + dt * ((wy - vy) / tau + fy)
     speed = math.hypot(vx, vy)
-    if speed > params.max_speed:
-        vx, vy = vx * params.max_speed / speed, vy * params.max_speed / speed
-    ax, ay = xy[0] - robot[0], xy[1] - robot[1]
+    if speed > max_speed:
+        vx, vy = vx * max_speed / speed, vy * max_speed / speed
+    ax, ay = x - rx, y - ry
     dist = max(math.hypot(ax, ay), 1e-9)
     ux, uy = ax / dist, ay / dist
     towards = vx * ux + vy * uy
     if towards < 0.0 and math.hypot(ax + vx * dt, ay + vy * dt) < gap:
         vx, vy = vx - towards * ux, vy - towards * uy
-    return [vx, vy]
+    return vx, vy
+
+
+@numba.njit(cache=True)
+def walk_members(xy, vel, targets, ends, now, dt, factor, rx, ry, gap, half, b1, b2, b3, d0,
+                 tau, max_speed, free, nx, ny, cell, size_x, size_y, force):  # pragma: no cover
+    """Every member of a group through one control period of ``dt`` [s] from ``now``, in
+    place: each velocity ``vel`` (n, 2) relaxed towards the walk to its target ``targets``
+    (n, 2) due at ``ends`` (n,) at ``factor`` of its speed, the group forces (``force``:
+    (n, 2) scratch) and :func:`member_velocity`'s limits with the robot at (rx, ry); then
+    members 1.. (member 0 is the plant's body) moved, sliding along a wall they would walk
+    into: a place off the free cells of the flat grid ``free`` (``ny`` x ``nx`` cells of
+    ``cell`` [m]) or outside the hall (0, size_x) x (0, size_y) keeps that axis's coordinate
+    and drops its velocity."""
+    n = xy.shape[0]
+    _forces(xy, vel, half, b1, b2, b3, d0, force)
+    for j in range(n):
+        left = max(ends[j] - now, dt)
+        wx = (targets[j, 0] - xy[j, 0]) / left * factor
+        wy = (targets[j, 1] - xy[j, 1]) / left * factor
+        vel[j, 0], vel[j, 1] = _velocity(vel[j, 0], vel[j, 1], wx, wy, force[j, 0],
+                                         force[j, 1], xy[j, 0], xy[j, 1], rx, ry, gap, dt, tau,
+                                         max_speed)
+    for j in range(1, n):
+        x, y, vx, vy = xy[j, 0], xy[j, 1], vel[j, 0], vel[j, 1]
+        x1, y1 = x + vx * dt, y + vy * dt
+        if _free(x1, y1, free, nx, ny, cell, size_x, size_y):
+            xy[j, 0], xy[j, 1] = x1, y1
+        elif _free(x1, y, free, nx, ny, cell, size_x, size_y):
+            xy[j, 0], vel[j, 1] = x1, 0.0
+        elif _free(x, y1, free, nx, ny, cell, size_x, size_y):
+            xy[j, 1], vel[j, 0] = y1, 0.0
+        else:
+            vel[j, 0] = vel[j, 1] = 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _free(x, y, free, nx, ny, cell, size_x, size_y):  # pragma: no cover
+    """Whether (x, y) [m] is inside the hall and on a free cell of the flat grid ``free``
+    (planner.layout.Layout.cell_index's cell)."""
+    if not (0.0 < x < size_x and 0.0 < y < size_y):
+        return False
+    return free[grid_index(y / cell, ny) * nx + grid_index(x / cell, nx)]
 
 
 def start_positions(start_xy: np.ndarray, heading: float, n: int, free, params: GroupParams,

@@ -49,15 +49,16 @@ class ContactCounter:
         """Count contact onsets (a new touch after none) per pair type."""
         n = d.ncon
         if n == 0:
-            self._touching["robot_obstacle"] = self._touching["robot_human"] = False
-            self.touching_any = False
-            self._bystander_touching[:] = False
+            self._untouched()
             return
         g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        rob = self._robot_geom[g1] | self._robot_geom[g2]
+        if not rob.any():  # people touching each other or the walls: no robot pair
+            self._untouched()
+            return
         both = self._robot_geom[g1] & self._robot_geom[g2]
         if both.any():
             self._count_self_contacts(g1[both], g2[both])
-        rob = self._robot_geom[g1] | self._robot_geom[g2]
         obs = (self._robot_geom[g1] & self._obstacle_geom[g2]) | (
             self._robot_geom[g2] & self._obstacle_geom[g1])
         hum = (self._robot_geom[g1] & self._visitor_geom[g2]) | (
@@ -70,6 +71,12 @@ class ContactCounter:
         self.touching_any = any(now.values())
         if self.n_bystanders:
             self._count_bystander_contacts(g1, g2)
+
+    def _untouched(self) -> None:
+        """No pair with the robot touches now."""
+        self._touching["robot_obstacle"] = self._touching["robot_human"] = False
+        self.touching_any = False
+        self._bystander_touching[:] = False
 
     def _count_bystander_contacts(self, g1: np.ndarray, g2: np.ndarray) -> None:
         """Robot contact onsets per bystander."""
