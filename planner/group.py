@@ -18,6 +18,23 @@ import numpy as np
 from planner.group_rollouts import warm_up
 from planner.guide import Observation
 from planner.layout import Layout
+from planner.params import Checked, param
+
+
+@dataclass(frozen=True)
+class GroupModelParams(Checked):
+    """How ``mcts-adaptive``'s simulations predict a group (``planner.group.*``).
+
+    Attributes:
+        member_steps: Steps of t_per_step for which each simulation predicts every member
+            other than the one the robot's spots are about (that one: the search's depth);
+            then it charges each the steps it still needs (planner/group_rollouts.py): 5,
+            about the 4.8 s over which pedestrian trajectory predictions are made and judged
+            (Alahi et al., "Social LSTM", CVPR 2016, on the ETH and UCY data of Pellegrini et
+            al. 2009 and Lerner et al. 2007). At least ``max_depth``: every member to the end.
+    """
+
+    member_steps: int = param(5, 1, 200)
 
 
 def members_of(obs: Observation) -> np.ndarray:

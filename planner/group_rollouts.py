@@ -16,6 +16,13 @@ its time: the steps it still needs when the simulation is cut) plus its discomfo
 (planner.rollouts.discomfort_cost: each step it ends with the robot in its personal zone), and
 the simulation's cost is the members' mean: a member left behind or crowded costs the robot as
 much as the guided one.
+
+The member the robot's spots are about (``anchor``) is simulated to the search's depth; every
+other member for its first ``member_steps`` steps only (planner.group.GroupModelParams), after
+which the simulation charges it the steps it still needs, as a simulation cut before arrival
+is charged (planner.rollouts.cut_cost at that step): a prediction of other pedestrians is
+informative over a few seconds, and the robot plans again every step. With ``member_steps``
+at least the depth, every member is simulated to the end.
 """
 
 from __future__ import annotations
@@ -41,16 +48,17 @@ from planner.visitor_model import delayed_lead, follower_probabilities, perceive
 
 @numba.njit(cache=True)
 def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy, shown,
-                   histories, anchor, robot_xy, targets, n_goals, centers, clearance,
-                   lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs, offsets, moving,
-                   blocked, next_cell, arc, radius, clear, speed, xi, destination_xy, arc_xy,
-                   arc_ok, arrived, scalars, gestures, shows, sense, sight_free, ts, cost, trace,
-                   robot_trace, visitor_trace):  # pragma: no cover
+                   histories, anchor, member_steps, robot_xy, targets, n_goals, centers,
+                   clearance, lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs,
+                   offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
+                   destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, shows, sense,
+                   sight_free, ts, cost, trace, robot_trace, visitor_trace):  # pragma: no cover
     """planner.adaptive_rollouts.simulate for M members (its arguments up to ``shown``, then
     the group's): ``histories`` (M, l + 1) their cells,
     ``uniforms`` (B, M, D) one draw per member and step, ``targets`` (M, n, 2) each member's
     target path, its first ``n_goals[j] + 1`` points used; the robot's spots about member
-    ``anchor``, whose positions the trace holds."""
+    ``anchor``, whose positions the trace holds; every other member simulated for
+    ``member_steps`` steps at most."""
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
     w_disc, zone = scalars[22], scalars[23]
@@ -91,6 +99,12 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
                 robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
             for j in range(M):
                 if not walking[j]:
+                    continue
+                if i >= member_steps and j != anchor:  # its prediction ends: charge the rest
+                    member_cost[j] = cut_cost(member_cost[j], steps_to_go[hist[j, L - 1]],
+                                              spacing, i, n_goals[j], w_t, t_step)
+                    walking[j] = False
+                    left -= 1
                     continue
                 cur = hist[j, L - 1]
                 vx, vy = centers[cur, 0], centers[cur, 1]
@@ -165,7 +179,7 @@ def warm_up(planner) -> None:
     one = np.zeros((1, 1), np.int64)
     simulate_group(one, np.ones(1, np.int64), one, np.zeros((1, 2, 1)), np.zeros(1, np.bool_),
                    np.ascontiguousarray(planner.pair_shares[:1]), np.zeros(2), False,
-                   np.full((2, L), cell, np.int64), 0, np.asarray(dest, float),
+                   np.full((2, L), cell, np.int64), 0, 1, np.asarray(dest, float),
                    np.repeat(np.asarray(dest, float)[None, None], 2, axis=0),
                    np.zeros(2, np.int64), *planner.rollout_model.arrays(), planner.gestures,
                    planner.shows, planner.sense, planner.sight_free, _SEGMENT_T, np.zeros(1),

@@ -22,7 +22,8 @@ def simulate(model, paths: np.ndarray, lengths: np.ndarray, behaviors: np.ndarra
              cost: np.ndarray, trace: bool, robot_tr: np.ndarray, visitor_tr: np.ndarray
              ) -> None:
     """The adaptive search model's (planner.adaptive.AdaptiveSearchModel, its ``group`` set)
-    simulations of every member (planner/group_rollouts.py), with its simulations' behaviors,
+    simulations of every member (planner/group_rollouts.py: the members beside the anchor for
+    ``planner.group.member_steps`` steps), with its simulations' behaviors,
     kinds and follower pairs and a draw per member and step from ``rng``: into ``cost`` the
     mean of the members' costs; the trace is the anchor member's, whose cells are the
     model's root."""
@@ -31,6 +32,7 @@ def simulate(model, paths: np.ndarray, lengths: np.ndarray, behaviors: np.ndarra
     uniforms = rng.random((len(paths), len(g.cells), paths.shape[1]))
     simulate_group(
         paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, pairs,
-        model.lead_xy, p.shown, g.cells, g.anchor, model.robot_xy, g.targets, g.n_goals,
+        model.lead_xy, p.shown, g.cells, g.anchor, p.params.group.member_steps,
+        model.robot_xy, g.targets, g.n_goals,
         *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free, _SEGMENT_T,
         cost, trace, robot_tr, visitor_tr)

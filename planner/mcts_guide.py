@@ -26,6 +26,7 @@ import numpy as np
 from planner import rollouts
 from planner.behaviors import LEADING, POINTING, Behavior
 from planner.cost import CostParams, GuidingMap, TargetPath, step_cost
+from planner.group import GroupModelParams
 from planner.guide import Command, Observation, PlanSummary
 from planner.layout import Layout
 from planner.mcts import SearchStats, best_child, principal_variation, search
@@ -52,6 +53,7 @@ class MCTSParams(Checked):
             planner/visitor_model.py).
         follower: The follower among the kinds of visitor (``mcts-adaptive`` only).
         belief: The belief over the kind of visitor (``mcts-adaptive`` only).
+        group: How its simulations predict a group (``mcts-adaptive`` only).
     """
 
     c: float = param(1.0, 0.0, 100.0)
@@ -63,6 +65,7 @@ class MCTSParams(Checked):
     visitor_model: VisitorModelParams = field(default_factory=VisitorModelParams)
     follower: FollowerParams = field(default_factory=FollowerParams)
     belief: BeliefParams = field(default_factory=BeliefParams)
+    group: GroupModelParams = field(default_factory=GroupModelParams)
 
 
 @dataclass(frozen=True)

@@ -41,21 +41,25 @@ def calm(scene1) -> AdaptivePlanner:
                            cost=CostParams(w_disc=0.0))
 
 
-def _group_costs(planner, g, robot, seed: int = 4, B: int = 64, D: int = 12) -> np.ndarray:
-    """simulate_group's costs of ``B`` random plans for the group ``g``."""
+def _group_costs(planner, g, robot, seed: int = 4, B: int = 64, D: int = 12,
+                 member_steps: int = 200, plans=None) -> np.ndarray:
+    """simulate_group's costs of ``B`` random plans for the group ``g`` (or of ``plans``:
+    paths, lengths, behaviors, draws, follower, pairs), the members beside the anchor
+    simulated for ``member_steps``."""
     rng = np.random.default_rng(seed)
     cells = tuple(int(c) for c in g.cells[0])
     model = AdaptiveSearchModel(planner, cells, robot, planner.guiding.target_path(
         planner.layout.flat_centers()[cells[-1]], planner.spacing), p_follower=0.5)
-    paths = rng.integers(model.n_actions, size=(B, D))
-    lengths = rng.integers(1, 4, size=B)
-    behaviors = rng.integers(len(planner.behaviors), size=(B, D))
-    u = rng.random((B, g.cells.shape[0], D))
-    follower = rng.random(B) < 0.5
-    pairs = model.follower_pairs(B, rng)
-    cost = np.zeros(B)
+    if plans is None:
+        plans = (rng.integers(model.n_actions, size=(B, D)), rng.integers(1, 4, size=B),
+                 rng.integers(len(planner.behaviors), size=(B, D)),
+                 rng.random((B, g.cells.shape[0], D)), rng.random(B) < 0.5,
+                 model.follower_pairs(B, rng))
+    paths, lengths, behaviors, u, follower, pairs = plans
+    cost = np.zeros(len(paths))
     simulate_group(paths, lengths, behaviors, u, follower, pairs, np.zeros(2), False, g.cells,
-                   g.anchor, robot, g.targets, g.n_goals, *planner.rollout_model.arrays(),
+                   g.anchor, member_steps, robot, g.targets, g.n_goals,
+                   *planner.rollout_model.arrays(),
                    planner.gestures, planner.shows, planner.sense, planner.sight_free,
                    _SEGMENT_T, cost, False, np.full((1, 1, 2), np.nan),
                    np.full((1, 1, 2), np.nan))
@@ -131,10 +135,42 @@ def test_identical_members_cost_as_one_visitor(calm, scene1):
         many = np.zeros(B)
         simulate_group(
             paths, lengths, behaviors, np.repeat(u[:, None], 3, axis=1), follower, pairs, lead,
-            shown, g.cells, 0, robot, g.targets, g.n_goals, *rm.arrays(), planner.gestures,
+            shown, g.cells, 0, D, robot, g.targets, g.n_goals, *rm.arrays(), planner.gestures,
             planner.shows, planner.sense, planner.sight_free, _SEGMENT_T, many, False,
             np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
         np.testing.assert_allclose(many, one, rtol=1e-12, atol=1e-12)
+
+
+def test_a_member_beside_the_anchor_is_charged_the_rest_after_its_steps(calm, scene1):
+    """Two identical members, identical draws, the anchor simulated to depth D and the other
+    for k < D steps only: the other costs what a simulation cut at depth k costs (its first k
+    steps, then the steps it still needs, planner.rollouts.cut_cost), so the group's mean is
+    the mean of the depth-D and the depth-k simulations; with k at least D nothing is cut."""
+    planner, start = calm, np.asarray(scene1.task.human_start, float)
+    robot = start + [1.0, 0.0]
+    g = group_state(planner, _obs(planner, np.repeat(start[None], 2, axis=0), robot))
+    rng = np.random.default_rng(7)
+    cells = tuple(int(c) for c in g.cells[0])
+    model = AdaptiveSearchModel(planner, cells, robot, planner.guiding.target_path(
+        start, planner.spacing), p_follower=0.5)
+    B, D, k = 48, 12, 4
+    paths = rng.integers(model.n_actions, size=(B, D))
+    behaviors = rng.integers(len(planner.behaviors), size=(B, D))
+    u = np.repeat(rng.random((B, 1, D)), 2, axis=1)
+    plans = (paths, rng.integers(1, 4, size=B), behaviors, u, rng.random(B) < 0.5,
+             model.follower_pairs(B, rng))
+
+    def cut(plans, depth):
+        return (plans[0][:, :depth], plans[1], plans[2][:, :depth],
+                np.ascontiguousarray(plans[3][:, :, :depth]), plans[4], plans[5])
+
+    full = _group_costs(planner, g, robot, plans=plans, member_steps=D)
+    short = _group_costs(planner, g, robot, plans=cut(plans, k))
+    mixed = _group_costs(planner, g, robot, plans=plans, member_steps=k)
+    np.testing.assert_allclose(mixed, 0.5 * (full + short), rtol=1e-12, atol=1e-12)
+    assert np.any(mixed != full)
+    np.testing.assert_array_equal(_group_costs(planner, g, robot, plans=plans,
+                                               member_steps=200), full)
 
 
 def test_a_member_left_behind_costs_and_anchors_the_spots(planner, scene1):

@@ -67,6 +67,7 @@ READERS: tuple[Readers, ...] = (
     Readers("planner.visitor_model.", guides=ADAPTIVE),
     Readers("planner.follower.", guides=ADAPTIVE),
     Readers("planner.belief.", guides=ADAPTIVE),
+    Readers("planner.group.", guides=ADAPTIVE),  # its group simulations only
     Readers("planner.", guides=MCTS_GUIDES),
     Readers("cost.w_disc", guides=ADAPTIVE),  # its group simulations only
     Readers("cost.personal_zone", guides=ADAPTIVE),
