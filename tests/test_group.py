@@ -107,6 +107,50 @@ def test_kinematic_group_trial_measures_every_member():
     assert again.member_ambiguity_ratio == s.member_ambiguity_ratio
 
 
+def test_two_members_walking_at_each_other_stop_a_body_gap_apart():
+    """Members 0 and 1 sent through each other's place: their approach is removed once the
+    next period would bring them closer than the body gap (then the sidestep is all that is
+    left of it); members walking abreast beyond it keep their walk."""
+    from guide_sim.visitors.group import force_constants, walk_members
+
+    xy = np.array([[5.0, 5.0], [6.0, 5.02]])
+    v = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    targets = np.array([[9.0, 5.0], [2.0, 5.02]])
+    free = np.ones(40 * 40, bool)
+    gap, closest = 0.6, np.inf
+    for tick in range(200):
+        walk_members(xy, v, targets, np.full(2, 10.0), tick * 0.02, 0.02, 1.0, 40.0, 40.0, 1.0,
+                     gap, *force_constants(P), P.tau, P.max_speed, free, 40, 40, 0.25, 10.0,
+                     10.0, np.zeros((2, 2)))
+        xy[0] += v[0] * 0.02  # member 0 is the plant's body: moved as commanded
+        closest = min(closest, float(np.linalg.norm(xy[1] - xy[0])))
+    assert closest >= gap - 0.03  # both move within the period
+    abreast = np.array([[5.0, 5.0], [5.0, 5.7]])
+    v = np.array([[1.0, 0.0], [1.0, 0.0]])
+    quiet = dataclasses.replace(P, beta_gaze=0.0, beta_repulsion=0.0)
+    walk_members(abreast, v, abreast + [0.02, 0.0], np.full(2, 0.02), 0.0, 0.02, 1.0, 40.0,
+                 40.0, 1.0, gap, *force_constants(quiet), P.tau, P.max_speed, free, 40, 40,
+                 0.25, 10.0, 10.0, np.zeros((2, 2)))
+    assert v == pytest.approx(np.array([[1.0, 0.0], [1.0, 0.0]]))
+
+
+def test_members_keep_their_bodies_apart_in_a_trial():
+    """A group of five walks without one member's body inside another's (their mocap bodies
+    would shove the guided visitor's)."""
+    from guide_sim.trial.guides import make_guide
+    from guide_sim.trial.loop import ClosedLoop
+
+    scene = load_scene("scene1")
+    config = TrialConfig().with_overrides(["group.size=5"])
+    guide = make_guide("apf", scene, config)
+    loop = ClosedLoop(scene, 0, config=config, kinematic=True)
+    while not loop.done:
+        loop.step(guide.command(loop.observe()))
+    m = loop.group.trajectory()
+    gaps = np.linalg.norm(m[:, :, None] - m[:, None], axis=3) + np.eye(5) * 9
+    assert gaps.min() >= 2 * scene.layout.human_radius
+
+
 @pytest.mark.physics
 def test_recording_draws_every_member_and_the_spread(tmp_path):
     from guide_sim.recording.reader import read_recording

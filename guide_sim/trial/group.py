@@ -55,12 +55,18 @@ def group_starts(scene: Scene, config: TrialConfig) -> np.ndarray:
 
     starts = start_positions(np.array(scene.task.human_start, float), scene.task.human_heading,
                              n, free, config.group, np.array(scene.task.robot_start, float),
-                             2 * lay.human_radius + 0.1)
+                             body_gap(lay))
     if starts is None:
         raise GuideSimError(f"scene {scene.name}: a group of {n} (group.size) does not fit "
                             "at task.human_start (each member needs a free place beside or "
                             "behind the first, clear of the robot's start)")
     return starts
+
+
+def body_gap(layout) -> float:
+    """Centre to centre [m] two members keep (their bodies' radii with a margin of 0.1 m):
+    where they start, and as they walk (guide_sim.visitors.group.walk_members)."""
+    return 2 * layout.human_radius + 0.1
 
 
 def _at(scene: Scene, xy: np.ndarray) -> Scene:
@@ -97,7 +103,7 @@ class TrialGroup:
                        float(lay.cell), float(scene.hall_size[0]), float(scene.hall_size[1]))
         """The free cells the members walk on, as guide_sim.visitors.group.walk_members
         takes them."""
-        self._forces = force_constants(self.params)
+        self._forces = (body_gap(lay), *force_constants(self.params))
         self._force = np.zeros((self.n, 2))
         self.log: list[np.ndarray] = []
         self.arrival: list[float | None] = [None] * self.n

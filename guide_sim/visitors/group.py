@@ -87,21 +87,28 @@ def member_velocity(v: list[float], wanted: tuple[float, float], force: list[flo
     its part towards the robot at ``robot`` if it would end the period closer than ``gap``
     [m] to the robot's centre (a visitor keeps its personal distance from the robot,
     docs/visitors.md: the group forces never push a member in)."""
-    vx, vy = _velocity(v[0], v[1], wanted[0], wanted[1], force[0], force[1], xy[0], xy[1],
-                       robot[0], robot[1], gap, dt, params.tau, params.max_speed)
-    return [vx, vy]
+    vx, vy = _relaxed(v[0], v[1], wanted[0], wanted[1], force[0], force[1], dt, params.tau,
+                      params.max_speed)
+    return list(_keep_off(vx, vy, xy[0], xy[1], robot[0], robot[1], gap, dt))
 
 
 @numba.njit(cache=True, inline="always")
-def _velocity(vx, vy, wx, wy, fx, fy, x, y, rx, ry, gap, dt, tau, max_speed
-              ):  # pragma: no cover
-    """:func:`member_velocity` on floats, compiled."""
+def _relaxed(vx, vy, wx, wy, fx, fy, dt, tau, max_speed):  # pragma: no cover
+    """The velocity (vx, vy) after ``dt``: relaxed towards (wx, wy) over ``tau``, the force
+    (fx, fy) added, at most ``max_speed`` (:func:`member_velocity`'s first part)."""
     vx = vx + dt * ((wx - vx) / tau + fx)
     vy = vy + dt * ((wy - vy) / tau + fy)
     speed = math.hypot(vx, vy)
     if speed > max_speed:
         vx, vy = vx * max_speed / speed, vy * max_speed / speed
-    ax, ay = x - rx, y - ry
+    return vx, vy
+
+
+@numba.njit(cache=True, inline="always")
+def _keep_off(vx, vy, x, y, ox, oy, gap, dt):  # pragma: no cover
+    """The velocity (vx, vy) of a body at (x, y) without its part towards (ox, oy) if it
+    would end ``dt`` closer than ``gap`` [m] to it (its sidestep kept)."""
+    ax, ay = x - ox, y - oy
     dist = max(math.hypot(ax, ay), 1e-9)
     ux, uy = ax / dist, ay / dist
     towards = vx * ux + vy * uy
@@ -111,12 +118,15 @@ def _velocity(vx, vy, wx, wy, fx, fy, x, y, rx, ry, gap, dt, tau, max_speed
 
 
 @numba.njit(cache=True)
-def walk_members(xy, vel, targets, ends, now, dt, factor, rx, ry, gap, half, b1, b2, b3, d0,
-                 tau, max_speed, free, nx, ny, cell, size_x, size_y, force):  # pragma: no cover
+def walk_members(xy, vel, targets, ends, now, dt, factor, rx, ry, gap, body_gap, half, b1, b2,
+                 b3, d0, tau, max_speed, free, nx, ny, cell, size_x, size_y, force
+                 ):  # pragma: no cover
     """Every member of a group through one control period of ``dt`` [s] from ``now``, in
     place: each velocity ``vel`` (n, 2) relaxed towards the walk to its target ``targets``
     (n, 2) due at ``ends`` (n,) at ``factor`` of its speed, the group forces (``force``:
-    (n, 2) scratch) and :func:`member_velocity`'s limits with the robot at (rx, ry); then
+    (n, 2) scratch), without its part towards another member it would end closer to than
+    ``body_gap`` [m] (bodies do not walk into each other: the members' mocap bodies would
+    shove member 0's) and :func:`member_velocity`'s limits with the robot at (rx, ry); then
     members 1.. (member 0 is the plant's body) moved, sliding along a wall they would walk
     into: a place off the free cells of the flat grid ``free`` (``ny`` x ``nx`` cells of
     ``cell`` [m]) or outside the hall (0, size_x) x (0, size_y) keeps that axis's coordinate
@@ -127,9 +137,12 @@ def walk_members(xy, vel, targets, ends, now, dt, factor, rx, ry, gap, half, b1,
         left = max(ends[j] - now, dt)
         wx = (targets[j, 0] - xy[j, 0]) / left * factor
         wy = (targets[j, 1] - xy[j, 1]) / left * factor
-        vel[j, 0], vel[j, 1] = _velocity(vel[j, 0], vel[j, 1], wx, wy, force[j, 0],
-                                         force[j, 1], xy[j, 0], xy[j, 1], rx, ry, gap, dt, tau,
-                                         max_speed)
+        vx, vy = _relaxed(vel[j, 0], vel[j, 1], wx, wy, force[j, 0], force[j, 1], dt, tau,
+                          max_speed)
+        for k in range(n):
+            if k != j:
+                vx, vy = _keep_off(vx, vy, xy[j, 0], xy[j, 1], xy[k, 0], xy[k, 1], body_gap, dt)
+        vel[j, 0], vel[j, 1] = _keep_off(vx, vy, xy[j, 0], xy[j, 1], rx, ry, gap, dt)
     for j in range(1, n):
         x, y, vx, vy = xy[j, 0], xy[j, 1], vel[j, 0], vel[j, 1]
         x1, y1 = x + vx * dt, y + vy * dt
