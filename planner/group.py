@@ -26,15 +26,16 @@ class GroupModelParams(Checked):
     """How ``mcts-adaptive``'s simulations predict a group (``planner.group.*``).
 
     Attributes:
-        member_steps: Steps of t_per_step for which each simulation predicts every member
-            other than the one the robot's spots are about (that one: the search's depth);
-            then it charges each the steps it still needs (planner/group_rollouts.py): 5,
-            about the 4.8 s over which pedestrian trajectory predictions are made and judged
-            (Alahi et al., "Social LSTM", CVPR 2016, on the ETH and UCY data of Pellegrini et
-            al. 2009 and Lerner et al. 2007). At least ``max_depth``: every member to the end.
+        member_steps: 0 (the default): every member is predicted to the search's depth. k >= 1:
+            each simulation predicts the member the robot's spots are about to the depth and
+            every other member for its first k steps of t_per_step only, then charges each
+            the steps it still needs (planner/group_rollouts.py): a group's search then costs
+            less (5, about the 4.8 s over which pedestrian trajectory predictions are made and
+            judged, Alahi et al., "Social LSTM", CVPR 2016: about half), at a cost measured in
+            docs/groups.md (a group of five in scene2 arrived in 35 of 50 trials against 42).
     """
 
-    member_steps: int = param(5, 1, 200)
+    member_steps: int = param(0, 0, 200)
 
 
 def members_of(obs: Observation) -> np.ndarray:

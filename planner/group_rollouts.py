@@ -17,12 +17,11 @@ its time: the steps it still needs when the simulation is cut) plus its discomfo
 the simulation's cost is the members' mean: a member left behind or crowded costs the robot as
 much as the guided one.
 
-The member the robot's spots are about (``anchor``) is simulated to the search's depth; every
-other member for its first ``member_steps`` steps only (planner.group.GroupModelParams), after
-which the simulation charges it the steps it still needs, as a simulation cut before arrival
-is charged (planner.rollouts.cut_cost at that step): a prediction of other pedestrians is
-informative over a few seconds, and the robot plans again every step. With ``member_steps``
-at least the depth, every member is simulated to the end.
+Every member is simulated to the search's depth unless ``member_steps`` > 0
+(planner.group.GroupModelParams): then the member the robot's spots are about (``anchor``) is,
+and every other member for its first ``member_steps`` steps only, after which the simulation
+charges it the steps it still needs, as a simulation cut before arrival is charged
+(planner.rollouts.cut_cost at that step).
 """
 
 from __future__ import annotations
@@ -58,7 +57,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     ``uniforms`` (B, M, D) one draw per member and step, ``targets`` (M, n, 2) each member's
     target path, its first ``n_goals[j] + 1`` points used; the robot's spots about member
     ``anchor``, whose positions the trace holds; every other member simulated for
-    ``member_steps`` steps at most."""
+    ``member_steps`` steps at most (0: to the depth)."""
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
     w_disc, zone = scalars[22], scalars[23]
@@ -100,7 +99,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
             for j in range(M):
                 if not walking[j]:
                     continue
-                if i >= member_steps and j != anchor:  # its prediction ends: charge the rest
+                if 0 < member_steps <= i and j != anchor:  # its prediction ends: charge the rest
                     member_cost[j] = cut_cost(member_cost[j], steps_to_go[hist[j, L - 1]],
                                               spacing, i, n_goals[j], w_t, t_step)
                     walking[j] = False

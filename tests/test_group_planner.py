@@ -42,10 +42,10 @@ def calm(scene1) -> AdaptivePlanner:
 
 
 def _group_costs(planner, g, robot, seed: int = 4, B: int = 64, D: int = 12,
-                 member_steps: int = 200, plans=None) -> np.ndarray:
+                 member_steps: int = 0, plans=None) -> np.ndarray:
     """simulate_group's costs of ``B`` random plans for the group ``g`` (or of ``plans``:
     paths, lengths, behaviors, draws, follower, pairs), the members beside the anchor
-    simulated for ``member_steps``."""
+    simulated for ``member_steps`` (0: to the depth)."""
     rng = np.random.default_rng(seed)
     cells = tuple(int(c) for c in g.cells[0])
     model = AdaptiveSearchModel(planner, cells, robot, planner.guiding.target_path(
@@ -145,7 +145,8 @@ def test_a_member_beside_the_anchor_is_charged_the_rest_after_its_steps(calm, sc
     """Two identical members, identical draws, the anchor simulated to depth D and the other
     for k < D steps only: the other costs what a simulation cut at depth k costs (its first k
     steps, then the steps it still needs, planner.rollouts.cut_cost), so the group's mean is
-    the mean of the depth-D and the depth-k simulations; with k at least D nothing is cut."""
+    the mean of the depth-D and the depth-k simulations; with k 0 or at least D nothing is
+    cut."""
     planner, start = calm, np.asarray(scene1.task.human_start, float)
     robot = start + [1.0, 0.0]
     g = group_state(planner, _obs(planner, np.repeat(start[None], 2, axis=0), robot))
@@ -169,8 +170,9 @@ def test_a_member_beside_the_anchor_is_charged_the_rest_after_its_steps(calm, sc
     mixed = _group_costs(planner, g, robot, plans=plans, member_steps=k)
     np.testing.assert_allclose(mixed, 0.5 * (full + short), rtol=1e-12, atol=1e-12)
     assert np.any(mixed != full)
-    np.testing.assert_array_equal(_group_costs(planner, g, robot, plans=plans,
-                                               member_steps=200), full)
+    for to_the_end in (0, D + 1, 200):
+        np.testing.assert_array_equal(
+            _group_costs(planner, g, robot, plans=plans, member_steps=to_the_end), full)
 
 
 def test_a_member_left_behind_costs_and_anchors_the_spots(planner, scene1):
