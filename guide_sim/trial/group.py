@@ -26,6 +26,7 @@ from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue, Visitor
 from guide_sim.visitors.group import force_constants, start_positions, walk_members
 from guide_sim.visitors.group_params import effective_size, speed_factor
+from planner.layout import Layout
 
 GROUP_STREAM = 0x6A0
 """Seed-sequence word of the members' own streams."""
@@ -63,7 +64,7 @@ def group_starts(scene: Scene, config: TrialConfig) -> np.ndarray:
     return starts
 
 
-def body_gap(layout) -> float:
+def body_gap(layout: Layout) -> float:
     """Centre to centre [m] two members keep (their bodies' radii with a margin of 0.1 m):
     where they start, and as they walk (guide_sim.visitors.group.walk_members)."""
     return 2 * layout.human_radius + 0.1
