@@ -215,16 +215,16 @@ def perceived_quality(vx, vy, hx, hy, rx, ry, gestures, cos_half_fov, earshot, r
     (hx, hy) (zero: standing) gets from the robot at (rx, ry). ``gestures``: the behavior
     gestures and speaks (its readable share of the step is ``readable``); ``sight_free`` is
     the layout's flat sight mask, ``ts`` its segment samples (Layout.line_of_sight's
-    kernel, planner.layout.segment_clear_xy)."""
-    if not segment_clear_xy(vx, vy, rx, ry, ts, sight_free, nx, ny, cell, sx, sy):
-        return 0.0
+    kernel, planner.layout.segment_clear_xy). The view is tested before the line of sight
+    (a few flops before up to ``len(ts)`` grid lookups; both must hold, so the order changes
+    no result)."""
     dx, dy = rx - vx, ry - vy
     d = math.sqrt(dx * dx + dy * dy)
     hn = math.sqrt(hx * hx + hy * hy)
     seen = hn < 1e-9 or d < 1e-9 or (gestures and d <= earshot)
     if not seen:
         seen = (hx * dx + hy * dy) / (hn * d) >= cos_half_fov
-    if not seen:
+    if not seen or not segment_clear_xy(vx, vy, rx, ry, ts, sight_free, nx, ny, cell, sx, sy):
         return 0.0
     return readable if gestures else 1.0
 
