@@ -83,15 +83,22 @@ class GroupState:
     n_goals: np.ndarray
 
 
-def group_state(planner, obs: Observation) -> GroupState | None:
-    """The group's state at this decision (None for a visitor guided alone). The first call
-    compiles the group's simulations (planner.group_rollouts.warm_up), before the decision's
-    search is timed."""
-    if obs.members_history_xy is None:
-        return None
+def warm_group(planner) -> None:
+    """Compile (or load from numba's cache) the group's simulations for ``planner``
+    (planner.group_rollouts.warm_up), once per planner: a trial that guides a group calls it
+    before its clock starts (guide_sim.trial.guides), as a planner compiles its own kernels
+    when it is built, so that no trial's wall time nor decision's latency pays for it."""
     if not getattr(planner, "group_warm", False):
         warm_up(planner)
         planner.group_warm = True
+
+
+def group_state(planner, obs: Observation) -> GroupState | None:
+    """The group's state at this decision (None for a visitor guided alone); the group's
+    simulations compiled first if nobody did (:func:`warm_group`)."""
+    if obs.members_history_xy is None:
+        return None
+    warm_group(planner)
     members = members_of(obs)
     l = planner.predictor.params.history
     if members.shape[1] < l + 1:

@@ -216,3 +216,21 @@ def test_members_record_their_sampled_people():
     assert s.member_samples["1"] != s.member_samples["2"] != s.visitor_sample
     alone = run_trial(scene, "apf", 2, kinematic=True, visitor="sfm").summary
     assert alone.member_samples is None
+
+
+def test_a_group_trials_guide_compiles_its_group_search_before_the_clock(monkeypatch, scene1):
+    """make_guide builds mcts-adaptive for a group with the group's simulations compiled (once:
+    the first decision's group_state does not again), and for a lone visitor without."""
+    import planner.group as group
+    from guide_sim.trial.guides import make_guide
+
+    calls = []
+    monkeypatch.setattr(group, "warm_up", lambda p: calls.append(p))
+    lone = make_guide("mcts-adaptive", scene1, TrialConfig())
+    assert calls == [] and not getattr(lone, "group_warm", False)
+    guide = make_guide("mcts-adaptive", scene1, TrialConfig().with_overrides(["group.size=3"]))
+    assert calls == [guide] and guide.group_warm
+    start = np.asarray(scene1.task.human_start, float)
+    assert group_state(guide, _obs(guide, np.stack([start, start + [0.0, 0.7]]),
+                                   start + [1.0, 0.0])) is not None
+    assert calls == [guide]

@@ -19,9 +19,11 @@ from guide_sim.config.trial_config import TrialConfig
 from guide_sim.plugins.plugin_guide import PLUGIN_FORM, PluginGuide, load_plugin
 from guide_sim.scene import Scene
 from guide_sim.sim.plants.base_limits import base_limits
+from guide_sim.trial.group import group_size
 from planner.adaptive import AdaptivePlanner
 from planner.apf import APFGuide
 from planner.cost import GuidingMap
+from planner.group import warm_group
 from planner.guide import Guide
 from planner.mcts_guide import MCTSPlanner, destination_keep_free
 from planner.registry import Registry, is_entry_point
@@ -62,11 +64,14 @@ def _mcts_adaptive(scene: Scene, config: TrialConfig) -> Guide:
     its assumptions are the keys ``planner.visitor_model.*``, ``planner.follower.*`` and
     ``planner.belief.*``)."""
     behaviors = config.behaviors
-    return AdaptivePlanner(scene.layout, config.planner, config.prediction,
-                           behaviors=(behaviors.leading, behaviors.pointing,
-                                      behaviors.beckoning),
-                           cost=config.cost, arrival_radius=scene.task.arrival_radius,
-                           name="mcts-adaptive")
+    guide = AdaptivePlanner(scene.layout, config.planner, config.prediction,
+                            behaviors=(behaviors.leading, behaviors.pointing,
+                                       behaviors.beckoning),
+                            cost=config.cost, arrival_radius=scene.task.arrival_radius,
+                            name="mcts-adaptive")
+    if group_size(scene, config) > 1:  # its group's simulations compiled before the clock
+        warm_group(guide)
+    return guide
 
 
 def _apf(scene: Scene, config: TrialConfig) -> Guide:
