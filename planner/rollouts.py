@@ -175,26 +175,33 @@ def mixture(cur, past, prev, rx, ry, xi, radius, f_iso, centers, V, reachable, E
                              + (log_kappa if g == dest else 0.0) - top)
             pg_sum += pg[g]
     # Position prediction (eq. 6-7): exp(beta_a A) outside the fan, kappa exp(beta_a A / kappa)
-    # inside it.
+    # inside it. Each move's weight w (0 within the personal distance) is kept in ``fan_w``
+    # and added to the normaliser in the moves' order, then every move's share in one
+    # branchless pass: the same sums and products as adding the allowed moves alone (a zero
+    # weight adds +0.0 to a sum that is >= 0, and scale * 0 is +0 where scale is finite; a
+    # normaliser of 0, where scale is not, takes the allowed moves alone).
     for g in range(G):
         if pg[g] == 0.0:
             continue
         zg = 0.0
         for a in range(n_a):
             k = kind[a]
+            w = 0.0
             if k == 0:
-                zg += E[cur, g, a]
+                w = E[cur, g, a]
             elif k == 1:
-                fan_w[a] = kappa * math.exp(beta_a * adv[cur, g, a] / kappa) \
+                w = kappa * math.exp(beta_a * adv[cur, g, a] / kappa) \
                     if E[cur, g, a] > 0.0 else 0.0
-                zg += fan_w[a]
+            fan_w[a] = w
+            zg += w
         scale = pg[g] / pg_sum / zg
-        for a in range(n_a):
-            k = kind[a]
-            if k == 0:
-                out[a] += scale * E[cur, g, a]
-            elif k == 1:
+        if zg > 0.0:
+            for a in range(n_a):
                 out[a] += scale * fan_w[a]
+        else:
+            for a in range(n_a):
+                if kind[a] != 2:
+                    out[a] += scale * fan_w[a]
     return kappa
 
 
