@@ -53,3 +53,18 @@ def test_the_physics_timer_sees_every_step_and_puts_mj_step_back():
     with pytest.raises(RuntimeError), physics_timer():
         raise RuntimeError
     assert mujoco.mj_step is step
+
+
+def test_group_latency_states_carry_every_member_of_the_largest_group():
+    """The states decision_latency_by_group_size times: every decision of a kinematic APF
+    trial of five, each with the four members' histories beside the visitor's."""
+    from guide_sim.bench.group import GROUP_SCENE, GROUP_SIZES, _group_states
+    from guide_sim.config.trial_config import DEFAULT_CONFIG
+
+    config = DEFAULT_CONFIG.with_overrides({"group.size": max(GROUP_SIZES)})
+    states = _group_states(load_scene(GROUP_SCENE), config)
+    assert len(states) >= 10
+    for obs in states:
+        assert obs.members_history_xy.shape == (max(GROUP_SIZES) - 1,
+                                                *obs.visitor_history_xy.shape)
+    assert len({round(float(o.time), 6) for o in states}) == len(states)

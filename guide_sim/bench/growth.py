@@ -12,7 +12,8 @@ positions), one state per second after the first two, at most :data:`MAX_STATES`
   MCTS and the APF physics trial of scene1 (seed 0) with 0, 4, 8, 16 and 32 bystanders, each
   against raw physics of the hall measured in the same run (before and after the trials) and
   against the same planner's trial without bystanders.
-- ``by_group_size`` (guide_sim.bench.group): the closed loop's speed with groups of 1, 3 and 5.
+- ``by_group_size`` (guide_sim.bench.group): the closed loop's speed with groups of 1, 3 and 5;
+  ``decision_latency_by_group_size``: mcts-adaptive's decision latency with them.
 
 A new axis is one function and one entry in :data:`AXES`.
 """
@@ -27,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from guide_sim.bench.group import by_group_size
+from guide_sim.bench.group import by_group_size, decision_latency_by_group_size
 from guide_sim.bench.timing import timed_trial
 from guide_sim.bench.world import physics_rtf
 from guide_sim.config.trial_config import DEFAULT_CONFIG
@@ -175,6 +176,7 @@ AXES: dict[str, Callable[[], dict[str, Any]]] = {
     "decision_latency_by_iterations": by_iterations,
     "closed_loop_by_bystanders": by_bystanders,
     "closed_loop_by_group_size": by_group_size,
+    "decision_latency_by_group_size": decision_latency_by_group_size,
 }
 
 
