@@ -111,7 +111,7 @@ def test_two_members_walking_at_each_other_stop_a_body_gap_apart():
     """Members 0 and 1 sent through each other's place: their approach is removed once the
     next period would bring them closer than the body gap (then the sidestep is all that is
     left of it); members walking abreast beyond it keep their walk."""
-    from guide_sim.visitors.group import force_constants, walk_members
+    from guide_sim.visitors.group import SIGHT_T, force_constants, walk_members
 
     xy = np.array([[5.0, 5.0], [6.0, 5.02]])
     v = np.array([[1.0, 0.0], [-1.0, 0.0]])
@@ -121,7 +121,7 @@ def test_two_members_walking_at_each_other_stop_a_body_gap_apart():
     for tick in range(200):
         walk_members(xy, v, targets, np.full(2, 10.0), tick * 0.02, 0.02, 1.0, 40.0, 40.0, 1.0,
                      gap, *force_constants(P), P.tau, P.max_speed, free, 40, 40, 0.25, 10.0,
-                     10.0, np.zeros((2, 2)))
+                     10.0, free, SIGHT_T, np.ones((2, 2), bool), np.zeros((2, 2)))
         xy[0] += v[0] * 0.02  # member 0 is the plant's body: moved as commanded
         closest = min(closest, float(np.linalg.norm(xy[1] - xy[0])))
     assert closest >= gap - 0.03  # both move within the period
@@ -130,7 +130,7 @@ def test_two_members_walking_at_each_other_stop_a_body_gap_apart():
     quiet = dataclasses.replace(P, beta_gaze=0.0, beta_repulsion=0.0)
     walk_members(abreast, v, abreast + [0.02, 0.0], np.full(2, 0.02), 0.0, 0.02, 1.0, 40.0,
                  40.0, 1.0, gap, *force_constants(quiet), P.tau, P.max_speed, free, 40, 40,
-                 0.25, 10.0, 10.0, np.zeros((2, 2)))
+                 0.25, 10.0, 10.0, free, SIGHT_T, np.ones((2, 2), bool), np.zeros((2, 2)))
     assert v == pytest.approx(np.array([[1.0, 0.0], [1.0, 0.0]]))
 
 
@@ -189,3 +189,50 @@ def test_velocity_relaxes_over_tau_and_stops_at_max_speed():
     fast = member_velocity([0.0, 0.0], (0.0, 0.0), [0.0, 100.0], [9.0, 9.0], (0.0, 0.0), 1.0,
                            0.1, P)
     assert fast == pytest.approx([0.0, P.max_speed])
+
+
+def test_members_behind_a_partition_pull_nobody_into_it():
+    """scene2's pocket: a member inside it and two behind its back wall do not see each
+    other, so no group force pulls the one inside towards the wall (it walks its own way);
+    with the wall gone (open ground) the same three pull it towards them."""
+    from guide_sim.visitors.group import in_view_of_each_other
+
+    layout = load_scene("scene2").layout
+    xy = np.array([[6.5, 5.0], [10.0, 4.6], [10.0, 5.4]])  # the back wall at x = 9
+    seen = in_view_of_each_other(xy, layout)
+    assert not seen[0, 1] and not seen[0, 2] and seen[1, 2] and seen.diagonal().all()
+    v = np.array([[-1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    inside = group_forces(xy, v, P, seen)
+    assert inside[0] == pytest.approx([0.0, 0.0])
+    assert group_forces(xy, v, P)[0, 0] > 0.0  # open ground: pulled east, to the others
+    assert inside[1] == pytest.approx(group_forces(xy[1:], v[1:], P)[0])  # a pair of two
+
+
+def _moussaid_forces(xy: np.ndarray, v: np.ndarray, params: GroupParams) -> np.ndarray:
+    """The reference: Moussaid et al. 2010's gaze, coherence and repulsion about the centre of
+    the whole group (equations 3-5), in numpy."""
+    half = np.radians(params.vision_half_angle)
+    to_centre = xy.mean(axis=0) - xy
+    dist = np.linalg.norm(to_centre, axis=1)
+    speed = np.linalg.norm(v, axis=1)
+    cos = np.clip((v * to_centre).sum(axis=1) / (speed * dist), -1.0, 1.0)
+    alpha = np.maximum(np.arccos(cos) - half, 0.0)
+    out = -params.beta_gaze * alpha[:, None] * v
+    out += np.where((dist > (len(xy) - 1) / 2)[:, None],
+                    params.beta_coherence * to_centre / dist[:, None], 0.0)
+    apart = xy[:, None] - xy[None]
+    gap = np.linalg.norm(apart, axis=2)
+    near = (gap > 1e-9) & (gap < params.d0)
+    out += params.beta_repulsion * (np.where(near[..., None], apart / np.where(
+        near, gap, 1.0)[..., None], 0.0)).sum(axis=1)
+    return out
+
+
+def test_forces_among_members_who_all_see_each_other_are_the_models():
+    """Every member in view of every other (open ground): Moussaid et al.'s forces of the
+    whole group."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        xy, v = rng.uniform(0, 3, (5, 2)), rng.normal(0, 1, (5, 2))
+        assert group_forces(xy, v, P, np.ones((5, 5), bool)) == pytest.approx(
+            _moussaid_forces(xy, v, P), abs=1e-9)

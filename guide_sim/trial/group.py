@@ -24,7 +24,13 @@ from guide_sim.sim.plants.plant import Plant
 from guide_sim.summary.group_metrics import group_metrics
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.visitors.base import RobotCue, Visitor
-from guide_sim.visitors.group import force_constants, start_positions, walk_members
+from guide_sim.visitors.group import (
+    SIGHT_T,
+    force_constants,
+    sight_mask,
+    start_positions,
+    walk_members,
+)
 from guide_sim.visitors.group_params import effective_size, speed_factor
 from planner.layout import Layout
 
@@ -104,6 +110,9 @@ class TrialGroup:
                        float(lay.cell), float(scene.hall_size[0]), float(scene.hall_size[1]))
         """The free cells the members walk on, as guide_sim.visitors.group.walk_members
         takes them."""
+        self._sight = (sight_mask(lay), SIGHT_T, np.ones((self.n, self.n), np.bool_))
+        """The cells that do not block sight, the segment samples and the (n, n) scratch of
+        who sees whom (the group forces act among members who see each other)."""
         self._forces = (body_gap(lay), *force_constants(self.params))
         self._force = np.zeros((self.n, 2))
         self.log: list[np.ndarray] = []
@@ -181,7 +190,7 @@ class TrialGroup:
         p = self.params
         walk_members(self.xy, self.v, self.targets, self.ends, now, dt, self.factor,
                      float(robot_xy[0]), float(robot_xy[1]), self._keep, *self._forces, p.tau,
-                     p.max_speed, *self._walls, self._force)
+                     p.max_speed, *self._walls, *self._sight, self._force)
         plant.command_visitor(self.xy[0] + self.v[0] * dt, dt)
 
     def after(self, now: float, tick: int) -> None:

@@ -12,7 +12,13 @@ walking velocity over ``group.tau`` and three group forces act on it:
 - repulsion: members closer than d0 push each other apart with beta_3 each.
 
 Abreast at low density and a V as the room narrows emerge from these (Moussaid et al. 2010,
-figure 4); nothing here knows the guide.
+figure 4); nothing here knows the guide. The forces act between members who see each other
+(the model keeps members in each other's view; it is written for open ground): the centre a
+member turns to and walks towards is that of itself and the members it sees past the hall's
+sight-blocking walls and obstacles (:func:`in_view_of_each_other`), and a member is pushed off
+by those only. A member the others cannot see walks its own way: it does not walk into a
+partition towards friends behind it (in open space every member sees every other and the
+forces are the model's, bit for bit).
 """
 
 from __future__ import annotations
@@ -23,17 +29,52 @@ import numba
 import numpy as np
 
 from guide_sim.visitors.group_params import GroupParams
-from planner.layout import grid_index
+from planner.layout import SEGMENT_SAMPLES, Layout, grid_index, segment_clear_xy
+
+SIGHT_T = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
+"""The points sampled along the segment between two members (planner.layout's count)."""
 
 
-def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams) -> np.ndarray:
+def group_forces(xy: np.ndarray, velocity: np.ndarray, params: GroupParams,
+                 seen: np.ndarray | None = None) -> np.ndarray:
     """(n, 2) [m/s^2] the group forces on each member at ``xy`` (n, 2) [m] walking at
-    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5)."""
+    ``velocity`` (n, 2) [m/s] (Moussaid et al. 2010, equations 3-5) among the members each
+    sees (``seen`` (n, n) bool, :func:`in_view_of_each_other`; None: open ground, all)."""
     pts = np.ascontiguousarray(xy, float).reshape(-1, 2)
     out = np.zeros_like(pts)
-    _forces(pts, np.ascontiguousarray(velocity, float).reshape(-1, 2), *force_constants(params),
-            out)
+    if seen is None:
+        seen = np.ones((len(pts), len(pts)), np.bool_)
+    _forces(pts, np.ascontiguousarray(velocity, float).reshape(-1, 2),
+            np.ascontiguousarray(seen, np.bool_), *force_constants(params), out)
     return out
+
+
+def in_view_of_each_other(xy: np.ndarray, layout: Layout) -> np.ndarray:
+    """(n, n) bool: whether members at ``xy`` (n, 2) [m] see each other past ``layout``'s
+    sight-blocking walls and obstacles (Layout.line_of_sight's test; each sees itself)."""
+    pts = np.ascontiguousarray(xy, float).reshape(-1, 2)
+    seen = np.ones((len(pts), len(pts)), np.bool_)
+    ny, nx = layout.shape
+    _in_view(pts, sight_mask(layout), SIGHT_T, nx, ny, float(layout.cell),
+             float(layout.size[0]), float(layout.size[1]), seen)
+    return seen
+
+
+def sight_mask(layout: Layout) -> np.ndarray:
+    """``layout``'s cells that do not block sight, flat (what :func:`walk_members` takes)."""
+    return np.ascontiguousarray((layout.sight_clearance > 0.0).reshape(-1))
+
+
+@numba.njit(cache=True)
+def _in_view(xy, sight, ts, nx, ny, cell, size_x, size_y, seen):  # pragma: no cover
+    """:func:`in_view_of_each_other` into ``seen`` (n, n), compiled (every control period)."""
+    n = xy.shape[0]
+    for i in range(n):
+        seen[i, i] = True
+        for k in range(i + 1, n):
+            clear = segment_clear_xy(xy[i, 0], xy[i, 1], xy[k, 0], xy[k, 1], ts, sight, nx, ny,
+                                     cell, size_x, size_y)
+            seen[i, k] = seen[k, i] = clear
 
 
 def force_constants(params: GroupParams) -> tuple[float, float, float, float, float]:
@@ -43,20 +84,25 @@ def force_constants(params: GroupParams) -> tuple[float, float, float, float, fl
 
 
 @numba.njit(cache=True)
-def _forces(xy, vel, half, b1, b2, b3, d0, out):  # pragma: no cover
-    """:func:`group_forces` into ``out`` (n, 2), compiled (every control period)."""
+def _forces(xy, vel, seen, half, b1, b2, b3, d0, out):  # pragma: no cover
+    """:func:`group_forces` into ``out`` (n, 2), compiled (every control period): each
+    member's centre, reach and pushes from the members it sees (``seen`` (n, n))."""
     n = xy.shape[0]
     for i in range(n):
         out[i, 0] = out[i, 1] = 0.0
     if n < 2:
         return
-    cx, cy = 0.0, 0.0
     for i in range(n):
-        cx += xy[i, 0]
-        cy += xy[i, 1]
-    cx, cy = cx / n, cy / n
-    reach = (n - 1) / 2.0
-    for i in range(n):
+        cx, cy, m = 0.0, 0.0, 0
+        for k in range(n):
+            if seen[i, k]:
+                cx += xy[k, 0]
+                cy += xy[k, 1]
+                m += 1
+        if m < 2:
+            continue  # it sees nobody of its group: its own walk alone
+        cx, cy = cx / m, cy / m
+        reach = (m - 1) / 2.0
         x, y, vx, vy = xy[i, 0], xy[i, 1], vel[i, 0], vel[i, 1]
         tx, ty = cx - x, cy - y
         dist = math.hypot(tx, ty)
@@ -70,7 +116,7 @@ def _forces(xy, vel, half, b1, b2, b3, d0, out):  # pragma: no cover
             out[i, 0] += b2 * tx / dist
             out[i, 1] += b2 * ty / dist
         for k in range(n):
-            if k == i:
+            if k == i or not seen[i, k]:
                 continue
             ax, ay = x - xy[k, 0], y - xy[k, 1]
             gap = math.hypot(ax, ay)
@@ -119,20 +165,23 @@ def _keep_off(vx, vy, x, y, ox, oy, gap, dt):  # pragma: no cover
 
 @numba.njit(cache=True)
 def walk_members(xy, vel, targets, ends, now, dt, factor, rx, ry, gap, body_gap, half, b1, b2,
-                 b3, d0, tau, max_speed, free, nx, ny, cell, size_x, size_y, force
-                 ):  # pragma: no cover
+                 b3, d0, tau, max_speed, free, nx, ny, cell, size_x, size_y, sight, ts, seen,
+                 force):  # pragma: no cover
     """Every member of a group through one control period of ``dt`` [s] from ``now``, in
     place: each velocity ``vel`` (n, 2) relaxed towards the walk to its target ``targets``
-    (n, 2) due at ``ends`` (n,) at ``factor`` of its speed, the group forces (``force``:
-    (n, 2) scratch), without its part towards another member it would end closer to than
-    ``body_gap`` [m] (bodies do not walk into each other: the members' mocap bodies would
-    shove member 0's) and :func:`member_velocity`'s limits with the robot at (rx, ry); then
+    (n, 2) due at ``ends`` (n,) at ``factor`` of its speed, the group forces among the
+    members each sees past the flat grid ``sight`` (cells that do not block sight, sampled at
+    ``ts`` along each segment; ``seen`` (n, n) and ``force`` (n, 2): scratch), without its
+    part towards another member it would end closer to than ``body_gap`` [m] (bodies do not
+    walk into each other: the members' mocap bodies would shove member 0's) and
+    :func:`member_velocity`'s limits with the robot at (rx, ry); then
     members 1.. (member 0 is the plant's body) moved, sliding along a wall they would walk
     into: a place off the free cells of the flat grid ``free`` (``ny`` x ``nx`` cells of
     ``cell`` [m]) or outside the hall (0, size_x) x (0, size_y) keeps that axis's coordinate
     and drops its velocity."""
     n = xy.shape[0]
-    _forces(xy, vel, half, b1, b2, b3, d0, force)
+    _in_view(xy, sight, ts, nx, ny, cell, size_x, size_y, seen)
+    _forces(xy, vel, seen, half, b1, b2, b3, d0, force)
     for j in range(n):
         left = max(ends[j] - now, dt)
         wx = (targets[j, 0] - xy[j, 0]) / left * factor
