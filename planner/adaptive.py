@@ -208,8 +208,14 @@ class AdaptivePlanner(WidenedMCTSPlanner):
         self.sight_free = np.ascontiguousarray((self.layout.sight_clearance > 0.0).reshape(-1))
         super()._warm_up()
         dest = self.layout.destination_xy
-        self.step_likelihoods(np.repeat(dest[None], self.predictor.params.history + 1, axis=0),
-                              dest, dest, dest, np.zeros(2), 0)
+        history = np.repeat(dest[None], self.predictor.params.history + 1, axis=0)
+        self.step_likelihoods(history, dest, dest, dest, np.zeros(2), 0)
+        # At the destination the follower walks as the walker: its pursuit's kernel is
+        # compiled here, not in the first decision the follower pursues (inside the trial).
+        cur = self.predictor.history_cells(history)[0]
+        density = step_density(self.predictor.kernel.offsets, np.zeros(2),
+                               self.params.belief.step_noise)
+        self._pursuit_likelihoods(cur, dest, dest, np.zeros(2), density)
 
     def search_model(self, cells: tuple[int, ...], robot_xy: np.ndarray, target: TargetPath
                      ) -> GuideSearchModel:
@@ -255,17 +261,25 @@ class AdaptivePlanner(WidenedMCTSPlanner):
         if self.walks_as_walker(cur, q, behavior):
             follower = np.full(len(self.pairs), walker)
         else:
-            s = self.sense
-            before = np.asarray(robot_before_xy, float)
-            now = np.asarray(robot_after_xy, float) - before
-            lead = np.asarray(robot_lead_xy, float)
-            follower = follower_pair_likelihoods(
-                cur, c, offsets, pr.transitions.blocked, before[0], before[1], lead[0],
-                lead[1], now[0], now[1], self.pair_shares, s[4], s[5], s[6], density)
+            follower = self._pursuit_likelihoods(cur, robot_before_xy, robot_after_xy,
+                                                 robot_lead_xy, density)
         reach = self.sense[5] + 2.0 * belief.step_noise
         lapse, uniform = belief.lapse, 1.0 / (math.pi * reach * reach)
         return ((1 - lapse) * walker + lapse * uniform,
                 (1 - lapse) * follower + lapse * uniform, q)
+
+    def _pursuit_likelihoods(self, cur: int, robot_before_xy: np.ndarray,
+                             robot_after_xy: np.ndarray, robot_lead_xy: np.ndarray,
+                             density: np.ndarray) -> np.ndarray:
+        """The follower's likelihood (H,) per pair of an observed step's ``density`` from cell
+        ``cur`` while it pursues the robot (planner.visitor_model.follower_pair_likelihoods)."""
+        s, pr = self.sense, self.predictor
+        before = np.asarray(robot_before_xy, float)
+        now = np.asarray(robot_after_xy, float) - before
+        lead = np.asarray(robot_lead_xy, float)
+        return follower_pair_likelihoods(
+            cur, self.centers, pr.kernel.offsets, pr.transitions.blocked, before[0], before[1],
+            lead[0], lead[1], now[0], now[1], self.pair_shares, s[4], s[5], s[6], density)
 
     def on_its_way(self, q: float, behavior: int) -> bool:
         """Whether a follower walks the way it was shown this step (the kernel's rule,

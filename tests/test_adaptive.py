@@ -358,3 +358,23 @@ def test_the_probe_rewards_root_actions_by_what_they_tell(planner, scene1):
     finally:
         planner.params = old
     np.testing.assert_allclose(plain - probed, 2.0 * info[paths[:, 0]])
+
+
+def test_the_followers_pursuit_is_compiled_before_the_first_decision(monkeypatch, scene1):
+    """Building mcts-adaptive calls the belief's pursuit kernel once (its warm-up: the
+    destination, where the follower walks as the walker, would not), so no trial's first
+    pursuing step compiles it inside the trial's clock."""
+    import planner.adaptive as adaptive
+
+    calls = []
+    real = adaptive.follower_pair_likelihoods
+
+    def counted(*args):
+        calls.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(adaptive, "follower_pair_likelihoods", counted)
+    guide = make_guide("mcts-adaptive", scene1, DEFAULT_CONFIG)
+    assert len(calls) == 1
+    likelihoods = calls[0][-5]  # the pairs it weighs
+    assert likelihoods.shape == guide.pair_shares.shape
