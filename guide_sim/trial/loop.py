@@ -40,6 +40,7 @@ from guide_sim.trial.guides import make_guide
 from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
 from guide_sim.trial.visitors import make_visitor
+from guide_sim.trial.warm import compile_world
 from guide_sim.visitors.base import RobotCue
 from guide_sim.visitors.bystanders import effective_count
 from planner.behaviors import Behavior
@@ -142,6 +143,7 @@ class ClosedLoop:
                  config: TrialConfig = DEFAULT_CONFIG, kinematic: bool = False,
                  plant: Plant | None = None, hooks: TrialHooks | None = None,
                  scene_hash: str | None = None) -> None:
+        compile_world()  # the control periods' kernels, before any clock starts
         scene = trial_scene(scene, config)
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
         self.visitor = make_visitor(visitor, scene, config, seed)
