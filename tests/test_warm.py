@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from guide_sim.trial.warm import KERNELS, compile_world
+from guide_sim.trial.warm import KERNELS, compile_world, physics_kernels
 
 # A fresh interpreter: its dispatchers know no signature but what this process compiles.
 PROBE = r"""
@@ -54,6 +54,6 @@ def test_no_trial_compiles_a_kernel_inside_its_loop():
 
 
 def test_every_kernel_is_compiled_for_its_callers_types_without_running():
-    compile_world()
-    for kernel, signature in KERNELS:
+    compile_world(physics=True)
+    for kernel, signature in KERNELS + physics_kernels():
         assert signature in kernel.signatures, kernel.__name__

@@ -143,13 +143,14 @@ class ClosedLoop:
                  config: TrialConfig = DEFAULT_CONFIG, kinematic: bool = False,
                  plant: Plant | None = None, hooks: TrialHooks | None = None,
                  scene_hash: str | None = None) -> None:
-        compile_world()  # the control periods' kernels, before any clock starts
         scene = trial_scene(scene, config)
         self.scene, self.seed, self.visitor_name, self.config = scene, seed, visitor, config
         self.visitor = make_visitor(visitor, scene, config, seed)
         crowd = make_crowd(scene, config, seed)
         self.plant = plant if plant is not None else make_plant(scene, config,
                                                                 kinematic=kinematic)
+        # the control periods' kernels, before any clock starts
+        compile_world(physics=not isinstance(self.plant, KinematicPlant))
         self.group: TrialGroup | None = None if group_size(scene, config) == 1 else \
             TrialGroup(scene, config, seed, visitor, self.visitor, self.plant)
         """The visitors guided with the visitor (None: it is guided alone)."""

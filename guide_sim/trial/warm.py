@@ -16,7 +16,7 @@ import functools
 
 from numba import types
 
-from guide_sim.sim.plants import arm_hold, base_guard, separation, visitor_tracking
+from guide_sim.sim.plants import base_guard, separation, visitor_tracking
 from guide_sim.visitors import group
 from planner import layout, paths
 
@@ -26,7 +26,6 @@ F1_READONLY = types.Array(types.float64, 1, "C", readonly=True)
 B1, B2 = types.boolean[::1], types.boolean[:, ::1]
 
 KERNELS = (
-    (arm_hold.swings_into, (F2, F3, F1, F2, F, F)),
     (base_guard._clear_by_grid, (F,) * 9 + (F1_READONLY, I, I, F, F)),
     (separation._separate, (F,) * 6 + (F2, F2) + (F,) * 5),
     (separation._enforce, (F,) * 6 + (F2, F2) + (F,) * 5 + (F2,)),
@@ -37,12 +36,21 @@ KERNELS = (
     (layout.segment_clear_xy, (F, F, F, F, F1, B1, I, I, F, F, F)),
     (paths._string_pull, (F2, B1, F1, F, I, I, F, F)),
 )
-"""Each kernel a control period calls from Python, with the argument types its caller passes."""
+"""Each kernel a control period calls from Python, with the argument types its caller passes
+(the MuJoCo plant's own: :func:`physics_kernels`)."""
+
+
+def physics_kernels() -> tuple:
+    """The MuJoCo plant's kernels as :data:`KERNELS` lists them (imported here: a kinematic
+    trial, or a command that runs none, loads no MuJoCo)."""
+    from guide_sim.sim.plants import arm_hold
+
+    return ((arm_hold.swings_into, (F2, F3, F1, F2, F, F)),)
 
 
 @functools.cache
-def compile_world() -> None:
-    """Compile (or load from numba's cache) every kernel of :data:`KERNELS` for its types,
-    without running it; once per process."""
-    for kernel, signature in KERNELS:
+def compile_world(physics: bool) -> None:
+    """Compile (or load from numba's cache) every kernel of :data:`KERNELS` (and with
+    ``physics`` the MuJoCo plant's) for its types, without running it; once per process."""
+    for kernel, signature in KERNELS + (physics_kernels() if physics else ()):
         kernel.compile(signature)
