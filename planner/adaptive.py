@@ -102,7 +102,7 @@ class AdaptiveSearchModel(WidenedSearchModel):
                 paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, pairs,
                 self.lead_xy, p.shown, self.cells, self.robot_xy, self.target.points,
                 *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free,
-                _SEGMENT_T, cost, trace, robot_tr, visitor_tr)
+                p.layout.sight_room, _SEGMENT_T, cost, trace, robot_tr, visitor_tr)
         value = p.params.belief.information_value
         if value > 0.0:
             first = lengths > 0
@@ -233,8 +233,8 @@ class AdaptivePlanner(WidenedMCTSPlanner):
         return float(perceived_quality(
             float(visitor_xy[0]), float(visitor_xy[1]), float(heading_xy[0]),
             float(heading_xy[1]), float(robot_xy[0]), float(robot_xy[1]),
-            bool(self.gestures[behavior]), s[0], s[1], s[2], self.sight_free, _SEGMENT_T,
-            L.shape[1], L.shape[0], L.cell, L.size[0], L.size[1]))
+            bool(self.gestures[behavior]), s[0], s[1], s[2], self.sight_free, -math.inf,
+            _SEGMENT_T, L.shape[1], L.shape[0], L.cell, L.size[0], L.size[1]))
 
     def step_likelihoods(self, before_xy: np.ndarray, after_xy: np.ndarray,
                          robot_before_xy: np.ndarray, robot_after_xy: np.ndarray,

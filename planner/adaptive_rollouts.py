@@ -40,7 +40,8 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
              robot_xy, target_points, centers, clearance, lookahead, avoid, steps_to_go, V,
              reachable, E, adv, dirs, offsets, moving, blocked, next_cell, arc, radius, clear,
              speed, xi, destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, shows,
-             sense, sight_free, ts, cost, trace, robot_trace, visitor_trace):  # pragma: no cover
+             sense, sight_free, sight_room, ts, cost, trace, robot_trace, visitor_trace
+             ):  # pragma: no cover
     """planner.rollouts.simulate with perception and the visitor's kind: ``follower`` (B,)
     marks the follower simulations, ``pairs`` (B, 2) their (gap [m], delay over the step in
     [0, 1]), ``lead_xy`` (2,) the robot's step before the root, ``shown`` whether the
@@ -49,7 +50,8 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
     it shows the way (pointing); ``sense`` = (cos of half the
     field of view, earshot [m], readable share of a gesture step, follower gap [m], gain,
     largest step [m], spread [m], distance [m] within which it walks to the destination);
-    ``sight_free``, ``ts``: the layout's sight mask and segment samples."""
+    ``sight_free``, ``sight_room``, ``ts``: the layout's sight mask, its sight shortcut
+    (Layout.sight_room) and segment samples."""
     t_step, spacing = scalars[9], scalars[10]
     w_t = scalars[13]
     cell, nx, ny = scalars[16], int(scalars[17]), int(scalars[18])
@@ -82,7 +84,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
                 if gestures[beh]:
                     q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1],
                                           rx, ry, True, cos_fov, earshot, readable, sight_free,
-                                          ts, nx, ny, cell, size_x, size_y)
+                                          sight_room[cur], ts, nx, ny, cell, size_x, size_y)
                     if q > 0.0:  # pointing shows the way; another gesture calls it to follow
                         on_its_way = shows[beh]
                 if not on_its_way and not (
@@ -96,7 +98,7 @@ def simulate(paths, lengths, behavior_draws, uniforms, follower, pairs, lead_xy,
             if walks and (i > 0 or not first_done[0, a]) and q < 0.0:
                 q = perceived_quality(vx, vy, vx - centers[prev, 0], vy - centers[prev, 1], rx,
                                       ry, gestures[beh], cos_fov, earshot, readable, sight_free,
-                                      ts, nx, ny, cell, size_x, size_y)
+                                      sight_room[cur], ts, nx, ny, cell, size_x, size_y)
             if walks and (i > 0 or not first_done[0, a]):
                 mixture(cur, hist[0], prev, rx, ry, xi[beh] * q, radius[beh], f_iso[beh],
                         centers, V, reachable, E, adv, dirs, offsets, moving, blocked, arc,

@@ -51,7 +51,8 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
                    clearance, lookahead, avoid, steps_to_go, V, reachable, E, adv, dirs,
                    offsets, moving, blocked, next_cell, arc, radius, clear, speed, xi,
                    destination_xy, arc_xy, arc_ok, arrived, scalars, gestures, shows, sense,
-                   sight_free, ts, cost, trace, robot_trace, visitor_trace):  # pragma: no cover
+                   sight_free, sight_room, ts, cost, trace, robot_trace, visitor_trace
+                   ):  # pragma: no cover
     """planner.adaptive_rollouts.simulate for M members (its arguments up to ``shown``, then
     the group's): ``histories`` (M, l + 1) their cells,
     ``uniforms`` (B, M, D) one draw per member and step, ``targets`` (M, n, 2) each member's
@@ -114,8 +115,9 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
                     if gestures[beh]:
                         q = perceived_quality(vx, vy, vx - centers[prev, 0],
                                               vy - centers[prev, 1], rx, ry, True, cos_fov,
-                                              earshot, readable, sight_free, ts, nx, ny, cell,
-                                              size_x, size_y)
+                                              earshot, readable, sight_free,
+                                              sight_room[cur], ts, nx, ny, cell, size_x,
+                                              size_y)
                         if q > 0.0:  # pointing shows the way; another gesture: follow
                             on_its_way[j] = shows[beh]
                     if not on_its_way[j] and not (
@@ -131,8 +133,9 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
                     if q < 0.0:
                         q = perceived_quality(vx, vy, vx - centers[prev, 0],
                                               vy - centers[prev, 1], rx, ry, gestures[beh],
-                                              cos_fov, earshot, readable, sight_free, ts, nx,
-                                              ny, cell, size_x, size_y)
+                                              cos_fov, earshot, readable, sight_free,
+                                              sight_room[cur], ts, nx, ny, cell, size_x,
+                                              size_y)
                     mixture(cur, hist[j, 0], prev, rx, ry, xi[beh] * q, radius[beh],
                             f_iso[beh], centers, V, reachable, E, adv, dirs, offsets, moving,
                             blocked, arc, destination_xy, scalars, kind, pg, fan_w, probs)
@@ -181,5 +184,6 @@ def warm_up(planner) -> None:
                    np.full((2, L), cell, np.int64), 0, 1, np.asarray(dest, float),
                    np.repeat(np.asarray(dest, float)[None, None], 2, axis=0),
                    np.zeros(2, np.int64), *planner.rollout_model.arrays(), planner.gestures,
-                   planner.shows, planner.sense, planner.sight_free, _SEGMENT_T, np.zeros(1),
+                   planner.shows, planner.sense, planner.sight_free,
+                   planner.layout.sight_room, _SEGMENT_T, np.zeros(1),
                    False, np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))

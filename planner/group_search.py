@@ -34,5 +34,6 @@ def simulate(model, paths: np.ndarray, lengths: np.ndarray, behaviors: np.ndarra
         paths, np.asarray(lengths, np.int64), behaviors, uniforms, follower, pairs,
         model.lead_xy, p.shown, g.cells, g.anchor, p.params.group.member_steps,
         model.robot_xy, g.targets, g.n_goals,
-        *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free, _SEGMENT_T,
+        *p.rollout_model.arrays(), p.gestures, p.shows, p.sense, p.sight_free,
+        p.layout.sight_room, _SEGMENT_T,
         cost, trace, robot_tr, visitor_tr)

@@ -32,6 +32,12 @@ def grid_index(c: float, n: int) -> int:
     return 0 if i < 0 else n - 1 if i > n - 1 else i
 
 
+SIGHT_EDGE = 1e-6
+"""Margin [m] of the sight shortcut (Layout.sight_room): a segment from a cell centre inside
+``sight_room`` of it, ending inside the hall by this much, passes every sample of
+:func:`segment_clear_xy` (rounding moves a sample by far less)."""
+
+
 @numba.njit(cache=True)
 def segment_clear_xy(ax: float, ay: float, bx: float, by: float, ts: np.ndarray,
                       free: np.ndarray, nx: int, ny: int, cell: float, sx: float,
@@ -164,6 +170,15 @@ class Layout:
     def line_of_sight(self, a_xy: np.ndarray, b_xy: np.ndarray) -> np.ndarray:
         """Whether no sight-blocking obstacle lies between a and b."""
         return self.segment_clear(a_xy, b_xy, self.sight_clearance > 0.0)
+
+    @cached_property
+    def sight_room(self) -> np.ndarray:
+        """Per cell, flat: how far [m] from its centre a segment may reach and be clear of
+        sight-blocking obstacles without sampling it: ``sight_clearance`` (an exact signed
+        distance, so no obstacle is nearer) less two cells (every sample's cell centre lies
+        within that of the sample) and :data:`SIGHT_EDGE`."""
+        return np.ascontiguousarray(self.sight_clearance.reshape(-1) - 2.0 * self.cell
+                                    - SIGHT_EDGE)
 
     @cached_property
     def _sight_free(self) -> np.ndarray:

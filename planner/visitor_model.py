@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from planner.layout import segment_clear_xy
+from planner.layout import SIGHT_EDGE, segment_clear_xy
 from planner.params import Checked, param, require
 
 VISITOR_TYPES = ("infer", "walker", "follower")
@@ -210,7 +210,7 @@ def update_joint_belief(p_follower: float, weights: np.ndarray, like_walker: flo
 
 @numba.njit(cache=True, inline="always")
 def perceived_quality(vx, vy, hx, hy, rx, ry, gestures, cos_half_fov, earshot, readable,
-                      sight_free, ts, nx, ny, cell, sx, sy):  # pragma: no cover
+                      sight_free, room, ts, nx, ny, cell, sx, sy):  # pragma: no cover
     """q in [0, 1]: the share of a behavior's legibility a visitor at (vx, vy) walking along
     (hx, hy) (zero: standing) gets from the robot at (rx, ry). ``gestures``: the behavior
     gestures and speaks (its readable share of the step is ``readable``); ``sight_free`` is
@@ -224,7 +224,10 @@ def perceived_quality(vx, vy, hx, hy, rx, ry, gestures, cos_half_fov, earshot, r
     seen = hn < 1e-9 or d < 1e-9 or (gestures and d <= earshot)
     if not seen:
         seen = (hx * dx + hy * dy) / (hn * d) >= cos_half_fov
-    if not seen or not segment_clear_xy(vx, vy, rx, ry, ts, sight_free, nx, ny, cell, sx, sy):
+    if not seen:
+        return 0.0
+    clear = d < room and SIGHT_EDGE < rx < sx - SIGHT_EDGE and SIGHT_EDGE < ry < sy - SIGHT_EDGE
+    if not (clear or segment_clear_xy(vx, vy, rx, ry, ts, sight_free, nx, ny, cell, sx, sy)):
         return 0.0
     return readable if gestures else 1.0
 

@@ -60,6 +60,32 @@ def test_quality_is_zero_behind_a_wall_and_outside_the_field_of_view(planner):
     assert planner.quality(a[k], -away, b[k], 0) == 1.0  # walking towards it
 
 
+@pytest.mark.parametrize("scene_name", ["scene1", "scene2", "scene3"])
+def test_the_sight_shortcut_answers_as_the_sampled_line_of_sight(scenes, scene_name):
+    """From a cell centre, a robot within Layout.sight_room of it is seen without sampling the
+    segment: the same q as the sampled test gives, for every pair (and the shortcut is
+    taken for many)."""
+    from planner.visitor_model import perceived_quality
+
+    L = scenes[scene_name].layout
+    ny, nx = L.shape
+    centers, room = L.flat_centers(), L.sight_room
+    rng = np.random.default_rng(3)
+    cells = rng.choice(np.flatnonzero(L.sight_clearance.reshape(-1) > 0.0), 20000)
+    robots = rng.uniform([0.0, 0.0], L.size, (20000, 2))
+    free = np.ascontiguousarray((L.sight_clearance > 0.0).reshape(-1))
+    grid = (_SEGMENT_T, nx, ny, L.cell, L.size[0], L.size[1])
+    taken = 0
+    for c, (rx, ry) in zip(cells, robots, strict=True):
+        vx, vy = centers[c]
+        # standing (sees all round), a gesture: q is 0 without a line of sight, else 0.6
+        view = (vx, vy, 0.0, 0.0, rx, ry, True, -1.0, 5.0, 0.6, free)
+        assert perceived_quality(*view, room[c], *grid) == \
+            perceived_quality(*view, -np.inf, *grid)
+        taken += bool(np.hypot(rx - vx, ry - vy) < room[c])
+    assert taken > 2000
+
+
 def test_root_sampling_draws_the_kinds_at_the_belief(planner, scene1):
     start = np.asarray(scene1.task.human_start, float)
     cells = tuple(int(c) for c in planner.predictor.snap(planner.layout.to_cell(
@@ -115,8 +141,8 @@ def test_walkers_that_see_everything_are_the_papers_simulations(scene1):
             paths, lengths, behaviors, uniforms, follower, pairs, model.lead_xy, False,
             model.cells,
             model.robot_xy, model.target.points, *planner.rollout_model.arrays(),
-            planner.gestures, planner.shows, planner.sense, planner.sight_free, _SEGMENT_T,
-            costs[name], False, dummy, dummy)
+            planner.gestures, planner.shows, planner.sense, planner.sight_free,
+            planner.layout.sight_room, _SEGMENT_T, costs[name], False, dummy, dummy)
     np.testing.assert_array_equal(costs["walker"], base)
     assert not np.allclose(costs["follower"], base)
 

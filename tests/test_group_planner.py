@@ -61,7 +61,7 @@ def _group_costs(planner, g, robot, seed: int = 4, B: int = 64, D: int = 12,
                    g.anchor, member_steps, robot, g.targets, g.n_goals,
                    *planner.rollout_model.arrays(),
                    planner.gestures, planner.shows, planner.sense, planner.sight_free,
-                   _SEGMENT_T, cost, False, np.full((1, 1, 2), np.nan),
+                   planner.layout.sight_room, _SEGMENT_T, cost, False, np.full((1, 1, 2), np.nan),
                    np.full((1, 1, 2), np.nan))
     return cost
 
@@ -130,14 +130,14 @@ def test_identical_members_cost_as_one_visitor(calm, scene1):
         adaptive_rollouts.simulate(
             paths, lengths, behaviors, u, follower, pairs, lead, shown, model.cells, robot,
             target.points, *rm.arrays(), planner.gestures, planner.shows, planner.sense,
-            planner.sight_free, _SEGMENT_T, one, False, np.full((1, 1, 2), np.nan),
-            np.full((1, 1, 2), np.nan))
+            planner.sight_free, planner.layout.sight_room, _SEGMENT_T, one, False,
+            np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
         many = np.zeros(B)
         simulate_group(
             paths, lengths, behaviors, np.repeat(u[:, None], 3, axis=1), follower, pairs, lead,
             shown, g.cells, 0, D, robot, g.targets, g.n_goals, *rm.arrays(), planner.gestures,
-            planner.shows, planner.sense, planner.sight_free, _SEGMENT_T, many, False,
-            np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
+            planner.shows, planner.sense, planner.sight_free, planner.layout.sight_room,
+            _SEGMENT_T, many, False, np.full((1, 1, 2), np.nan), np.full((1, 1, 2), np.nan))
         np.testing.assert_allclose(many, one, rtol=1e-12, atol=1e-12)
 
 
