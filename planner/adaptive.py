@@ -205,7 +205,7 @@ class AdaptivePlanner(WidenedMCTSPlanner):
         self.sense = np.array([math.cos(vm.field_of_view / 2.0), vm.earshot, readable,
                                fol.gap, fol.gain, fol.max_speed * self.t_step, fol.spread,
                                fol.goal_distance])
-        self.sight_free = np.ascontiguousarray((self.layout.sight_clearance > 0.0).reshape(-1))
+        self.sight_free = self.layout.sight_free
         super()._warm_up()
         dest = self.layout.destination_xy
         history = np.repeat(dest[None], self.predictor.params.history + 1, axis=0)

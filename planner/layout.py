@@ -181,7 +181,7 @@ class Layout:
                                     - SIGHT_EDGE)
 
     @cached_property
-    def _sight_free(self) -> np.ndarray:
+    def sight_free(self) -> np.ndarray:
         """``sight_clearance > 0`` in flat-index order (built once)."""
         return np.ascontiguousarray((self.sight_clearance > 0.0).reshape(-1))
 
@@ -189,7 +189,7 @@ class Layout:
         """:meth:`line_of_sight` of one segment (ax, ay) -> (bx, by) [m] on floats, without
         arrays (per-tick callers): the same sample points, the same answer."""
         ny, nx = self.shape
-        return segment_clear_xy(ax, ay, bx, by, _SEGMENT_T, self._sight_free, nx, ny,
+        return segment_clear_xy(ax, ay, bx, by, _SEGMENT_T, self.sight_free, nx, ny,
                                  self.cell, self.size[0], self.size[1])
 
 

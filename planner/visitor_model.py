@@ -215,9 +215,10 @@ def perceived_quality(vx, vy, hx, hy, rx, ry, gestures, cos_half_fov, earshot, r
     (hx, hy) (zero: standing) gets from the robot at (rx, ry). ``gestures``: the behavior
     gestures and speaks (its readable share of the step is ``readable``); ``sight_free`` is
     the layout's flat sight mask, ``ts`` its segment samples (Layout.line_of_sight's
-    kernel, planner.layout.segment_clear_xy). The view is tested before the line of sight
-    (a few flops before up to ``len(ts)`` grid lookups; both must hold, so the order changes
-    no result)."""
+    kernel, planner.layout.segment_clear_xy) and ``room`` the visitor's cell's
+    Layout.sight_room (-inf: unknown), within which the line of sight holds unsampled. The
+    view is tested before the line of sight (a few flops before up to ``len(ts)`` grid
+    lookups; both must hold, so the order changes no result)."""
     dx, dy = rx - vx, ry - vy
     d = math.sqrt(dx * dx + dy * dy)
     hn = math.sqrt(hx * hx + hy * hy)

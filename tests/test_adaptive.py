@@ -73,7 +73,7 @@ def test_the_sight_shortcut_answers_as_the_sampled_line_of_sight(scenes, scene_n
     rng = np.random.default_rng(3)
     cells = rng.choice(np.flatnonzero(L.sight_clearance.reshape(-1) > 0.0), 20000)
     robots = rng.uniform([0.0, 0.0], L.size, (20000, 2))
-    free = np.ascontiguousarray((L.sight_clearance > 0.0).reshape(-1))
+    free = L.sight_free
     grid = (_SEGMENT_T, nx, ny, L.cell, L.size[0], L.size[1])
     taken = 0
     for c, (rx, ry) in zip(cells, robots, strict=True):

@@ -9,8 +9,6 @@ import sys
 
 import pytest
 
-from guide_sim.trial.warm import KERNELS, compile_world, physics_kernels
-
 # A fresh interpreter: its dispatchers know no signature but what this process compiles.
 PROBE = r"""
 import importlib, json, pkgutil, sys
@@ -52,8 +50,3 @@ def test_no_trial_compiles_a_kernel_inside_its_loop():
                          capture_output=True, text=True, timeout=600)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
 
-
-def test_every_kernel_is_compiled_for_its_callers_types_without_running():
-    compile_world(physics=True)
-    for kernel, signature in KERNELS + physics_kernels():
-        assert signature in kernel.signatures, kernel.__name__

@@ -27,7 +27,6 @@ from guide_sim.visitors.base import RobotCue, Visitor
 from guide_sim.visitors.group import (
     SIGHT_T,
     force_constants,
-    sight_mask,
     start_positions,
     walk_members,
 )
@@ -110,7 +109,7 @@ class TrialGroup:
                        float(lay.cell), float(scene.hall_size[0]), float(scene.hall_size[1]))
         """The free cells the members walk on, as guide_sim.visitors.group.walk_members
         takes them."""
-        self._sight = (sight_mask(lay), SIGHT_T, np.ones((self.n, self.n), np.bool_))
+        self._sight = (lay.sight_free, SIGHT_T, np.ones((self.n, self.n), np.bool_))
         """The cells that do not block sight, the segment samples and the (n, n) scratch of
         who sees whom (the group forces act among members who see each other)."""
         self._forces = (body_gap(lay), *force_constants(self.params))

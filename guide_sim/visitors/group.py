@@ -55,14 +55,9 @@ def in_view_of_each_other(xy: np.ndarray, layout: Layout) -> np.ndarray:
     pts = np.ascontiguousarray(xy, float).reshape(-1, 2)
     seen = np.ones((len(pts), len(pts)), np.bool_)
     ny, nx = layout.shape
-    _in_view(pts, sight_mask(layout), SIGHT_T, nx, ny, float(layout.cell),
+    _in_view(pts, layout.sight_free, SIGHT_T, nx, ny, float(layout.cell),
              float(layout.size[0]), float(layout.size[1]), seen)
     return seen
-
-
-def sight_mask(layout: Layout) -> np.ndarray:
-    """``layout``'s cells that do not block sight, flat (what :func:`walk_members` takes)."""
-    return np.ascontiguousarray((layout.sight_clearance > 0.0).reshape(-1))
 
 
 @numba.njit(cache=True)
