@@ -183,17 +183,34 @@ def test_a_gesture_seen_only_during_the_step_changes_the_model_visitors_mind_onc
     aim = np.array([6.0, 3.8, 0.0])
     hanging = dataclasses.replace(ideal_bodies(0.0, robot, start), ideal=False)
     cue = RobotCue(robot, POINTING, hanging, "This way please.", aim)
+    assert not v.watching
     v.decide(start, cue)
-    assert v.quality == 0.0
+    assert v.quality == 0.0 and v.watching
     assert v.reconsider(start, cue, 0.9) is None, "nothing new to see"
+    assert v.watching
     pointing = dataclasses.replace(ideal_bodies(0.3, robot, start, pointing=("right", aim)),
                                    ideal=False)
     now = start + [0.1, 0.0]
     target = v.reconsider(now, dataclasses.replace(cue, bodies=pointing), 0.7)
     assert target is not None and v.quality == 1.0
+    assert not v.watching, "it changed its mind: nothing more to watch this step"
     step = (target - now) / 0.7  # the new draw's velocity, at most the model's top speed
     assert np.linalg.norm(step) <= max(v.model.params.motion.speeds) * 1.5 + 1e-9
     assert v.reconsider(now, dataclasses.replace(cue, bodies=pointing), 0.6) is None
+
+
+def test_a_visitor_without_watching_is_shown_every_period():
+    """guide_sim.visitors.base.watches: a visitor kind that does not say whether it watches
+    is reconsidered every control period of a gesture step, as before the property."""
+    from guide_sim.visitors.base import watches
+
+    class Silent:
+        pass
+
+    class Done:
+        watching = False
+
+    assert watches(Silent()) and not watches(Done())
 
 
 def test_a_poorly_perceived_gesture_never_repels(predictor1):

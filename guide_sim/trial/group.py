@@ -23,7 +23,7 @@ from guide_sim.scene import Scene
 from guide_sim.sim.plants.plant import Plant
 from guide_sim.summary.group_metrics import group_metrics
 from guide_sim.trial.visitors import make_visitor
-from guide_sim.visitors.base import RobotCue, Visitor
+from guide_sim.visitors.base import RobotCue, Visitor, watches
 from guide_sim.visitors.group import (
     SIGHT_T,
     force_constants,
@@ -165,11 +165,18 @@ class TrialGroup:
             self.targets[j] = self.members[j].decide(self.xy[j].copy(), self._cue(j, cue))
             self.ends[j] = now + period
 
+    @property
+    def watching(self) -> bool:
+        """Whether a member 1.. still watches the gesture of this step
+        (guide_sim.visitors.base.watches)."""
+        return any(watches(m) for m in self.members[1:])
+
     def reconsider(self, cue: RobotCue, now: float, remaining: float) -> None:
-        """Members 1.. see the gesture of this step as it is now (guide_sim.visitors.base)."""
+        """Members 1.. that still watch it see the gesture of this step as it is now
+        (guide_sim.visitors.base)."""
         for j in range(1, self.n):
             m = self.members[j]
-            if not hasattr(m, "reconsider"):
+            if not (hasattr(m, "reconsider") and watches(m)):
                 continue
             target = m.reconsider(self.xy[j].copy(), self._cue(j, cue), remaining)
             if target is not None:

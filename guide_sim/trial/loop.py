@@ -41,7 +41,7 @@ from guide_sim.trial.kinds import BehaviorExecutor
 from guide_sim.trial.pointing import PointingMonitor, PointingSample
 from guide_sim.trial.visitors import make_visitor
 from guide_sim.trial.warm import compile_world
-from guide_sim.visitors.base import RobotCue
+from guide_sim.visitors.base import RobotCue, watches
 from guide_sim.visitors.bystanders import effective_count
 from planner.behaviors import Behavior
 from planner.guide import Command, Observation
@@ -307,15 +307,19 @@ class ClosedLoop:
         mind walks to its new target in the rest of the step."""
         assert self._watch is not None and self.execution is not None
         seen, behavior, end = self._watch
-        plant, execution = self.plant, self.execution
+        plant, execution, group = self.plant, self.execution, self.group
+        visitor = watches(self.visitor)
+        if not (visitor or (group is not None and group.watching)):
+            return  # nobody would change its mind: no cue to build
         remaining = end - plant.sim_time
         cue = RobotCue(seen, behavior, plant.posed_bodies(), execution.utterance,
                        execution.aim_xyz)
-        target = self.visitor.reconsider(plant.visitor_xy(), cue, remaining)
-        if target is not None:
-            self._command_visitor(target, remaining)
-        if self.group is not None:
-            self.group.reconsider(cue, plant.sim_time, remaining)
+        if visitor:
+            target = self.visitor.reconsider(plant.visitor_xy(), cue, remaining)
+            if target is not None:
+                self._command_visitor(target, remaining)
+        if group is not None:
+            group.reconsider(cue, plant.sim_time, remaining)
 
     def _note_pointing(self) -> None:
         """Measure the gesture of this control period; show it (with where the visitor reads

@@ -68,9 +68,17 @@ class Visitor(Protocol):
         """Every control period of a step in which an arm gestures, what the world shows of
         the robot now: a gesture the visitor could not perceive at its decision (the arm starts
         to move with the step) may change its mind; a new target (2,) [m] for the
-        ``remaining`` [s] of the step, or None to keep to its decision."""
+        ``remaining`` [s] of the step, or None to keep to its decision. A visitor may say
+        when it would not (:func:`watches`)."""
 
     def steer(self, sim_time: float, visitor_xy: np.ndarray, robot_xy: np.ndarray
               ) -> tuple[np.ndarray, float] | None:
         """(target (2,) [m], speed [m/s]) for this control period, or None to keep walking to
         the period's target."""
+
+
+def watches(visitor: Visitor) -> bool:
+    """Whether ``visitor`` still watches the gesture of its step: its optional ``watching``
+    (False: its ``reconsider`` would keep to its decision whatever it is shown, so the loop
+    builds no cue for it); a visitor without one is shown every control period."""
+    return bool(getattr(visitor, "watching", True))

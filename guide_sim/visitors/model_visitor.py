@@ -90,6 +90,12 @@ class StochasticVisitor:
             self._moved = False
         return self._draw(cells, cue)
 
+    @property
+    def watching(self) -> bool:
+        """Whether the gesture of its step may still change its mind (guide_sim.visitors.base
+        .watches): it did not perceive it fully at its decision and has not reconsidered."""
+        return self._pending is not None
+
     def reconsider(self, visitor_xy: np.ndarray, cue: RobotCue, remaining: float
                    ) -> np.ndarray | None:
         """During a gesture step, every control period: once the gesture it did not perceive

@@ -259,6 +259,11 @@ class IndependentPedestrian:
         self._search_left = self.params.search_time
         return False
 
+    @property
+    def watching(self) -> bool:
+        """Whether it watches a gesture it has not seen yet (guide_sim.visitors.base.watches)."""
+        return self._watch is not None
+
     def reconsider(self, visitor_xy: np.ndarray, cue: RobotCue, remaining: float
                    ) -> np.ndarray | None:
         """During a gesture step, every control period: a gesture it did not see at its
