@@ -26,16 +26,19 @@ class GroupModelParams(Checked):
     """How ``mcts-adaptive``'s simulations predict a group (``planner.group.*``).
 
     Attributes:
-        member_steps: 0 (the default): every member is predicted to the search's depth. k >= 1:
-            each simulation predicts the member the robot's spots are about to the depth and
-            every other member for its first k steps of t_per_step only, then charges each
-            the steps it still needs (planner/group_rollouts.py): a group's search then costs
-            less (5, about the 4.8 s over which pedestrian trajectory predictions are made and
-            judged, Alahi et al., "Social LSTM", CVPR 2016: about half), at a cost measured in
-            docs/groups.md (a group of five in scene2 arrived in 35 of 50 trials against 42).
+        member_steps: k >= 1 (the default 5): each simulation predicts the member the robot's
+            spots are about (the one with the most steps to go) to the search's depth and
+            every other member, each with its own draws and perception, for its first k steps
+            of t_per_step; then that member walks on with the group, its offset from that
+            member after its k steps kept (the group forces keep a group together: Moussaid
+            et al. 2010), charged its own C_final and discomfort there and arriving with it
+            (planner/group_rollouts.py). 5 steps is about the 4.8 s over which pedestrian
+            trajectory predictions are made and judged (Alahi et al., "Social LSTM", CVPR
+            2016). 0: every member is predicted to the depth (about twice the search's cost
+            with five; measured against k = 5 in docs/groups.md).
     """
 
-    member_steps: int = param(0, 0, 200)
+    member_steps: int = param(5, 0, 200)
 
 
 def members_of(obs: Observation) -> np.ndarray:

@@ -17,11 +17,15 @@ its time: the steps it still needs when the simulation is cut) plus its discomfo
 the simulation's cost is the members' mean: a member left behind or crowded costs the robot as
 much as the guided one.
 
-Every member is simulated to the search's depth unless ``member_steps`` > 0
-(planner.group.GroupModelParams): then the member the robot's spots are about (``anchor``) is,
-and every other member for its first ``member_steps`` steps only, after which the simulation
-charges it the steps it still needs, as a simulation cut before arrival is charged
-(planner.rollouts.cut_cost at that step).
+Every member is simulated to the search's depth if ``member_steps`` is 0
+(planner.group.GroupModelParams); with k > 0 the member the robot's spots are about
+(``anchor``) is, and every other member for its first k steps only: from then on it walks on
+with the anchor, at its offset from it after those steps (the group keeps together), charged
+its own step costs and discomfort there (its own target path; the avoid cell and the robot's
+nearness where it then is) and arriving when the anchor does or where its place is the
+destination; cut before that, it is charged the steps it still needs from that place (from
+the anchor's where the offset puts it into a wall or an obstacle). The anchor is moved first
+in every step, so the others walk on with where it is then.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from planner.layout import _SEGMENT_T, segment_clear_xy
+from planner.layout import _SEGMENT_T, grid_index, segment_clear_xy
 from planner.rollouts import (
     _draw,
     action_at,
@@ -58,7 +62,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     ``uniforms`` (B, M, D) one draw per member and step, ``targets`` (M, n, 2) each member's
     target path, its first ``n_goals[j] + 1`` points used; the robot's spots about member
     ``anchor``, whose positions the trace holds; every other member simulated for
-    ``member_steps`` steps at most (0: to the depth)."""
+    ``member_steps`` steps at most (0: to the depth), then walking on with the anchor."""
     t_step, spacing = scalars[9], scalars[10]
     w_d, k_d, w_t, w_aff, C_0 = scalars[11], scalars[12], scalars[13], scalars[14], scalars[15]
     w_disc, zone = scalars[22], scalars[23]
@@ -73,6 +77,14 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
     member_cost = np.empty(M)
     walking = np.empty(M, np.bool_)
     on_its_way = np.empty(M, np.bool_)
+    with_group = np.empty(M, np.bool_)  # its prediction ended: it walks on with the anchor
+    off = np.zeros((M, 2))  # its offset from the anchor then [m]
+    at = np.empty(M, np.int64)  # the cell it walks on with the group
+    order = np.empty(M, np.int64)  # the anchor first: the others may walk on with it
+    order[0] = anchor
+    for j in range(M):
+        if j != anchor:
+            order[j + 1 if j < anchor else j] = j
     n_a = offsets.shape[0]
     probs, kind, pg, fan_w, first, first_done, f_iso = scratch(offsets, V, arc_ok, arc, radius,
                                                                scalars, M)
@@ -83,6 +95,7 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
             member_cost[j] = 0.0
             walking[j] = True
             on_its_way[j] = shown
+            with_group[j] = False
         rx, ry = robot_xy[0], robot_xy[1]
         plx, ply = lead_xy[0], lead_xy[1]  # the robot's previous step
         left = M
@@ -97,14 +110,27 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
             plx, ply = rx - ox, ry - oy
             if trace:
                 robot_trace[b, i, 0], robot_trace[b, i, 1] = rx, ry
-            for j in range(M):
+            anchor_before = hist[anchor, L - 1]  # where the anchor ended the last step
+            for o in range(M):
+                j = order[o]
                 if not walking[j]:
                     continue
-                if 0 < member_steps <= i and j != anchor:  # its prediction ends: charge the rest
-                    member_cost[j] = cut_cost(member_cost[j], steps_to_go[hist[j, L - 1]],
-                                              spacing, i, n_goals[j], w_t, t_step)
-                    walking[j] = False
-                    left -= 1
+                if 0 < member_steps <= i and j != anchor:  # its prediction has ended
+                    here = centers[hist[anchor, L - 1]]
+                    if not with_group[j]:  # from now on its offset from the anchor holds
+                        with_group[j] = True
+                        off[j, 0] = centers[hist[j, L - 1], 0] - centers[anchor_before, 0]
+                        off[j, 1] = centers[hist[j, L - 1], 1] - centers[anchor_before, 1]
+                    qx, qy = here[0] + off[j, 0], here[1] + off[j, 1]
+                    at[j] = grid_index(qy / cell, ny) * nx + grid_index(qx / cell, nx)
+                    member_cost[j] = step_cost(member_cost[j], i, qx, qy,
+                                               targets[j, :n_goals[j] + 1], avoid[at[j]], w_d,
+                                               k_d, w_t, w_aff, C_0, t_step)
+                    member_cost[j] = discomfort_cost(member_cost[j], qx, qy, rx, ry, zone,
+                                                     w_disc, t_step)
+                    if arrived[at[j]] or not walking[anchor]:  # the group arrives together
+                        walking[j] = False
+                        left -= 1
                     continue
                 cur = hist[j, L - 1]
                 vx, vy = centers[cur, 0], centers[cur, 1]
@@ -166,8 +192,12 @@ def simulate_group(paths, lengths, behavior_draws, uniforms, follower, pairs, le
         total = 0.0
         for j in range(M):
             if walking[j]:
-                member_cost[j] = cut_cost(member_cost[j], steps_to_go[hist[j, L - 1]],
-                                          spacing, D, n_goals[j], w_t, t_step)
+                last = hist[j, L - 1]
+                if with_group[j]:  # its place with the group, or the anchor's where that is
+                    # no walkable cell (an offset into a wall or an obstacle)
+                    last = at[j] if math.isfinite(steps_to_go[at[j]]) else hist[anchor, L - 1]
+                member_cost[j] = cut_cost(member_cost[j], steps_to_go[last], spacing, D,
+                                          n_goals[j], w_t, t_step)
             total += member_cost[j]
         cost[b] = total / M
 

@@ -5,7 +5,8 @@ At a decision with other members in sight (``Observation.members_history_xy``) t
 builds a planner.group.GroupState: every member's recent cells, its target path, and the member
 the robot's spots are about (the one with the most steps to go, planner.group.last_member:
 leading at its pace is waiting for it). Its search model's simulations (:func:`simulate`) move
-all members. A lone visitor never reaches this
+all members (planner.group.member_steps: the others for their first steps, then with the
+member planned for). A lone visitor never reaches this
 module.
 """
 
@@ -23,7 +24,8 @@ def simulate(model, paths: np.ndarray, lengths: np.ndarray, behaviors: np.ndarra
              ) -> None:
     """The adaptive search model's (planner.adaptive.AdaptiveSearchModel, its ``group`` set)
     simulations of every member (planner/group_rollouts.py: the members beside the anchor for
-    ``planner.group.member_steps`` steps), with its simulations' behaviors,
+    ``planner.group.member_steps`` steps, then walking on with it), with its simulations'
+    behaviors,
     kinds and follower pairs and a draw per member and step from ``rng``: into ``cost`` the
     mean of the members' costs; the trace is the anchor member's, whose cells are the
     model's root."""

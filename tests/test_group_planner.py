@@ -141,12 +141,11 @@ def test_identical_members_cost_as_one_visitor(calm, scene1):
         np.testing.assert_allclose(many, one, rtol=1e-12, atol=1e-12)
 
 
-def test_a_member_beside_the_anchor_is_charged_the_rest_after_its_steps(calm, scene1):
-    """Two identical members, identical draws, the anchor simulated to depth D and the other
-    for k < D steps only: the other costs what a simulation cut at depth k costs (its first k
-    steps, then the steps it still needs, planner.rollouts.cut_cost), so the group's mean is
-    the mean of the depth-D and the depth-k simulations; with k 0 or at least D nothing is
-    cut."""
+def test_members_walking_on_with_the_anchor_cost_as_if_predicted_when_they_coincide(calm,
+                                                                                    scene1):
+    """Two identical members, identical draws, the other member predicted for k < D steps and
+    then walking on with the anchor at its offset then (0 here): every simulation costs what
+    it costs with both predicted to the depth; with k 0 or at least D nothing changes."""
     planner, start = calm, np.asarray(scene1.task.human_start, float)
     robot = start + [1.0, 0.0]
     g = group_state(planner, _obs(planner, np.repeat(start[None], 2, axis=0), robot))
@@ -155,24 +154,105 @@ def test_a_member_beside_the_anchor_is_charged_the_rest_after_its_steps(calm, sc
     model = AdaptiveSearchModel(planner, cells, robot, planner.guiding.target_path(
         start, planner.spacing), p_follower=0.5)
     B, D, k = 48, 12, 4
-    paths = rng.integers(model.n_actions, size=(B, D))
-    behaviors = rng.integers(len(planner.behaviors), size=(B, D))
-    u = np.repeat(rng.random((B, 1, D)), 2, axis=1)
-    plans = (paths, rng.integers(1, 4, size=B), behaviors, u, rng.random(B) < 0.5,
+    plans = (rng.integers(model.n_actions, size=(B, D)), rng.integers(1, 4, size=B),
+             rng.integers(len(planner.behaviors), size=(B, D)),
+             np.repeat(rng.random((B, 1, D)), 2, axis=1), rng.random(B) < 0.5,
              model.follower_pairs(B, rng))
-
-    def cut(plans, depth):
-        return (plans[0][:, :depth], plans[1], plans[2][:, :depth],
-                np.ascontiguousarray(plans[3][:, :, :depth]), plans[4], plans[5])
-
     full = _group_costs(planner, g, robot, plans=plans, member_steps=D)
-    short = _group_costs(planner, g, robot, plans=cut(plans, k))
-    mixed = _group_costs(planner, g, robot, plans=plans, member_steps=k)
-    np.testing.assert_allclose(mixed, 0.5 * (full + short), rtol=1e-12, atol=1e-12)
-    assert np.any(mixed != full)
+    np.testing.assert_array_equal(_group_costs(planner, g, robot, plans=plans, member_steps=k),
+                                  full)
     for to_the_end in (0, D + 1, 200):
         np.testing.assert_array_equal(
             _group_costs(planner, g, robot, plans=plans, member_steps=to_the_end), full)
+
+
+def _walk_on_reference(planner, target, n_g, start_cell, robot_tr, anchor_tr, D, steps_to_go):
+    """The numpy form of a member that stands its first step (draw 0: the move that stays)
+    and then walks on with the anchor at its offset after that step: each step's C_final
+    terms and discomfort at the anchor's traced position plus the offset, until the anchor
+    or the member arrives; the steps still to go from there (from the anchor's place where
+    that is no walkable cell) charged if neither does by depth D."""
+    rm, L = planner.rollout_model, planner.layout
+    s = rm.scalars
+    t_step, spacing, w_d, k_d, w_t, w_aff, C_0 = (s[9], s[10], s[11], s[12], s[13], s[14],
+                                                  s[15])
+    w_disc, zone = s[22], s[23]
+
+    def step(c, i, q, r):
+        c += w_d * np.hypot(*(q - target[min(i + 1, n_g)])) / k_d
+        if i + 1 > n_g:
+            c += w_t * t_step
+        if rm.avoid[int(L.to_cell(q[None])[0])]:
+            c += w_aff * C_0
+        if w_disc > 0 and np.hypot(*(q - r)) < zone:
+            c += w_disc * t_step
+        return c
+
+    here = rm.centers[start_cell]
+    cost = step(0.0, 0, here, robot_tr[0])
+    offset = here - anchor_tr[0]
+    for i in range(1, D):
+        q = anchor_tr[i] + offset
+        cost = step(cost, i, q, robot_tr[i])
+        cell = int(L.to_cell(q[None])[0])
+        if rm.arrived[cell] or rm.arrived[int(L.to_cell(anchor_tr[i][None])[0])]:
+            return cost
+    last = int(L.to_cell((anchor_tr[D - 1] + offset)[None])[0])
+    if not np.isfinite(steps_to_go[last]):  # not walkable: the anchor's place
+        last = int(L.to_cell(anchor_tr[D - 1][None])[0])
+    extra = max(D + np.ceil(steps_to_go[last] / spacing) - n_g, 0) - max(D - n_g, 0)
+    return cost + w_t * t_step * extra
+
+
+def test_a_member_walks_on_with_the_anchor_at_its_offset_after_its_steps(planner, scene1):
+    """The guided visitor as the anchor, a member 0.8 m beside it that stands its one
+    predicted step (k = 1): from then on it is charged, step by step, at the anchor's
+    position plus its offset after that step (its own target path, avoid areas and the
+    robot's nearness), as the numpy reference charges it; the group's cost is the mean of
+    the anchor's alone and the member's."""
+    L = planner.layout
+    start = np.asarray(scene1.task.human_start, float)
+    beside = L.flat_centers()[int(L.to_cell((start + [0.0, 0.8])[None])[0])]
+    if not L.free_human.reshape(-1)[int(L.to_cell(beside[None])[0])]:
+        pytest.skip("no free cell beside the start in this scene")
+    robot = start + [1.0, 0.0]
+    g = group_state(planner, _obs(planner, np.stack([start, beside]), robot))
+    rm = planner.rollout_model
+    c1 = int(g.cells[1, -1])
+    assert rm.next_cell[c1, 0] == c1 and not np.any(rm.offsets[0])  # draw 0: it stays
+    cells = tuple(int(c) for c in g.cells[0])
+    model = AdaptiveSearchModel(planner, cells, robot, planner.guiding.target_path(
+        start, planner.spacing), p_follower=0.5)
+    rng = np.random.default_rng(11)
+    B, D = 24, 10
+    paths = rng.integers(model.n_actions, size=(B, D))
+    lengths = rng.integers(1, 4, size=B)
+    behaviors = rng.integers(len(planner.behaviors), size=(B, D))
+    u = rng.random((B, 2, D))
+    u[:, 1, 0] = 0.0
+    follower = rng.random(B) < 0.5
+    pairs = model.follower_pairs(B, rng)
+
+    def run(m, member_steps):
+        cost = np.zeros(B)
+        robot_tr, anchor_tr = np.full((B, D, 2), np.nan), np.full((B, D, 2), np.nan)
+        simulate_group(paths, lengths, behaviors, np.ascontiguousarray(u[:, :m]), follower,
+                       pairs, np.zeros(2), False, np.ascontiguousarray(g.cells[:m]), 0,
+                       member_steps, robot, np.ascontiguousarray(g.targets[:m]),
+                       g.n_goals[:m], *rm.arrays(), planner.gestures, planner.shows,
+                       planner.sense, planner.sight_free, L.sight_room, _SEGMENT_T, cost, True,
+                       robot_tr, anchor_tr)
+        return cost, robot_tr, anchor_tr
+
+    alone, robot_tr, anchor_tr = run(1, 0)
+    group, robot_tr2, anchor_tr2 = run(2, 1)
+    np.testing.assert_array_equal(robot_tr2, robot_tr)  # the member moves neither
+    np.testing.assert_array_equal(anchor_tr2, anchor_tr)
+    member = 2.0 * group - alone
+    ref = [_walk_on_reference(planner, g.targets[1], int(g.n_goals[1]), c1, robot_tr[b],
+                              anchor_tr[b], D, rm.steps_to_go) for b in range(B)]
+    np.testing.assert_allclose(member, ref, rtol=1e-9, atol=1e-9)
+    assert np.any(member != 2.0 * run(2, 0)[0] - alone)  # predicted, it walks its own way
 
 
 def test_a_member_left_behind_costs_and_anchors_the_spots(planner, scene1):
