@@ -169,6 +169,24 @@ def test_a_visible_pointing_robot_sends_it_to_the_perceived_turn_then_the_named_
     assert np.allclose(w._path[-1], scene1.destination.view_point)
 
 
+def test_it_watches_a_gesture_step_only_until_it_has_seen_the_gesture(scene1):
+    """``watching`` (guide_sim.visitors.base.watches): after a pointing step's decision with
+    the arm still hanging it watches; with the arm already pointing, or a robot that only
+    leads, it has nothing to watch; before any decision neither."""
+    start = np.array(scene1.task.human_start)
+    robot = start + [2.0, -0.5]
+    w = _walker(scene1)
+    assert not w.watching
+    hanging = dataclasses.replace(_pointing(robot, start, [6.0, 3.8]),
+                                  bodies=ideal_bodies(0.0, robot, start))
+    w.decide(start, hanging)
+    assert w.watching
+    w.decide(start, _pointing(robot, start, [6.0, 3.8]))
+    assert not w.watching
+    w.decide(start, _leading(robot, start))
+    assert not w.watching
+
+
 def test_a_gesture_that_points_wrong_sends_it_wrong_and_a_misreading_observer_elsewhere(
         scene1):
     start = np.array(scene1.task.human_start)
