@@ -209,7 +209,7 @@ def test_a_member_walks_on_with_the_anchor_at_its_offset_after_its_steps(planner
     predicted step (k = 1): from then on it is charged, step by step, at the anchor's
     position plus its offset after that step (its own target path, avoid areas and the
     robot's nearness), as the numpy reference charges it; the group's cost is the mean of
-    the anchor's alone and the member's."""
+    the anchor's alone and the member's, wherever the anchor stands in the list."""
     L = planner.layout
     start = np.asarray(scene1.task.human_start, float)
     beside = L.flat_centers()[int(L.to_cell((start + [0.0, 0.8])[None])[0])]
@@ -233,13 +233,14 @@ def test_a_member_walks_on_with_the_anchor_at_its_offset_after_its_steps(planner
     follower = rng.random(B) < 0.5
     pairs = model.follower_pairs(B, rng)
 
-    def run(m, member_steps):
+    def run(m, member_steps, order=(0, 1), anchor=0):
         cost = np.zeros(B)
         robot_tr, anchor_tr = np.full((B, D, 2), np.nan), np.full((B, D, 2), np.nan)
-        simulate_group(paths, lengths, behaviors, np.ascontiguousarray(u[:, :m]), follower,
-                       pairs, np.zeros(2), False, np.ascontiguousarray(g.cells[:m]), 0,
-                       member_steps, robot, np.ascontiguousarray(g.targets[:m]),
-                       g.n_goals[:m], *rm.arrays(), planner.gestures, planner.shows,
+        pick = list(order[:m])
+        simulate_group(paths, lengths, behaviors, np.ascontiguousarray(u[:, pick]), follower,
+                       pairs, np.zeros(2), False, np.ascontiguousarray(g.cells[pick]), anchor,
+                       member_steps, robot, np.ascontiguousarray(g.targets[pick]),
+                       g.n_goals[pick], *rm.arrays(), planner.gestures, planner.shows,
                        planner.sense, planner.sight_free, L.sight_room, _SEGMENT_T, cost, True,
                        robot_tr, anchor_tr)
         return cost, robot_tr, anchor_tr
@@ -253,6 +254,9 @@ def test_a_member_walks_on_with_the_anchor_at_its_offset_after_its_steps(planner
                               anchor_tr[b], D, rm.steps_to_go) for b in range(B)]
     np.testing.assert_allclose(member, ref, rtol=1e-9, atol=1e-9)
     assert np.any(member != 2.0 * run(2, 0)[0] - alone)  # predicted, it walks its own way
+    swapped = run(2, 1, order=(1, 0), anchor=1)  # the anchor listed second: the same
+    np.testing.assert_array_equal(swapped[0], group)
+    np.testing.assert_array_equal(swapped[2], anchor_tr)
 
 
 def test_a_member_left_behind_costs_and_anchors_the_spots(planner, scene1):
