@@ -308,13 +308,13 @@ class ClosedLoop:
         assert self._watch is not None and self.execution is not None
         seen, behavior, end = self._watch
         plant, execution, group = self.plant, self.execution, self.group
-        visitor = watches(self.visitor)
-        if not (visitor or (group is not None and group.watching)):
+        visitor_watches = watches(self.visitor)
+        if not (visitor_watches or (group is not None and group.watching)):
             return  # nobody would change its mind: no cue to build
         remaining = end - plant.sim_time
         cue = RobotCue(seen, behavior, plant.posed_bodies(), execution.utterance,
                        execution.aim_xyz)
-        if visitor:
+        if visitor_watches:
             target = self.visitor.reconsider(plant.visitor_xy(), cue, remaining)
             if target is not None:
                 self._command_visitor(target, remaining)
